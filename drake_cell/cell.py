@@ -1,0 +1,108 @@
+"""The cell: the URDF in a MultibodyPlant, with the preset's drives, and its dynamics compiled.
+
+The plant (Drake's Parser on the URDF) is the one source of the mechanics: link
+masses and inertias, gear ratios and rotor inertias (``drake:gear_ratio``,
+``drake:rotor_inertia``; the plant adds the reflected inertia), the table's
+moving mass. Its inverse dynamics (Eq. 1 without friction, gravity included) are
+built once with the symbolic scalar type and compiled into vectorised numpy
+functions over all time samples, with their Jacobians for exact gradients.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+from functools import cached_property
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import MultibodyForces_
+from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable
+from pydrake.systems.framework import Context
+
+from drake_cell.config import CellConfig
+from drake_cell.symbolic_numpy import compile_expressions
+
+ROBOT_JOINTS = ("j1", "j2", "j3")
+PAYLOAD_BODY = "link3"  # the payload rides on the quill, at the end-effector E
+
+
+@dc.dataclass(frozen=True)
+class RobotDynamics:
+    """Vectorised inverse dynamics of the SCARA joints, from the plant.
+
+    ``tau(q, v, a)``: joint torques/forces (3, n) for states (3, n) each.
+    ``jacobians(q, v, a)``: d tau/dq, d tau/dv, d tau/da, each (3, 3, n).
+    """
+
+    tau: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    jacobians: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def build_plant(cfg: CellConfig) -> tuple[MultibodyPlant, Context]:
+    """Parses the preset's URDF into a finalised plant; returns it with a context holding the preset."""
+    plant = MultibodyPlant(time_step=0.0)
+    Parser(plant).AddModels(str(cfg.urdf_path))
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.gravity_m_per_s2])
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    apply_preset_parameters(plant, context, cfg)
+    return plant, context
+
+
+def apply_preset_parameters(plant: MultibodyPlant, context: Context, cfg: CellConfig) -> None:
+    """Adds the preset's payload to the quill's mass (its COM is on the j3 axis, as the payload's)."""
+    body = plant.GetBodyByName(PAYLOAD_BODY)
+    body.SetMass(context, body.default_mass() + cfg.payload_kg)
+
+
+class Cell:
+    """The plant, the drives' gear ratios, the table's moving mass, and the compiled dynamics."""
+
+    def __init__(self, cfg: CellConfig):
+        self.config = cfg
+        self.plant, self.context = build_plant(cfg)
+        plant = self.plant
+        self.robot_joints = [plant.GetJointByName(m.joint) for m in cfg.motors]
+        self.table_joint = plant.GetJointByName(cfg.linear_unit.joint)
+        self.robot_q_index = np.array([j.position_start() for j in self.robot_joints])
+        self.table_q_index = self.table_joint.position_start()
+        by_joint = {plant.get_joint_actuator(i).joint().name(): plant.get_joint_actuator(i)
+                    for i in plant.GetJointActuatorIndices()}
+        self.gear_ratio = np.array([by_joint[j.name()].default_gear_ratio() for j in self.robot_joints])
+        if np.any(self.gear_ratio == 0):
+            raise ValueError("a SCARA actuator in the URDF has a zero drake:gear_ratio")
+        # Link lengths from the URDF: j2 on link 1, j3 on link 2 (planar offsets).
+        self.link_lengths = np.array([
+            np.linalg.norm(j.frame_on_parent().GetFixedPoseInBodyFrame().translation()[:2])
+            for j in self.robot_joints[1:]
+        ])
+
+    @cached_property
+    def table_mass_kg(self) -> float:
+        """The moving mass of the linear unit: its diagonal entry of the plant's mass matrix."""
+        M = self.plant.CalcMassMatrix(self.context)
+        return float(M[self.table_q_index, self.table_q_index])
+
+    @cached_property
+    def dynamics(self) -> RobotDynamics:
+        """The plant's inverse dynamics of the robot joints, compiled once for all samples."""
+        plant_sym = self.plant.ToSymbolic()
+        context = plant_sym.CreateDefaultContext()
+        context.SetTimeStateAndParametersFrom(self.context)
+        n = plant_sym.num_positions()
+        q, v, a = (MakeVectorVariable(3, name) for name in ("q", "v", "a"))
+        idx = self.robot_q_index
+        q_full, v_full, a_full = (np.full(n, Expression(0.0), dtype=object) for _ in range(3))
+        q_full[idx], v_full[idx], a_full[idx] = q, v, a
+        plant_sym.SetPositions(context, q_full)
+        plant_sym.SetVelocities(context, v_full)
+        forces = MultibodyForces_[Expression](plant_sym)
+        plant_sym.CalcForceElementsContribution(context, forces)  # gravity
+        tau = plant_sym.CalcInverseDynamics(context, a_full, forces)[idx]
+        jac = np.stack([Jacobian(tau, x) for x in (q, v, a)])  # (3 wrt, 3 tau, 3 var)
+        tau_f, _ = compile_expressions(tau, [q, v, a])
+        jac_f, _ = compile_expressions(jac, [q, v, a])
+        return RobotDynamics(tau_f, jac_f)
+

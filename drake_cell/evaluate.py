@@ -1,0 +1,340 @@
+"""Timing -> motion -> energy: what each motor of the cell does and what the cell draws.
+
+A timing x = (T_1..T_{N-1}, t_a) (no t_a for the robot alone) gives the table's
+double-S motion (Eqs. 19-20), the robot's via-points in joint space (IK at the
+table's position, by the via timing), the 434 spline through them, the link
+torques from the plant, the motor torque, current, voltage and power (Eqs. 1-4),
+and the energy: the robot's by Gauss-Legendre quadrature of Eq. 5 on every
+segment, the table's by the closed form of Eq. 18/21. Every quantity can carry
+its exact gradient with respect to x, for the optimiser.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from functools import cached_property
+
+import numpy as np
+
+from drake_cell.cell import Cell
+from drake_cell.drives import DriveModel, MotorSamples, motor_samples, smooth_positive_part
+from drake_cell.errors import UserError
+from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics
+from drake_cell.spline434 import Spline434, derivative_basis, evaluate_at, fit_434
+from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
+
+VIA_TIMINGS = ("paper", "synchronized")
+TABLE_FORMULAS = ("corrected", "printed")
+
+
+@dc.dataclass(frozen=True)
+class Case:
+    """Which study: robot alone or redundant cell, drives, via timing, and the table's formula."""
+
+    robot_only: bool = False
+    regenerative: bool = True
+    via_timing: str = "paper"
+    table_formula: str = "corrected"
+
+    def __post_init__(self):
+        if self.via_timing not in VIA_TIMINGS:
+            raise UserError(f"via timing '{self.via_timing}': expected one of {', '.join(VIA_TIMINGS)}")
+        if self.table_formula not in TABLE_FORMULAS:
+            raise UserError(f"table formula '{self.table_formula}': expected one of {', '.join(TABLE_FORMULAS)}")
+
+    @property
+    def label(self) -> str:
+        return f"{'robot_only' if self.robot_only else 'redundant'}, {'regen' if self.regenerative else 'non_regen'}"
+
+
+@dc.dataclass(frozen=True)
+class Peaks:
+    """Largest absolute values over the cycle, per SCARA joint (3,): motor side and joint side."""
+
+    motor_torque_Nm: np.ndarray
+    motor_power_W: np.ndarray
+    speed: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+
+@dc.dataclass(frozen=True)
+class Evaluation:
+    """The energy and the peaks of one timing."""
+
+    case: Case
+    segment_times_s: np.ndarray
+    accel_time_s: float | None
+    energy_per_motor_J: np.ndarray
+    energy_table_J: float
+    peaks: Peaks
+    limits: Peaks
+    via_q: np.ndarray
+
+    @property
+    def cycle_time_s(self) -> float:
+        return float(np.sum(self.segment_times_s))
+
+    @property
+    def energy_robot_J(self) -> float:
+        return float(np.sum(self.energy_per_motor_J))
+
+    @property
+    def energy_total_J(self) -> float:
+        return self.energy_robot_J + self.energy_table_J
+
+    def to_json_dict(self) -> dict:
+        return {
+            "cycle_time_s": self.cycle_time_s,
+            "segment_times_s": self.segment_times_s.tolist(),
+            "accel_time_s": self.accel_time_s,
+            "case": dc.asdict(self.case),
+            "energy_J": {
+                "total": self.energy_total_J,
+                "robot": self.energy_robot_J,
+                "linear_unit": self.energy_table_J,
+                "per_motor": self.energy_per_motor_J.tolist(),
+            },
+            "peak": _peaks_json(self.peaks),
+            "limit": _peaks_json(self.limits),
+        }
+
+
+def _peaks_json(p: Peaks) -> dict:
+    return {
+        "motor_torque_Nm": p.motor_torque_Nm.tolist(),
+        "motor_power_W": p.motor_power_W.tolist(),
+        "joint_speed": p.speed.tolist(),
+        "joint_acceleration": p.acceleration.tolist(),
+        "joint_jerk": p.jerk.tolist(),
+    }
+
+
+@dc.dataclass(frozen=True)
+class Samples:
+    """Joint motion (orders 0..3) and motor quantities at the nodes s of every segment."""
+
+    s: np.ndarray  # (K,) normalised times, the same in every segment
+    q: np.ndarray  # (4, 3, nseg * K): position, velocity, acceleration, jerk
+    motor: MotorSamples
+    d_q: np.ndarray | None = None  # (4, nvar, 3, nseg * K)
+
+
+class Evaluator:
+    """Evaluates timings of one cell and case; the hot path of the optimiser."""
+
+    def __init__(self, cell: Cell, case: Case, nodes_per_segment: int | None = None):
+        self.cell, self.case = cell, case
+        cfg = cell.config
+        self.drive = DriveModel.from_cell(cell)
+        lu = cfg.linear_unit
+        self.linear_unit = LinearUnitModel(
+            mass=cell.table_mass_kg,
+            viscous=lu.viscous_friction_Ns_per_m,
+            coulomb=lu.coulomb_friction_N,
+            resistance=lu.resistance_ohm,
+            force_constant=lu.force_constant_N_per_A,
+            back_emf=lu.back_emf_Vs_per_m,
+        )
+        self.stroke = lu.stroke_m
+        self.p_T = np.asarray(cfg.task.via_points_m, dtype=float)  # via-points in the table frame
+        self.num_via = len(self.p_T)
+        self.axis_W = np.asarray(cell.table_joint.translation_axis(), dtype=float)
+        K = nodes_per_segment or cfg.numerics.quadrature_nodes_per_segment
+        x, w = np.polynomial.legendre.leggauss(K)
+        self.nodes, self.weights = (x + 1) / 2, w / 2
+        self.num_vars = self.num_via - 1 + (0 if case.robot_only else 1)
+        lim = cfg.joint_limits
+        self.limits = Peaks(
+            motor_torque_Nm=self.drive.peak_torque[:, 0],
+            motor_power_W=self.drive.peak_power[:, 0],
+            speed=np.array([j.max_speed for j in lim]),
+            acceleration=np.array([j.max_acceleration for j in lim]),
+            jerk=np.array([j.max_jerk for j in lim]),
+        )
+
+    # ---- the timing ---------------------------------------------------------------
+    def check_timing(self, segment_times, accel_time=None) -> np.ndarray:
+        """The decision vector x of a timing; UserError on a wrong count or a non-physical value."""
+        T = np.asarray(segment_times, dtype=float).ravel()
+        if T.size != self.num_via - 1:
+            raise UserError(f"segment times: expected {self.num_via - 1} values (N - 1 for {self.num_via} "
+                            f"via-points), got {T.size}")
+        if not np.all(np.isfinite(T)) or np.any(T <= 0):
+            raise UserError(f"segment times: expected positive values in s, got {T.tolist()}")
+        if self.case.robot_only:
+            return T
+        if accel_time is None:
+            accel_time = T.sum() / 3
+        check_accel_time(float(T.sum()), float(accel_time))
+        return np.append(T, accel_time)
+
+    def table_motion(self, x: np.ndarray) -> DoubleS | None:
+        """The table's double-S motion over the cycle (None for the robot alone)."""
+        if self.case.robot_only:
+            return None
+        return DoubleS(self.stroke, float(np.sum(x[: self.num_via - 1])), float(x[-1]))
+
+    def via_table_positions(self, x: np.ndarray, with_gradient: bool = False):
+        """q4 at which each via-point is reached, by the via timing; and d q4 / dx (nvar, N)."""
+        N = self.num_via
+        d = np.zeros((self.num_vars, N))
+        table = self.table_motion(x)
+        if table is None:
+            return np.zeros(N), d
+        if self.case.via_timing == "paper":  # pick half at the start, place half at the end
+            return np.where(np.arange(N) < N / 2, 0.0, self.stroke), d
+        t_via = np.concatenate([[0.0], np.cumsum(x[: N - 1])])
+        q4 = table.evaluate(t_via)
+        if with_gradient:
+            d_t, d_T, d_ta = table.position_partials(t_via)
+            # t_k = sum_{i<k} T_i; the cycle time T = sum_i T_i
+            d[: N - 1] = d_t[None, :] * (np.arange(N - 1)[:, None] < np.arange(N)[None, :]) + d_T[None, :]
+            d[N - 1] = d_ta
+        return q4, d
+
+    def via_joint_positions(self, x: np.ndarray, with_gradient: bool = False):
+        """The via-points in joint space (N, 3) and their gradient (nvar, N, 3)."""
+        q4, d_q4 = self.via_table_positions(x, with_gradient)
+        p_W = self.p_T + q4[:, None] * self.axis_W[None, :]
+        labels = [f"via-point {k + 1}" for k in range(self.num_via)]
+        q = inverse_kinematics(p_W, self.cell.link_lengths, self.cell.config.task.elbow_sign, labels)
+        if not with_gradient:
+            return q, None
+        dq_dp = ik_jacobian_inverse(q, self.cell.link_lengths)  # (N, 3, 3)
+        return q, np.einsum("nij,j,vn->vni", dq_dp, self.axis_W, d_q4)
+
+    def spline(self, x: np.ndarray, with_gradient: bool = False) -> Spline434:
+        q_via, d_q_via = self.via_joint_positions(x, with_gradient)
+        T = x[: self.num_via - 1]
+        return fit_434(q_via, T, d_q_via if with_gradient else None, with_gradient=with_gradient)
+
+    # ---- samples ------------------------------------------------------------------
+    def samples(self, x: np.ndarray, s: np.ndarray, with_gradient: bool = False, smooth: bool = False) -> Samples:
+        """Joint motion and motor quantities at normalised times s of every segment."""
+        sp = self.spline(x, with_gradient)
+        nseg, nc, nj = sp.coeffs.shape
+        T = sp.durations
+        q = np.stack([sp.sample(s, d) for d in range(4)])  # (4, nseg, K, nj)
+        flat = q.transpose(0, 3, 1, 2).reshape(4, nj, -1)  # (4, nj, nseg*K)
+        sign_smoothing = self.cell.config.numerics.sign_smoothing_speed if smooth else 0.0
+        dyn = self.cell.dynamics
+        tau = dyn.tau(flat[0], flat[1], flat[2])
+        if not with_gradient:
+            return Samples(s, flat, motor_samples(self.drive, tau, flat[1], sign_smoothing=sign_smoothing))
+        nvar = self.num_vars
+        dq = np.zeros((4, nvar, nseg, len(s), nj))
+        for d in range(4):
+            D = derivative_basis(s, d, nc)
+            dq[d] = np.einsum("vikj,kn->vinj", sp.d_coeffs, D) / T[None, :, None, None] ** d
+            dq[d, np.arange(nseg), np.arange(nseg)] -= d / T[:, None, None] * q[d]
+        d_flat = dq.transpose(0, 1, 4, 2, 3).reshape(4, nvar, nj, -1)
+        J = dyn.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
+        d_tau = sum(np.einsum("tjn,vjn->vtn", J[w], d_flat[w]) for w in range(3))
+        motor = motor_samples(self.drive, tau, flat[1], d_tau, d_flat[1], sign_smoothing)
+        return Samples(s, flat, motor, d_flat)
+
+    # ---- energy -------------------------------------------------------------------
+    def robot_energy(self, x: np.ndarray, with_gradient: bool = False, smooth: bool = False):
+        """Per-motor energy (3,) by Eq. 5, regenerative or not; and its gradient (nvar, 3)."""
+        sm = self.samples(x, self.nodes, with_gradient, smooth)
+        nseg = self.num_via - 1
+        T = x[:nseg]
+        K = len(self.nodes)
+        P = sm.motor.power
+        dP = sm.motor.d_power
+        if not self.case.regenerative:
+            if smooth:
+                P, slope = smooth_positive_part(P, self.cell.config.numerics.max_smoothing_power_W)
+                dP = None if dP is None else dP * slope
+            else:
+                pos = P > 0
+                P = np.where(pos, P, 0.0)
+                dP = None if dP is None else np.where(pos, dP, 0.0)
+        per_seg = (P.reshape(3, nseg, K) * self.weights).sum(-1)  # (3, nseg) mean power per segment
+        E = per_seg @ T
+        if not with_gradient:
+            return E, None
+        dE = np.einsum("vjik,k,i->vj", dP.reshape(-1, 3, nseg, K), self.weights, T)
+        dE[:nseg] += per_seg.T
+        return E, dE
+
+    def table_energy(self, x: np.ndarray) -> np.ndarray:
+        """[E, dE/dT, dE/dt_a] of the table by the corrected (or printed) Eq. 21; zeros for the robot alone."""
+        if self.case.robot_only:
+            return np.zeros(3)
+        T = float(np.sum(x[: self.num_via - 1]))
+        return table_energy(self.linear_unit, self.stroke, T, float(x[-1]), self.case.table_formula == "printed")
+
+    def energy(self, x: np.ndarray, with_gradient: bool = False, smooth: bool = False):
+        """Total energy E_robot + E_table (J) of the cost of Eq. 22, and its gradient (nvar,)."""
+        E_m, dE_m = self.robot_energy(x, with_gradient, smooth)
+        tab = self.table_energy(x)
+        E = float(E_m.sum() + tab[0])
+        if not with_gradient:
+            return E, None
+        g = dE_m.sum(axis=1)
+        if not self.case.robot_only:
+            g[: self.num_via - 1] += tab[1]
+            g[-1] += tab[2]
+        return E, g
+
+    # ---- reporting ----------------------------------------------------------------
+    @cached_property
+    def check_nodes(self) -> np.ndarray:
+        """A uniform grid of each segment, ends included, for the peaks (4x the quadrature nodes)."""
+        return np.linspace(0.0, 1.0, 4 * len(self.nodes) + 1)
+
+    def peaks(self, x: np.ndarray) -> Peaks:
+        """Peak absolute values on the check grid, each refined by the parabola through its neighbours."""
+        sm = self.samples(x, self.check_nodes)
+        return Peaks(
+            motor_torque_Nm=_refined_peak(sm.motor.torque),
+            motor_power_W=_refined_peak(sm.motor.power),
+            speed=_refined_peak(sm.q[1]),
+            acceleration=_refined_peak(sm.q[2]),
+            jerk=_refined_peak(sm.q[3]),
+        )
+
+    def evaluate(self, segment_times, accel_time: float | None = None) -> Evaluation:
+        """Energy per motor and of the table, peaks and limits of one timing (exact sign and max)."""
+        x = self.check_timing(segment_times, accel_time)
+        E_m, _ = self.robot_energy(x)
+        q_via, _ = self.via_joint_positions(x)
+        return Evaluation(
+            case=self.case,
+            segment_times_s=x[: self.num_via - 1].copy(),
+            accel_time_s=None if self.case.robot_only else float(x[-1]),
+            energy_per_motor_J=E_m,
+            energy_table_J=float(self.table_energy(x)[0]),
+            peaks=self.peaks(x),
+            limits=self.limits,
+            via_q=q_via,
+        )
+
+    def profiles(self, x: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Time series at absolute times t for plots and animation: q (n, 3), qd, qdd, qddd, motor, q4."""
+        sp = self.spline(x)
+        q = np.stack([evaluate_at(sp, t, d) for d in range(4)])  # (4, n, 3)
+        tau = self.cell.dynamics.tau(q[0].T, q[1].T, q[2].T)
+        motor = motor_samples(self.drive, tau, q[1].T)
+        table = self.table_motion(x)
+        q4 = np.zeros((3, len(t))) if table is None else np.stack([table.evaluate(t, d) for d in range(3)])
+        return {
+            "t": np.asarray(t, dtype=float),
+            "q": q[0], "qd": q[1], "qdd": q[2], "qddd": q[3],
+            "motor_torque": motor.torque.T, "motor_current": motor.current.T,
+            "motor_voltage": motor.voltage.T, "motor_power": motor.power.T,
+            "q4": q4[0], "q4d": q4[1], "q4dd": q4[2],
+        }
+
+
+def _refined_peak(f: np.ndarray) -> np.ndarray:
+    """max |f| over the last axis (per row), refined by the parabola through the peak and its neighbours."""
+    a = np.abs(f)
+    k = np.clip(np.argmax(a, axis=-1), 1, a.shape[-1] - 2)
+    rows = np.arange(a.shape[0])
+    y0, y1, y2 = a[rows, k - 1], a[rows, k], a[rows, k + 1]
+    curv = y0 - 2 * y1 + y2
+    vertex = np.where(curv < 0, y1 - (y2 - y0) ** 2 / (8 * np.where(curv < 0, curv, -1.0)), y1)
+    return np.maximum(a.max(axis=-1), vertex)
