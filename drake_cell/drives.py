@@ -88,6 +88,6 @@ def motor_samples(
 
 
 def smooth_positive_part(p: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """max(p, 0) ~ (p + sqrt(p^2 + w^2)) / 2 - w / 2 and its derivative (solver only)."""
+    """max(p, 0) ~ (p + sqrt(p^2 + w^2)) / 2 and its derivative (solver only; exact for |p| >> w)."""
     root = np.sqrt(p * p + width * width)
-    return 0.5 * (p + root - width), 0.5 * (1 + p / root)
+    return 0.5 * (p + root), 0.5 * (1 + p / root)

@@ -20,7 +20,7 @@ from drake_cell.cell import Cell
 from drake_cell.drives import DriveModel, MotorSamples, motor_samples, smooth_positive_part
 from drake_cell.errors import UserError
 from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics
-from drake_cell.spline434 import Spline434, derivative_basis, evaluate_at, fit_434
+from drake_cell.spline434 import Spline434, evaluate_at, fit_434, sample_coeffs
 from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
 
 VIA_TIMINGS = ("paper", "synchronized")
@@ -114,7 +114,7 @@ def _peaks_json(p: Peaks) -> dict:
 class Samples:
     """Joint motion (orders 0..3) and motor quantities at the nodes s of every segment."""
 
-    s: np.ndarray  # (K,) normalised times, the same in every segment
+    s: np.ndarray  # (K,) normalised times, the same in every segment, or (nseg, K)
     q: np.ndarray  # (4, 3, nseg * K): position, velocity, acceleration, jerk
     motor: MotorSamples
     d_q: np.ndarray | None = None  # (4, nvar, 3, nseg * K)
@@ -193,26 +193,34 @@ class Evaluator:
             d[N - 1] = d_ta
         return q4, d
 
-    def via_joint_positions(self, x: np.ndarray, with_gradient: bool = False):
-        """The via-points in joint space (N, 3) and their gradient (nvar, N, 3)."""
+    def via_world_positions(self, x: np.ndarray, with_gradient: bool = False):
+        """p_W of each via-point when the robot reaches it (N, 3), and d p_W / dx (nvar, N, 3)."""
         q4, d_q4 = self.via_table_positions(x, with_gradient)
-        p_W = self.p_T + q4[:, None] * self.axis_W[None, :]
+        return self.p_T + q4[:, None] * self.axis_W, d_q4[:, :, None] * self.axis_W
+
+    def via_joint_positions(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
+        """The via-points in joint space (N, 3) and their gradient (nvar, N, 3)."""
+        p_W, d_p_W = self.via_world_positions(x, with_gradient)
         labels = [f"via-point {k + 1}" for k in range(self.num_via)]
-        q = inverse_kinematics(p_W, self.cell.link_lengths, self.cell.config.task.elbow_sign, labels)
+        q = inverse_kinematics(p_W, self.cell.link_lengths, self.cell.config.task.elbow_sign, labels, strict)
         if not with_gradient:
             return q, None
         dq_dp = ik_jacobian_inverse(q, self.cell.link_lengths)  # (N, 3, 3)
-        return q, np.einsum("nij,j,vn->vni", dq_dp, self.axis_W, d_q4)
+        return q, np.einsum("nij,vnj->vni", dq_dp, d_p_W)
 
-    def spline(self, x: np.ndarray, with_gradient: bool = False) -> Spline434:
-        q_via, d_q_via = self.via_joint_positions(x, with_gradient)
+    def spline(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True) -> Spline434:
+        """The 434 spline of timing x (and the gradient of its coefficients)."""
+        q_via, d_q_via = self.via_joint_positions(x, with_gradient, strict)
         T = x[: self.num_via - 1]
         return fit_434(q_via, T, d_q_via if with_gradient else None, with_gradient=with_gradient)
 
     # ---- samples ------------------------------------------------------------------
     def samples(self, x: np.ndarray, s: np.ndarray, with_gradient: bool = False, smooth: bool = False) -> Samples:
-        """Joint motion and motor quantities at normalised times s of every segment."""
-        sp = self.spline(x, with_gradient)
+        """Joint motion and motor quantities at normalised times s ((K,) or (nseg, K)) of every segment.
+
+        ``smooth`` is the solver's mode: sign(qd) smoothed, and IK clamped at the edge of the reach.
+        """
+        sp = self.spline(x, with_gradient, strict=not smooth)
         nseg, nc, nj = sp.coeffs.shape
         T = sp.durations
         q = np.stack([sp.sample(s, d) for d in range(4)])  # (4, nseg, K, nj)
@@ -223,10 +231,9 @@ class Evaluator:
         if not with_gradient:
             return Samples(s, flat, motor_samples(self.drive, tau, flat[1], sign_smoothing=sign_smoothing))
         nvar = self.num_vars
-        dq = np.zeros((4, nvar, nseg, len(s), nj))
+        dq = np.zeros((4, nvar, nseg, s.shape[-1], nj))
         for d in range(4):
-            D = derivative_basis(s, d, nc)
-            dq[d] = np.einsum("vikj,kn->vinj", sp.d_coeffs, D) / T[None, :, None, None] ** d
+            dq[d] = sample_coeffs(sp.d_coeffs, s, d) / T[None, :, None, None] ** d
             dq[d, np.arange(nseg), np.arange(nseg)] -= d / T[:, None, None] * q[d]
         d_flat = dq.transpose(0, 1, 4, 2, 3).reshape(4, nvar, nj, -1)
         J = dyn.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
@@ -238,9 +245,17 @@ class Evaluator:
     def robot_energy(self, x: np.ndarray, with_gradient: bool = False, smooth: bool = False):
         """Per-motor energy (3,) by Eq. 5, regenerative or not; and its gradient (nvar, 3)."""
         sm = self.samples(x, self.nodes, with_gradient, smooth)
+        return self.energy_from_samples(sm, x, self.weights, smooth)
+
+    def energy_from_samples(self, sm: Samples, x: np.ndarray, weights: np.ndarray, smooth: bool = False):
+        """Eq. 5 by quadrature with ``weights`` on [0, 1] at the samples' nodes, on every segment.
+
+        Regenerative: the integral of each P_j; non-regenerative: of max(P_j, 0)
+        (smoothed inside the solver). Returns (3,) and the gradient (nvar, 3) if sampled.
+        """
         nseg = self.num_via - 1
         T = x[:nseg]
-        K = len(self.nodes)
+        K = len(weights)
         P = sm.motor.power
         dP = sm.motor.d_power
         if not self.case.regenerative:
@@ -251,13 +266,25 @@ class Evaluator:
                 pos = P > 0
                 P = np.where(pos, P, 0.0)
                 dP = None if dP is None else np.where(pos, dP, 0.0)
-        per_seg = (P.reshape(3, nseg, K) * self.weights).sum(-1)  # (3, nseg) mean power per segment
+        per_seg = (P.reshape(3, nseg, K) * weights).sum(-1)  # (3, nseg) mean power per segment
         E = per_seg @ T
-        if not with_gradient:
+        if dP is None:
             return E, None
-        dE = np.einsum("vjik,k,i->vj", dP.reshape(-1, 3, nseg, K), self.weights, T)
+        dE = np.einsum("vjik,k,i->vj", dP.reshape(-1, 3, nseg, K), weights, T)
         dE[:nseg] += per_seg.T
         return E, dE
+
+    def reach_excess(self, x: np.ndarray, with_gradient: bool = False):
+        """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable)."""
+        p_W, d_p = self.via_world_positions(x, with_gradient)
+        L1, L2 = self.cell.link_lengths
+        r = np.hypot(p_W[:, 0], p_W[:, 1])
+        outer, inner = r - (L1 + L2), abs(L1 - L2) - r
+        excess = np.maximum(outer, inner)
+        if not with_gradient:
+            return excess, None
+        dr = (p_W[:, 0] * d_p[:, :, 0] + p_W[:, 1] * d_p[:, :, 1]) / np.maximum(r, 1e-12)
+        return excess, np.where(outer >= inner, dr, -dr)
 
     def table_energy(self, x: np.ndarray) -> np.ndarray:
         """[E, dE/dT, dE/dt_a] of the table by the corrected (or printed) Eq. 21; zeros for the robot alone."""

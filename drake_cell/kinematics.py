@@ -26,16 +26,21 @@ def reach_excess(p_WE: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
 
 
 def inverse_kinematics(
-    p_WE: np.ndarray, link_lengths: np.ndarray, elbow_sign: float, labels: list[str] | None = None
+    p_WE: np.ndarray,
+    link_lengths: np.ndarray,
+    elbow_sign: float,
+    labels: list[str] | None = None,
+    strict: bool = True,
 ) -> np.ndarray:
     """Joint positions (n, 3) reaching the points p_WE (n, 3) on the elbow branch sign(q2) = elbow_sign.
 
-    Raises UserError naming the first point out of reach and by how many millimetres.
+    Raises UserError naming the first point out of reach and by how many millimetres;
+    with ``strict=False`` (inside the solver, which constrains the reach) it clamps instead.
     """
     p_WE = np.atleast_2d(np.asarray(p_WE, dtype=float))
     L1, L2 = link_lengths
     excess = reach_excess(p_WE, link_lengths)
-    if np.any(excess > 0):
+    if strict and np.any(excess > 0):
         k = int(np.argmax(excess > 0))
         name = labels[k] if labels else f"point {k + 1}"
         raise UserError(

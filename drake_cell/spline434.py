@@ -43,6 +43,15 @@ def derivative_basis(s: np.ndarray, order: int, num_coeffs: int) -> np.ndarray:
     return out
 
 
+def sample_coeffs(coeffs: np.ndarray, s: np.ndarray, order: int) -> np.ndarray:
+    """sum_k coeffs[..., i, k, j] D_order(k, s) at nodes s ((K,) or (nseg, K)), in normalised time."""
+    nc = coeffs.shape[-2]
+    if s.ndim == 1:
+        return np.einsum("...ikj,kn->...inj", coeffs, derivative_basis(s, order, nc))
+    D = derivative_basis(s.ravel(), order, nc).reshape(nc, *s.shape)
+    return np.einsum("...ikj,kin->...inj", coeffs, D)
+
+
 @dc.dataclass(frozen=True)
 class _Pattern:
     """The fixed sparsity of A for N via-points: A[row, col] = base * T[seg]^(-order)."""
@@ -119,9 +128,11 @@ class Spline434:
         return np.concatenate([[0.0], np.cumsum(self.durations)])
 
     def sample(self, s: np.ndarray, order: int) -> np.ndarray:
-        """d^order q / dt^order at normalised times s of every segment: (nseg, len(s), nj)."""
-        D = derivative_basis(s, order, self.coeffs.shape[1])
-        return np.einsum("ikj,kn->inj", self.coeffs, D) / self.durations[:, None, None] ** order
+        """d^order q / dt^order at normalised times s: (nseg, K, nj).
+
+        ``s`` is (K,), the same nodes in every segment, or (nseg, K), nodes per segment.
+        """
+        return sample_coeffs(self.coeffs, s, order) / self.durations[:, None, None] ** order
 
     def to_piecewise_polynomial(self) -> PiecewisePolynomial:
         """The spline as a Drake PiecewisePolynomial in absolute time (local time t - t_i)."""

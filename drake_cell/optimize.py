@@ -1,0 +1,317 @@
+"""Energy-optimal timing (Eq. 22) as a Drake MathematicalProgram, solved by SNOPT or IPOPT.
+
+Decision variables x = (T_1..T_{N-1}, t_a) (no t_a for the robot alone). Cost:
+E_robot + E_table. Constraints: sum T_i = T (or T in a range, for the free cycle
+time); T_i >= the preset's minimum; 0 < t_a <= T/2; the peaks of |speed|,
+|acceleration|, |jerk| of every joint and of |motor torque|, |motor power| of
+every motor within their bounds; with synchronized via timing, every via-point
+within the robot's reach. Cost and constraints carry exact gradients (the
+evaluator's forward-mode derivatives), handed to the solver through AutoDiffXd.
+
+The peak of each quantity in each segment is located on the quadrature nodes
+(plus the segment ends), refined to the vertex of the parabola through its
+neighbours and evaluated there exactly; its gradient is taken at that fixed
+node (the envelope theorem).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+from drake_cell.errors import UserError
+from drake_cell.evaluate import Evaluation, Evaluator, Peaks
+from drake_cell.kinematics import reach_excess
+
+SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
+QUANTITIES = ("joint speed", "joint acceleration", "joint jerk", "motor torque", "motor power")
+# Exactly re-evaluated violations up to this (relative to each bound) count as feasible.
+FEASIBILITY_TOLERANCE = 1e-6
+
+
+@dc.dataclass(frozen=True)
+class SolveRecord:
+    """What one solve did, and the exact evaluation of its answer (None unless it succeeded)."""
+
+    solver: str
+    status: str  # "optimal", "infeasible" or "failed"
+    detail: str
+    iterations: int  # gradient evaluations: Drake's SNOPT/IPOPT bindings expose no iteration count
+    solve_time_s: float
+    max_violation: float  # largest relative constraint violation, re-evaluated with the exact model
+    binding: str  # the limit nearest to (or farthest past) its bound
+    start: str
+    x: np.ndarray
+    evaluation: Evaluation | None
+
+    @property
+    def success(self) -> bool:
+        return self.status == "optimal"
+
+    def to_json_dict(self) -> dict:
+        out = {
+            "status": self.status,
+            "detail": self.detail,
+            "solver": self.solver,
+            "iterations": self.iterations,
+            "solve_time_s": self.solve_time_s,
+            "max_violation": self.max_violation,
+            "binding": self.binding,
+            "start": self.start,
+        }
+        if self.evaluation is not None:
+            out.update(self.evaluation.to_json_dict())
+        return out
+
+
+def _parabola_vertex(s: np.ndarray, y: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Abscissa of the vertex of the parabola through (s, y) at k-1, k, k+1 (k interior), clamped."""
+    s0, s1, s2 = s[k - 1], s[k], s[k + 1]
+    take = np.take_along_axis
+    y0, y1, y2 = (take(y, (k + o)[..., None], -1)[..., 0] for o in (-1, 0, 1))
+    num = (s1 - s0) ** 2 * (y1 - y2) - (s1 - s2) ** 2 * (y1 - y0)
+    den = (s1 - s0) * (y1 - y2) - (s1 - s2) * (y1 - y0)
+    ok = np.abs(den) > 1e-300
+    vertex = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
+    concave = (y0 - y1) * (s2 - s1) + (y2 - y1) * (s1 - s0) < 0
+    return np.clip(np.where(concave, vertex, s1), s0, s2)
+
+
+class TimingProblem:
+    """The program of Eq. 22 for one evaluator and a fixed cycle time T or a range of them."""
+
+    def __init__(
+        self,
+        evaluator: Evaluator,
+        cycle_time: float | None = None,
+        cycle_time_range: tuple[float, float] | None = None,
+    ):
+        if (cycle_time is None) == (cycle_time_range is None):
+            raise ValueError("give either a cycle time or a cycle-time range")
+        self.ev = ev = evaluator
+        self.cycle_time, self.cycle_time_range = cycle_time, cycle_time_range
+        self.nseg = ev.num_via - 1
+        self.redundant = not ev.case.robot_only
+        self.t_min = ev.cell.config.numerics.min_segment_time_s
+        T_lo = cycle_time if cycle_time is not None else cycle_time_range[0]
+        if T_lo < self.nseg * self.t_min:
+            raise UserError(f"cycle time {T_lo:g} s: expected at least {self.nseg} x the minimum segment "
+                            f"time {self.t_min:g} s = {self.nseg * self.t_min:g} s")
+        # Grid for the peaks: the quadrature nodes and the segment ends (weight 0 in the energy).
+        self.grid = np.concatenate([[0.0], ev.nodes, [1.0]])
+        self.grid_weights = np.concatenate([[0.0], ev.weights, [0.0]])
+        lim = ev.limits
+        self.bounds = np.stack([lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W])
+        self._cache_key: bytes | None = None
+        self._cache = None
+        self.num_evaluations = 0
+        self.prog = self._build()
+
+    # ---- the functions, with gradients, computed once per x ---------------------
+    def _quantities(self, sm) -> tuple[np.ndarray, np.ndarray | None]:
+        """(5, 3, n) speed, acceleration, jerk, motor torque, motor power, and (nvar, 5, 3, n)."""
+        f = np.stack([sm.q[1], sm.q[2], sm.q[3], sm.motor.torque, sm.motor.power])
+        if sm.d_q is None:
+            return f, None
+        df = np.stack([sm.d_q[1], sm.d_q[2], sm.d_q[3], sm.motor.d_torque, sm.motor.d_power], axis=1)
+        return f, df
+
+    def functions(self, x: np.ndarray):
+        """Cost E and its gradient; constraint values g (peaks / bounds, reach) and their Jacobian."""
+        key = x.tobytes()
+        if key == self._cache_key:
+            return self._cache
+        self.num_evaluations += 1
+        ev, nseg = self.ev, self.nseg
+        # Energy, on the grid (ends weigh 0), with the solver's smooth sign and max.
+        grid = ev.samples(x, self.grid, with_gradient=True, smooth=True)
+        E, dE = ev.energy_from_samples(grid, x, self.grid_weights, smooth=True)
+        tab = ev.table_energy(x)
+        cost, d_cost = float(E.sum() + tab[0]), dE.sum(axis=1)
+        if self.redundant:
+            d_cost[:nseg] += tab[1]
+            d_cost[-1] += tab[2]
+        # Peaks: the largest |f| of each quantity, joint and segment on the grid, then refined.
+        f_grid = np.abs(self._quantities(grid)[0]).reshape(5, 3, nseg, -1)
+        k = np.clip(np.argmax(f_grid, axis=-1), 1, len(self.grid) - 2)  # (5, 3, nseg)
+        s_ref = _parabola_vertex(self.grid, f_grid, k)  # (5, 3, nseg)
+        sm = ev.samples(x, s_ref.reshape(15, nseg).T, with_gradient=True, smooth=True)
+        f, df = self._quantities(sm)  # (5, 3, nseg*15) at every refined node
+        f = f.reshape(5, 3, nseg, 15)
+        df = df.reshape(-1, 5, 3, nseg, 15)
+        m = np.arange(15).reshape(5, 3)
+        qi, ji = np.arange(5)[:, None], np.arange(3)[None, :]
+        peak = f[qi, ji, :, m]  # (5, 3, nseg): each quantity at its own refined node
+        d_peak = np.moveaxis(df[:, qi, ji, :, m], 2, 0)  # (nvar, 5, 3, nseg)
+        g = np.abs(peak) / self.bounds[:, :, None]
+        dg = np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]
+        g, dg = g.reshape(-1), dg.reshape(len(x), -1)
+        if ev.case.via_timing == "synchronized" and self.redundant:
+            r, dr = ev.reach_excess(x, with_gradient=True)
+            g = np.concatenate([g, r])
+            dg = np.concatenate([dg, dr], axis=1)
+        self._cache_key, self._cache = key, (cost, d_cost, g, dg.T)
+        return self._cache
+
+    def _wrap(self, which: int):
+        def f(z):
+            if z.dtype != object:
+                return np.atleast_1d(self.functions(np.asarray(z, dtype=float))[which])
+            x = ExtractValue(z).ravel()
+            dz = ExtractGradient(z)
+            out = self.functions(x)
+            value, grad = out[which], out[which + 1]
+            if which == 0:
+                return AutoDiffXd(value, grad @ dz)
+            return InitializeAutoDiff(value, grad @ dz)
+
+        return f
+
+    def _build(self) -> MathematicalProgram:
+        prog = MathematicalProgram()
+        nvar = self.ev.num_vars
+        x = prog.NewContinuousVariables(nvar, "x")
+        self.vars = x
+        Ti = x[: self.nseg]
+        prog.AddBoundingBoxConstraint(self.t_min, np.inf, Ti)
+        if self.cycle_time is not None:
+            prog.AddLinearEqualityConstraint(np.ones((1, self.nseg)), [self.cycle_time], Ti)
+        else:
+            lo, hi = self.cycle_time_range
+            prog.AddLinearConstraint(np.ones((1, self.nseg)), [lo], [hi], Ti)
+        if self.redundant:  # t_min <= t_a <= T / 2
+            prog.AddBoundingBoxConstraint(self.t_min, np.inf, x[-1])
+            prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
+        prog.AddCost(self._wrap(0), vars=x)
+        n_g = 15 * self.nseg + (self.ev.num_via if self.ev.case.via_timing == "synchronized"
+                                and self.redundant else 0)
+        ub = np.ones(n_g)
+        ub[15 * self.nseg:] = 0.0  # reach excess (m) <= 0
+        prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
+        return prog
+
+    # ---- solving ----------------------------------------------------------------
+    def solve(self, x0: np.ndarray, solver: str = "snopt", start: str = "given") -> SolveRecord:
+        """Solves from x0; the answer is re-evaluated with the exact model before it is accepted."""
+        if solver not in SOLVERS:
+            raise UserError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
+        options = SolverOptions()
+        if solver == "snopt":
+            s = SnoptSolver()
+            options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
+            options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-8)
+        else:
+            s = IpoptSolver()
+            options.SetOption(s.solver_id(), "tol", 1e-9)
+            options.SetOption(s.solver_id(), "print_level", 0)
+        self.num_evaluations = 0
+        t0 = time.perf_counter()
+        result = s.Solve(self.prog, np.asarray(x0, dtype=float), options)
+        elapsed = time.perf_counter() - t0
+        x = np.asarray(result.GetSolution(self.vars), dtype=float)
+        violation, binding = self.exact_violation(x)
+        outcome = result.get_solution_result().name
+        if result.is_success() and violation <= FEASIBILITY_TOLERANCE:
+            status = "optimal"
+        elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and violation > FEASIBILITY_TOLERANCE:
+            status = "infeasible"
+        else:  # the solver stopped short, or claimed success on a point the exact model rejects
+            status = "failed"
+        detail = f"{solver}: {outcome}; exact max violation {violation:.3g} ({binding})"
+        evaluation = self.ev.evaluate(x[: self.nseg], x[-1] if self.redundant else None) if status == "optimal" else None
+        return SolveRecord(solver, status, detail, self.num_evaluations, elapsed, violation, binding, start, x,
+                           evaluation)
+
+    def exact_violation(self, x: np.ndarray) -> tuple[float, str]:
+        """Largest relative violation of every constraint, with the exact model, and which limit it is."""
+        ev, nseg = self.ev, self.nseg
+        T = x[:nseg]
+        viol = {"segment time >= minimum": float(np.max((self.t_min - T) / self.t_min))}
+        Tsum = T.sum()
+        if self.cycle_time is not None:
+            viol["sum of segment times = T"] = abs(Tsum - self.cycle_time) / self.cycle_time
+        else:
+            lo, hi = self.cycle_time_range
+            viol["cycle time in range"] = max(lo - Tsum, Tsum - hi) / lo
+        if self.redundant:
+            viol["t_a <= T/2"] = (x[-1] - Tsum / 2) / Tsum
+            viol["t_a > 0"] = -x[-1] / Tsum
+            if ev.case.via_timing == "synchronized":
+                r, _ = ev.reach_excess(x)
+                k = int(np.argmax(r))
+                viol[f"via-point {k + 1} within reach"] = float(r[k]) / float(np.sum(ev.cell.link_lengths))
+        try:
+            peaks = ev.peaks(x)
+        except UserError as e:
+            return np.inf, str(e)
+        names = ("speed", "acceleration", "jerk", "motor_torque_Nm", "motor_power_W")
+        for q, name in enumerate(names):
+            ratio = getattr(peaks, name) / self.bounds[q] - 1.0
+            j = int(np.argmax(ratio))
+            unit = ("N m", "W")[q - 3] if q >= 3 else ""
+            viol[f"peak {QUANTITIES[q]} of j{j + 1}: {getattr(peaks, name)[j]:.4g} {unit}"
+                 f" against {self.bounds[q, j]:g}"] = float(ratio[j])
+        worst = max(viol, key=viol.get)
+        if viol[worst] <= 1e-12:  # all met (to rounding): name the limit nearest to its bound
+            worst = max((k for k in viol if k.startswith("peak")), key=viol.get)
+        return float(max(viol[worst], 0.0)), worst
+
+
+def initial_guesses(ev: Evaluator, cycle_time: float) -> dict[str, np.ndarray]:
+    """Chord-length and centripetal distributions of T over the segments (paper Section 3, ref. 25).
+
+    Distances are those of the end-effector between via-points in the world, as the robot
+    sees them with the table at rest at the start (robot alone) or by the paper's via timing.
+    """
+    nseg = ev.num_via - 1
+    x_mid = ev.check_timing(np.full(nseg, cycle_time / nseg), None if ev.case.robot_only else cycle_time / 3)
+    p_W, _ = ev.via_world_positions(x_mid)
+    d = np.linalg.norm(np.diff(p_W, axis=0), axis=1)
+    t_min = ev.cell.config.numerics.min_segment_time_s
+    out = {}
+    for name, w in (("chord", d), ("centripetal", np.sqrt(d))):
+        w = np.maximum(w, 1e-9)
+        T = np.maximum(cycle_time * w / w.sum(), t_min)
+        T *= cycle_time / T.sum()
+        out[name] = T if ev.case.robot_only else np.append(T, cycle_time / 3)
+    return out
+
+
+def scale_to(x: np.ndarray, nseg: int, cycle_time: float) -> np.ndarray:
+    """A timing scaled to a new cycle time (segment times and t_a in proportion)."""
+    return x * (cycle_time / np.sum(x[:nseg]))
+
+
+def optimize(
+    ev: Evaluator,
+    cycle_time: float | None = None,
+    cycle_time_range: tuple[float, float] | None = None,
+    solver: str = "snopt",
+    starts: dict[str, np.ndarray] | None = None,
+) -> SolveRecord:
+    """The best of the solves from the given starts (default: chord and centripetal guesses).
+
+    For a free cycle time, the guesses are spread over the range. Returns the best
+    successful record, or, when none succeeded, the one nearest to feasibility.
+    """
+    problem = TimingProblem(ev, cycle_time, cycle_time_range)
+    if starts is None:
+        if cycle_time is not None:
+            starts = initial_guesses(ev, cycle_time)
+        else:
+            lo, hi = cycle_time_range
+            starts = {}
+            for T in np.linspace(lo, hi, 5)[1:-1]:
+                starts.update({f"{k}@{T:.2f}s": v for k, v in initial_guesses(ev, T).items()})
+    records = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
+    good = [r for r in records if r.success]
+    if good:
+        return min(good, key=lambda r: r.evaluation.energy_total_J)
+    return min(records, key=lambda r: r.max_violation)
+
+
+__all__ = ["Peaks", "SolveRecord", "TimingProblem", "initial_guesses", "optimize", "scale_to", "reach_excess"]
