@@ -68,16 +68,20 @@ class Cell:
         self.table_joint = plant.GetJointByName(cfg.linear_unit.joint)
         self.robot_q_index = np.array([j.position_start() for j in self.robot_joints])
         self.table_q_index = self.table_joint.position_start()
-        by_joint = {plant.get_joint_actuator(i).joint().name(): plant.get_joint_actuator(i)
-                    for i in plant.GetJointActuatorIndices()}
+        by_joint = {
+            plant.get_joint_actuator(i).joint().name(): plant.get_joint_actuator(i)
+            for i in plant.GetJointActuatorIndices()
+        }
         self.gear_ratio = np.array([by_joint[j.name()].default_gear_ratio() for j in self.robot_joints])
         if np.any(self.gear_ratio == 0):
             raise ValueError("a SCARA actuator in the URDF has a zero drake:gear_ratio")
         # Link lengths from the URDF: j2 on link 1, j3 on link 2 (planar offsets).
-        self.link_lengths = np.array([
-            np.linalg.norm(j.frame_on_parent().GetFixedPoseInBodyFrame().translation()[:2])
-            for j in self.robot_joints[1:]
-        ])
+        self.link_lengths = np.array(
+            [
+                np.linalg.norm(j.frame_on_parent().GetFixedPoseInBodyFrame().translation()[:2])
+                for j in self.robot_joints[1:]
+            ]
+        )
 
     @cached_property
     def table_mass_kg(self) -> float:
@@ -105,4 +109,3 @@ class Cell:
         tau_f, _ = compile_expressions(tau, [q, v, a])
         jac_f, _ = compile_expressions(jac, [q, v, a])
         return RobotDynamics(tau_f, jac_f)
-

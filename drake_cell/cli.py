@@ -30,16 +30,24 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot-only", action="store_true", help="the SCARA alone; the table stays at q4 = 0")
     p.add_argument("--no-regen", action="store_true", help="non-regenerative SCARA drives")
     p.add_argument("--via-timing", choices=["paper", "synchronized"], default="paper")
-    p.add_argument("--table-formula", choices=["corrected", "printed"], default="corrected",
-                   help="the table's energy by the corrected or the printed Eq. 21")
+    p.add_argument(
+        "--table-formula",
+        choices=["corrected", "printed"],
+        default="corrected",
+        help="the table's energy by the corrected or the printed Eq. 21",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def case_from_args(args: argparse.Namespace):
     from drake_cell.evaluate import Case
 
-    return Case(robot_only=args.robot_only, regenerative=not args.no_regen,
-                via_timing=args.via_timing, table_formula=args.table_formula)
+    return Case(
+        robot_only=args.robot_only,
+        regenerative=not args.no_regen,
+        via_timing=args.via_timing,
+        table_formula=args.table_formula,
+    )
 
 
 def evaluator_from_args(args: argparse.Namespace):
@@ -57,22 +65,28 @@ def format_evaluation(ev) -> str:
         f"case: {e.case.label}, via timing {e.case.via_timing}, table formula {e.case.table_formula}",
         f"cycle time T = {e.cycle_time_s:.4f} s; segment times "
         + ", ".join(f"{t:.4f}" for t in e.segment_times_s)
-        + (f" s; t_a = {e.accel_time_s:.4f} s (t_a/T = {e.accel_time_s / e.cycle_time_s:.3f})"
-           if e.accel_time_s is not None else " s"),
+        + (
+            f" s; t_a = {e.accel_time_s:.4f} s (t_a/T = {e.accel_time_s / e.cycle_time_s:.3f})"
+            if e.accel_time_s is not None
+            else " s"
+        ),
         "",
         f"{'energy [J]':<22}{'j1':>10}{'j2':>10}{'j3':>10}{'table':>10}{'total':>10}",
-        f"{'':<22}" + "".join(f"{v:>10.4f}" for v in e.energy_per_motor_J)
+        f"{'':<22}"
+        + "".join(f"{v:>10.4f}" for v in e.energy_per_motor_J)
         + f"{e.energy_table_J:>10.4f}{e.energy_total_J:>10.4f}",
         "",
         f"{'peak (limit)':<22}{'j1':>20}{'j2':>20}{'j3':>20}",
     ]
-    rows = [("motor torque [N m]", p.motor_torque_Nm, lim.motor_torque_Nm),
-            ("motor power [W]", p.motor_power_W, lim.motor_power_W),
-            ("speed [rad/s | m/s]", p.speed, lim.speed),
-            ("accel [/s^2]", p.acceleration, lim.acceleration),
-            ("jerk [/s^3]", p.jerk, lim.jerk)]
+    rows = [
+        ("motor torque [N m]", p.motor_torque_Nm, lim.motor_torque_Nm),
+        ("motor power [W]", p.motor_power_W, lim.motor_power_W),
+        ("speed [rad/s | m/s]", p.speed, lim.speed),
+        ("accel [/s^2]", p.acceleration, lim.acceleration),
+        ("jerk [/s^3]", p.jerk, lim.jerk),
+    ]
     for name, val, bound in rows:
-        cells = "".join(f"{f'{v:.3f} ({b:g})' + ('!' if v > b else ' '):>20}" for v, b in zip(val, bound))
+        cells = "".join(f"{f'{v:.3f} ({b:g})' + ('!' if v > b else ' '):>20}" for v, b in zip(val, bound, strict=True))
         lines.append(f"{name:<22}{cells}")
     if any(np.any(v > b) for _, v, b in rows):
         lines.append("! marks a peak above its limit")
@@ -91,7 +105,9 @@ def _evaluate_parser(sub) -> None:
     p = sub.add_parser("evaluate", help="energy and peaks of one timing")
     add_case_arguments(p)
     p.add_argument("--segment-times", required=True, help="T1,...,T(N-1) in s")
-    p.add_argument("--accel-time", type=float, default=None, help="table acceleration time t_a in s (default T/3)")
+    p.add_argument(
+        "--accel-time", type=float, default=None, help="table acceleration time t_a in s (default T/3)"
+    )
     p.set_defaults(func=cmd_evaluate)
 
 
@@ -129,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as e:
         print(f"drake-cell {args.command}: error: {e}", file=sys.stderr)
         return 2
+
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -6,7 +6,6 @@ wrong type fails with a one-line error naming the field, then the values are
 checked to be physical. Treat the loaded objects as read-only.
 """
 
-
 import dataclasses as dc
 import math
 import typing
@@ -100,9 +99,6 @@ class CellConfig:
         return Path(self.source_dir) / self.urdf
 
 
-
-
-
 def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
     """Checks raw YAML data against a dataclass schema: missing, unknown, wrong type."""
     origin = typing.get_origin(schema)
@@ -114,7 +110,9 @@ def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
         names = {f.name for f in fields}
         unknown = sorted(set(raw) - names)
         if unknown:
-            raise UserError(f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})")
+            raise UserError(
+                f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})"
+            )
         for f in fields:
             path = f"{where}.{f.name}" if where else f.name
             if f.name not in raw:

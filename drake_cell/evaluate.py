@@ -20,6 +20,7 @@ from drake_cell.cell import Cell
 from drake_cell.drives import DriveModel, MotorSamples, motor_samples, smooth_positive_part
 from drake_cell.errors import UserError
 from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics
+from drake_cell.peaks import segment_peaks
 from drake_cell.spline434 import Spline434, evaluate_at, fit_434, sample_coeffs
 from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
 
@@ -40,7 +41,9 @@ class Case:
         if self.via_timing not in VIA_TIMINGS:
             raise UserError(f"via timing '{self.via_timing}': expected one of {', '.join(VIA_TIMINGS)}")
         if self.table_formula not in TABLE_FORMULAS:
-            raise UserError(f"table formula '{self.table_formula}': expected one of {', '.join(TABLE_FORMULAS)}")
+            raise UserError(
+                f"table formula '{self.table_formula}': expected one of {', '.join(TABLE_FORMULAS)}"
+            )
 
     @property
     def label(self) -> str:
@@ -158,8 +161,10 @@ class Evaluator:
         """The decision vector x of a timing; UserError on a wrong count or a non-physical value."""
         T = np.asarray(segment_times, dtype=float).ravel()
         if T.size != self.num_via - 1:
-            raise UserError(f"segment times: expected {self.num_via - 1} values (N - 1 for {self.num_via} "
-                            f"via-points), got {T.size}")
+            raise UserError(
+                f"segment times: expected {self.num_via - 1} values (N - 1 for {self.num_via} "
+                f"via-points), got {T.size}"
+            )
         if not np.all(np.isfinite(T)) or np.any(T <= 0):
             raise UserError(f"segment times: expected positive values in s, got {T.tolist()}")
         if self.case.robot_only:
@@ -215,7 +220,9 @@ class Evaluator:
         return fit_434(q_via, T, d_q_via if with_gradient else None, with_gradient=with_gradient)
 
     # ---- samples ------------------------------------------------------------------
-    def samples(self, x: np.ndarray, s: np.ndarray, with_gradient: bool = False, smooth: bool = False) -> Samples:
+    def samples(
+        self, x: np.ndarray, s: np.ndarray, with_gradient: bool = False, smooth: bool = False
+    ) -> Samples:
         """Joint motion and motor quantities at normalised times s ((K,) or (nseg, K)) of every segment.
 
         ``smooth`` is the solver's mode: sign(qd) smoothed, and IK clamped at the edge of the reach.
@@ -291,7 +298,9 @@ class Evaluator:
         if self.case.robot_only:
             return np.zeros(3)
         T = float(np.sum(x[: self.num_via - 1]))
-        return table_energy(self.linear_unit, self.stroke, T, float(x[-1]), self.case.table_formula == "printed")
+        return table_energy(
+            self.linear_unit, self.stroke, T, float(x[-1]), self.case.table_formula == "printed"
+        )
 
     def energy(self, x: np.ndarray, with_gradient: bool = False, smooth: bool = False):
         """Total energy E_robot + E_table (J) of the cost of Eq. 22, and its gradient (nvar,)."""
@@ -309,18 +318,16 @@ class Evaluator:
     # ---- reporting ----------------------------------------------------------------
     @cached_property
     def check_nodes(self) -> np.ndarray:
-        """A uniform grid of each segment, ends included, for the peaks (4x the quadrature nodes)."""
+        """A uniform grid of each segment, ends included, for the reported peaks (4x the quadrature nodes)."""
         return np.linspace(0.0, 1.0, 4 * len(self.nodes) + 1)
 
     def peaks(self, x: np.ndarray) -> Peaks:
-        """Peak absolute values on the check grid, each refined by the parabola through its neighbours."""
-        sm = self.samples(x, self.check_nodes)
+        """Peak absolute values over the cycle with the exact model: on the check grid, refined between nodes."""
+        grid = self.samples(x, self.check_nodes)
+        peak, _ = segment_peaks(self, x, self.check_nodes, grid, with_gradient=False, smooth=False)
+        top = np.abs(peak).max(axis=-1)  # (5, 3)
         return Peaks(
-            motor_torque_Nm=_refined_peak(sm.motor.torque),
-            motor_power_W=_refined_peak(sm.motor.power),
-            speed=_refined_peak(sm.q[1]),
-            acceleration=_refined_peak(sm.q[2]),
-            jerk=_refined_peak(sm.q[3]),
+            motor_torque_Nm=top[3], motor_power_W=top[4], speed=top[0], acceleration=top[1], jerk=top[2]
         )
 
     def evaluate(self, segment_times, accel_time: float | None = None) -> Evaluation:
@@ -349,19 +356,15 @@ class Evaluator:
         q4 = np.zeros((3, len(t))) if table is None else np.stack([table.evaluate(t, d) for d in range(3)])
         return {
             "t": np.asarray(t, dtype=float),
-            "q": q[0], "qd": q[1], "qdd": q[2], "qddd": q[3],
-            "motor_torque": motor.torque.T, "motor_current": motor.current.T,
-            "motor_voltage": motor.voltage.T, "motor_power": motor.power.T,
-            "q4": q4[0], "q4d": q4[1], "q4dd": q4[2],
+            "q": q[0],
+            "qd": q[1],
+            "qdd": q[2],
+            "qddd": q[3],
+            "motor_torque": motor.torque.T,
+            "motor_current": motor.current.T,
+            "motor_voltage": motor.voltage.T,
+            "motor_power": motor.power.T,
+            "q4": q4[0],
+            "q4d": q4[1],
+            "q4dd": q4[2],
         }
-
-
-def _refined_peak(f: np.ndarray) -> np.ndarray:
-    """max |f| over the last axis (per row), refined by the parabola through the peak and its neighbours."""
-    a = np.abs(f)
-    k = np.clip(np.argmax(a, axis=-1), 1, a.shape[-1] - 2)
-    rows = np.arange(a.shape[0])
-    y0, y1, y2 = a[rows, k - 1], a[rows, k], a[rows, k + 1]
-    curv = y0 - 2 * y1 + y2
-    vertex = np.where(curv < 0, y1 - (y2 - y0) ** 2 / (8 * np.where(curv < 0, curv, -1.0)), y1)
-    return np.maximum(a.max(axis=-1), vertex)

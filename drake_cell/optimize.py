@@ -24,11 +24,10 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_cell.errors import UserError
-from drake_cell.evaluate import Evaluation, Evaluator, Peaks
-from drake_cell.kinematics import reach_excess
+from drake_cell.evaluate import Evaluation, Evaluator
+from drake_cell.peaks import QUANTITIES, segment_peaks
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
-QUANTITIES = ("joint speed", "joint acceleration", "joint jerk", "motor torque", "motor power")
 # Exactly re-evaluated violations up to this (relative to each bound) count as feasible.
 FEASIBILITY_TOLERANCE = 1e-6
 
@@ -68,19 +67,6 @@ class SolveRecord:
         return out
 
 
-def _parabola_vertex(s: np.ndarray, y: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Abscissa of the vertex of the parabola through (s, y) at k-1, k, k+1 (k interior), clamped."""
-    s0, s1, s2 = s[k - 1], s[k], s[k + 1]
-    take = np.take_along_axis
-    y0, y1, y2 = (take(y, (k + o)[..., None], -1)[..., 0] for o in (-1, 0, 1))
-    num = (s1 - s0) ** 2 * (y1 - y2) - (s1 - s2) ** 2 * (y1 - y0)
-    den = (s1 - s0) * (y1 - y2) - (s1 - s2) * (y1 - y0)
-    ok = np.abs(den) > 1e-300
-    vertex = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
-    concave = (y0 - y1) * (s2 - s1) + (y2 - y1) * (s1 - s0) < 0
-    return np.clip(np.where(concave, vertex, s1), s0, s2)
-
-
 class TimingProblem:
     """The program of Eq. 22 for one evaluator and a fixed cycle time T or a range of them."""
 
@@ -99,27 +85,23 @@ class TimingProblem:
         self.t_min = ev.cell.config.numerics.min_segment_time_s
         T_lo = cycle_time if cycle_time is not None else cycle_time_range[0]
         if T_lo < self.nseg * self.t_min:
-            raise UserError(f"cycle time {T_lo:g} s: expected at least {self.nseg} x the minimum segment "
-                            f"time {self.t_min:g} s = {self.nseg * self.t_min:g} s")
+            raise UserError(
+                f"cycle time {T_lo:g} s: expected at least {self.nseg} x the minimum segment "
+                f"time {self.t_min:g} s = {self.nseg * self.t_min:g} s"
+            )
         # Grid for the peaks: the quadrature nodes and the segment ends (weight 0 in the energy).
         self.grid = np.concatenate([[0.0], ev.nodes, [1.0]])
         self.grid_weights = np.concatenate([[0.0], ev.weights, [0.0]])
         lim = ev.limits
-        self.bounds = np.stack([lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W])
+        self.bounds = np.stack(
+            [lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W]
+        )
         self._cache_key: bytes | None = None
         self._cache = None
         self.num_evaluations = 0
         self.prog = self._build()
 
     # ---- the functions, with gradients, computed once per x ---------------------
-    def _quantities(self, sm) -> tuple[np.ndarray, np.ndarray | None]:
-        """(5, 3, n) speed, acceleration, jerk, motor torque, motor power, and (nvar, 5, 3, n)."""
-        f = np.stack([sm.q[1], sm.q[2], sm.q[3], sm.motor.torque, sm.motor.power])
-        if sm.d_q is None:
-            return f, None
-        df = np.stack([sm.d_q[1], sm.d_q[2], sm.d_q[3], sm.motor.d_torque, sm.motor.d_power], axis=1)
-        return f, df
-
     def functions(self, x: np.ndarray):
         """Cost E and its gradient; constraint values g (peaks / bounds, reach) and their Jacobian."""
         key = x.tobytes()
@@ -135,18 +117,7 @@ class TimingProblem:
         if self.redundant:
             d_cost[:nseg] += tab[1]
             d_cost[-1] += tab[2]
-        # Peaks: the largest |f| of each quantity, joint and segment on the grid, then refined.
-        f_grid = np.abs(self._quantities(grid)[0]).reshape(5, 3, nseg, -1)
-        k = np.clip(np.argmax(f_grid, axis=-1), 1, len(self.grid) - 2)  # (5, 3, nseg)
-        s_ref = _parabola_vertex(self.grid, f_grid, k)  # (5, 3, nseg)
-        sm = ev.samples(x, s_ref.reshape(15, nseg).T, with_gradient=True, smooth=True)
-        f, df = self._quantities(sm)  # (5, 3, nseg*15) at every refined node
-        f = f.reshape(5, 3, nseg, 15)
-        df = df.reshape(-1, 5, 3, nseg, 15)
-        m = np.arange(15).reshape(5, 3)
-        qi, ji = np.arange(5)[:, None], np.arange(3)[None, :]
-        peak = f[qi, ji, :, m]  # (5, 3, nseg): each quantity at its own refined node
-        d_peak = np.moveaxis(df[:, qi, ji, :, m], 2, 0)  # (nvar, 5, 3, nseg)
+        peak, d_peak = segment_peaks(ev, x, self.grid, grid, with_gradient=True, smooth=True)
         g = np.abs(peak) / self.bounds[:, :, None]
         dg = np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]
         g, dg = g.reshape(-1), dg.reshape(len(x), -1)
@@ -187,10 +158,11 @@ class TimingProblem:
             prog.AddBoundingBoxConstraint(self.t_min, np.inf, x[-1])
             prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
         prog.AddCost(self._wrap(0), vars=x)
-        n_g = 15 * self.nseg + (self.ev.num_via if self.ev.case.via_timing == "synchronized"
-                                and self.redundant else 0)
+        n_g = 15 * self.nseg + (
+            self.ev.num_via if self.ev.case.via_timing == "synchronized" and self.redundant else 0
+        )
         ub = np.ones(n_g)
-        ub[15 * self.nseg:] = 0.0  # reach excess (m) <= 0
+        ub[15 * self.nseg :] = 0.0  # reach excess (m) <= 0
         prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
         return prog
 
@@ -217,14 +189,22 @@ class TimingProblem:
         outcome = result.get_solution_result().name
         if result.is_success() and violation <= FEASIBILITY_TOLERANCE:
             status = "optimal"
-        elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and violation > FEASIBILITY_TOLERANCE:
+        elif (
+            outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded")
+            and violation > FEASIBILITY_TOLERANCE
+        ):
             status = "infeasible"
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
             status = "failed"
         detail = f"{solver}: {outcome}; exact max violation {violation:.3g} ({binding})"
-        evaluation = self.ev.evaluate(x[: self.nseg], x[-1] if self.redundant else None) if status == "optimal" else None
-        return SolveRecord(solver, status, detail, self.num_evaluations, elapsed, violation, binding, start, x,
-                           evaluation)
+        evaluation = (
+            self.ev.evaluate(x[: self.nseg], x[-1] if self.redundant else None)
+            if status == "optimal"
+            else None
+        )
+        return SolveRecord(
+            solver, status, detail, self.num_evaluations, elapsed, violation, binding, start, x, evaluation
+        )
 
     def exact_violation(self, x: np.ndarray) -> tuple[float, str]:
         """Largest relative violation of every constraint, with the exact model, and which limit it is."""
@@ -253,8 +233,10 @@ class TimingProblem:
             ratio = getattr(peaks, name) / self.bounds[q] - 1.0
             j = int(np.argmax(ratio))
             unit = ("N m", "W")[q - 3] if q >= 3 else ""
-            viol[f"peak {QUANTITIES[q]} of j{j + 1}: {getattr(peaks, name)[j]:.4g} {unit}"
-                 f" against {self.bounds[q, j]:g}"] = float(ratio[j])
+            viol[
+                f"peak {QUANTITIES[q]} of j{j + 1}: {getattr(peaks, name)[j]:.4g} {unit}"
+                f" against {self.bounds[q, j]:g}"
+            ] = float(ratio[j])
         worst = max(viol, key=viol.get)
         if viol[worst] <= 1e-12:  # all met (to rounding): name the limit nearest to its bound
             worst = max((k for k in viol if k.startswith("peak")), key=viol.get)
@@ -312,6 +294,3 @@ def optimize(
     if good:
         return min(good, key=lambda r: r.evaluation.energy_total_J)
     return min(records, key=lambda r: r.max_violation)
-
-
-__all__ = ["Peaks", "SolveRecord", "TimingProblem", "initial_guesses", "optimize", "scale_to", "reach_excess"]

@@ -113,9 +113,8 @@ def table_energy(lu: LinearUnitModel, H: float, T: float, ta: float, printed: bo
     const = (2 * R / kt**2 * fv + kb / kt) * Fc * H
     E = fv_term * (T - 1.25 * ta) * v0**2 + const + fc_T * T + acc_c * v0**2 / ta
     dE_dT = fv_term * (v0**2 + (T - 1.25 * ta) * 2 * v0 * dv0_dT) + fc_T + acc_c * 2 * v0 * dv0_dT / ta
-    dE_dta = (
-        fv_term * (-1.25 * v0**2 + (T - 1.25 * ta) * 2 * v0 * dv0_dta)
-        + acc_c * (2 * v0 * dv0_dta / ta - v0**2 / ta**2)
+    dE_dta = fv_term * (-1.25 * v0**2 + (T - 1.25 * ta) * 2 * v0 * dv0_dta) + acc_c * (
+        2 * v0 * dv0_dta / ta - v0**2 / ta**2
     )
     return np.array([E, dE_dT, dE_dta])
 
