@@ -1,0 +1,87 @@
+"""One energy-optimal solve (paper task, redundant cell, regenerative, T = 3 s, cold start), against SLSQP.
+
+Ours: the MathematicalProgram with exact gradients, solved by SNOPT. Baseline, in
+the same run: scipy's SLSQP on finite-difference gradients of the same model
+(the same cost and constraint functions) from the same starts, what a Python user
+would reach for. Also the largest relative excess of our energy over SLSQP's, over
+a handful of cycle times and all four cases.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+from drake_cell.cell import Cell
+from drake_cell.config import load_config
+from drake_cell.evaluate import Case, Evaluator
+from drake_cell.optimize import TimingProblem, initial_guesses
+
+PRESET = Path(__file__).resolve().parent.parent / "models" / "paper_literal.yaml"
+RUNS = 10
+CASES = [Case(robot_only=r, regenerative=g) for r in (True, False) for g in (True, False)]
+CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
+
+
+def solve_ours(ev: Evaluator, T: float) -> tuple[float, float | None]:
+    """Best energy over the chord and centripetal starts, and the wall time of all of it (cold start)."""
+    t0 = time.perf_counter()
+    problem = TimingProblem(ev, cycle_time=T)
+    recs = [problem.solve(x0, "snopt", name) for name, x0 in initial_guesses(ev, T).items()]
+    elapsed = time.perf_counter() - t0
+    good = [r.evaluation.energy_total_J for r in recs if r.success]
+    return elapsed, min(good) if good else None
+
+
+def solve_slsqp(ev: Evaluator, T: float) -> tuple[float, float | None]:
+    """The same problem, functions and starts with SLSQP and 2-point finite differences."""
+    t0 = time.perf_counter()
+    problem = TimingProblem(ev, cycle_time=T)
+    nseg, nvar = problem.nseg, ev.num_vars
+    bounds = [(problem.t_min, None)] * nvar
+    cons = [
+        {"type": "eq", "fun": lambda x: np.sum(x[:nseg]) - T},
+        {"type": "ineq", "fun": lambda x: 1.0 - problem.functions(x)[2]},
+    ]
+    if problem.redundant:
+        cons.append({"type": "ineq", "fun": lambda x: np.sum(x[:nseg]) / 2 - x[-1]})
+    best = None
+    for x0 in initial_guesses(ev, T).values():
+        res = minimize(
+            lambda x: problem.functions(x)[0],
+            x0,
+            method="SLSQP",
+            bounds=bounds,
+            constraints=cons,
+            options={"maxiter": 300, "ftol": 1e-10},
+        )
+        viol, _ = problem.exact_violation(res.x)
+        if res.success and viol <= 1e-6:
+            e = ev.evaluate(res.x[:nseg], res.x[-1] if problem.redundant else None).energy_total_J
+            best = e if best is None else min(best, e)
+    return time.perf_counter() - t0, best
+
+
+def run() -> dict:
+    cell = Cell(load_config(PRESET))
+    ev = Evaluator(cell, Case())
+    solve_ours(ev, 3.0)  # warm up: compiles the dynamics once
+    ours = [solve_ours(ev, 3.0)[0] for _ in range(RUNS)]
+    slsqp = [solve_slsqp(ev, 3.0)[0] for _ in range(max(3, RUNS // 3))]
+    excess = 0.0
+    for case in CASES:
+        ev_c = Evaluator(cell, case)
+        for T in CYCLE_TIMES:
+            _, e_ours = solve_ours(ev_c, T)
+            _, e_ref = solve_slsqp(ev_c, T)
+            if e_ref is not None:
+                excess = max(excess, (e_ours - e_ref) / e_ref if e_ours is not None else np.inf)
+    return {
+        "solve_median_s": float(np.median(ours)),
+        "solve_slsqp_median_s": float(np.median(slsqp)),
+        "solve_speedup": float(np.median(slsqp) / np.median(ours)),
+        "energy_excess_vs_slsqp": float(excess),
+    }

@@ -1,0 +1,201 @@
+"""The optimiser (Eq. 22): feasibility on a finer grid, solver agreement, local optimality, failures.
+
+Each check is against something the solver did not compute itself: the exact model
+on a grid ten times finer than the solver's, a second solver, perturbations of the
+optimum, scipy's finite differences of the functions handed to the solver.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import PRESET, REPO
+
+from drake_cell.evaluate import Case, Evaluator
+from drake_cell.optimize import TimingProblem, initial_guesses, optimize, scale_to
+from drake_cell.peaks import quantities
+from drake_cell.sweep import sweep
+
+CASES = {
+    "robot_regen": Case(robot_only=True),
+    "redundant_regen": Case(),
+    "redundant_non_regen": Case(regenerative=False),
+    "robot_non_regen": Case(robot_only=True, regenerative=False),
+}
+
+
+@pytest.fixture(scope="module")
+def evaluators(cell):
+    return {k: Evaluator(cell, c) for k, c in CASES.items()}
+
+
+@pytest.fixture(scope="module")
+def optima(evaluators):
+    return {k: optimize(ev, cycle_time=3.0) for k, ev in evaluators.items()}
+
+
+def _fine_violation(ev: Evaluator, x: np.ndarray) -> float:
+    """Largest relative excess of any bounded quantity over its limit, on a grid 10x the solver's."""
+    s = np.linspace(0.0, 1.0, 10 * (len(ev.nodes) + 2))
+    f, _ = quantities(ev.samples(x, s))
+    lim = ev.limits
+    bounds = np.stack([lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W])
+    return float(np.max(np.abs(f).max(axis=-1) / bounds - 1.0))
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_solution_meets_every_constraint_on_a_finer_grid(optima, evaluators, name):
+    rec, ev = optima[name], evaluators[name]
+    assert rec.success, rec.detail
+    x = rec.x
+    nseg = ev.num_via - 1
+    assert np.sum(x[:nseg]) == pytest.approx(3.0, abs=1e-9)
+    assert np.all(x[:nseg] >= ev.cell.config.numerics.min_segment_time_s - 1e-12)
+    if not ev.case.robot_only:
+        assert 0 < x[-1] <= 1.5 + 1e-12
+    assert _fine_violation(ev, x) <= 1e-6
+    assert rec.max_violation <= 1e-6
+
+
+def test_reported_energy_is_the_exact_energy_of_the_returned_timing(optima, evaluators):
+    for name, rec in optima.items():
+        ev = evaluators[name]
+        nseg = ev.num_via - 1
+        again = ev.evaluate(rec.x[:nseg], None if ev.case.robot_only else rec.x[-1])
+        assert rec.evaluation.energy_total_J == pytest.approx(again.energy_total_J, rel=1e-12)
+
+
+@pytest.mark.parametrize("T", [2.6, 3.0, 4.5])
+def test_snopt_and_ipopt_reach_the_same_energy(evaluators, T):
+    ev = evaluators["redundant_regen"]
+    e = {s: optimize(ev, cycle_time=T, solver=s) for s in ("snopt", "ipopt")}
+    assert all(r.success for r in e.values()), {s: r.detail for s, r in e.items()}
+    es, ei = (e[s].evaluation.energy_total_J for s in ("snopt", "ipopt"))
+    assert abs(es - ei) / min(es, ei) <= 0.005
+
+
+@pytest.mark.parametrize("name", ["redundant_regen", "robot_non_regen"])
+def test_no_small_feasible_perturbation_lowers_the_energy(optima, evaluators, name):
+    """First-order check: moves that keep sum T_i = T and the limits never lower E.
+
+    Regenerative energy is smooth in x, so the tolerance is the solver's convergence. Without
+    regeneration the kinks of max(P, 0) move across the quadrature nodes as x moves,
+    so E is only as smooth as the quadrature is accurate: the tolerance is 2e-5
+    relative, below the 1e-4 accuracy the convergence test measures.
+    """
+    rec, ev = optima[name], evaluators[name]
+    x0 = rec.x
+    e0 = rec.evaluation.energy_total_J
+    nseg = ev.num_via - 1
+    rng = np.random.default_rng(3)
+    problem = TimingProblem(ev, cycle_time=3.0)
+    tol = 1e-7 if ev.case.regenerative else 2e-5
+    tried = 0
+    for _ in range(60):
+        d = rng.normal(size=x0.size)
+        d[:nseg] -= d[:nseg].mean()  # keep the cycle time
+        for step in (1e-3, 1e-4):
+            x = x0 + step * d / np.linalg.norm(d)
+            if np.any(x[:nseg] < ev.cell.config.numerics.min_segment_time_s):
+                continue
+            if problem.exact_violation(x)[0] > 0:
+                continue
+            tried += 1
+            e = ev.evaluate(x[:nseg], None if ev.case.robot_only else x[-1]).energy_total_J
+            assert e >= e0 * (1 - tol), (step, e - e0)
+    assert tried > 20
+
+
+@pytest.mark.parametrize("name", ["redundant_regen", "redundant_non_regen"])
+def test_gradients_handed_to_the_solver_match_central_differences(evaluators, name):
+    ev = evaluators[name]
+    problem = TimingProblem(ev, cycle_time=3.0)
+    # A generic timing: the symmetric guesses tie peaks at both ends of a segment, where max() has no derivative.
+    x = initial_guesses(ev, 3.0)["chord"] * np.random.default_rng(5).uniform(0.9, 1.1, ev.num_vars)
+    cost, d_cost, g, dg = problem.functions(x)
+    eps = 1e-6
+    fd_cost, fd_g = np.zeros_like(d_cost), np.zeros_like(dg)
+    for k in range(x.size):
+        xp, xm = x.copy(), x.copy()
+        xp[k] += eps
+        xm[k] -= eps
+        fp, fm = problem.functions(xp), problem.functions(xm)
+        fd_cost[k] = (fp[0] - fm[0]) / (2 * eps)
+        fd_g[:, k] = (fp[2] - fm[2]) / (2 * eps)
+    np.testing.assert_allclose(d_cost, fd_cost, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(dg, fd_g, rtol=1e-5, atol=1e-6)
+
+
+def test_free_cycle_time_is_no_worse_than_the_sweep(evaluators):
+    ev = evaluators["redundant_regen"]
+    free = optimize(ev, cycle_time_range=(2.0, 7.0))
+    assert free.success, free.detail
+    swept = sweep(ev, 4.0, 2.0, 0.25, progress=False)
+    best_T, best = swept.best()
+    assert free.evaluation.energy_total_J <= best.evaluation.energy_total_J * (1 + 1e-6)
+    assert abs(free.evaluation.cycle_time_s - best_T) <= 0.5
+
+
+def test_sweep_stops_with_a_clear_infeasible_status(evaluators):
+    ev = evaluators["robot_regen"]
+    result = sweep(ev, 3.0, 0.6, 0.2, progress=False)
+    assert result.stopped_at_s is not None, "the sweep should reach a cycle time the drives cannot follow"
+    last = result.records[-1]
+    assert last.status in ("infeasible", "failed") and not last.success
+    assert last.evaluation is None
+    assert result.shortest_feasible_s == pytest.approx(result.stopped_at_s + 0.2)
+    assert all(r.success for r in result.records[:-1])
+
+
+@pytest.mark.parametrize("name", ["robot_regen", "redundant_non_regen"])
+def test_sweep_has_no_poor_local_optima(evaluators, name):
+    """Each optimum is no worse than a solve started from its shorter neighbour's optimum, scaled."""
+    ev = evaluators[name]
+    result = sweep(ev, 4.0, 2.5, 0.5, progress=False)
+    pts = result.feasible
+    assert len(pts) >= 3
+    nseg = ev.num_via - 1
+    for (T, rec), (_, shorter) in zip(pts[:-1], pts[1:], strict=True):
+        again = TimingProblem(ev, cycle_time=T).solve(scale_to(shorter.x, nseg, T), start="shorter")
+        if again.success:
+            assert rec.evaluation.energy_total_J <= again.evaluation.energy_total_J * (1 + 1e-6), T
+
+
+def test_infeasible_cycle_time_exits_nonzero_with_the_binding_limit():
+    out = subprocess.run(
+        [sys.executable, "-m", "drake_cell.cli", "optimize", str(PRESET), "--cycle-time", "0.8", "--robot-only"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr
+    assert "peak" in lines[0] or "segment time" in lines[0]
+
+
+def test_optimize_json_evaluates_to_the_same_energy():
+    run = [sys.executable, "-m", "drake_cell.cli"]
+    out = subprocess.run(
+        run + ["optimize", str(PRESET), "--cycle-time", "3", "--json"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=True,
+    )
+    opt = json.loads(out.stdout)
+    assert opt["status"] == "optimal" and opt["cycle_time_s"] == pytest.approx(3.0)
+    times = ",".join(repr(t) for t in opt["segment_times_s"])
+    ev = subprocess.run(
+        run + ["evaluate", str(PRESET), "--segment-times", times, "--accel-time", repr(opt["accel_time_s"]), "--json"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=True,
+    )
+    again = json.loads(ev.stdout)
+    assert again["energy_J"]["total"] == pytest.approx(opt["energy_J"]["total"], rel=1e-9)
