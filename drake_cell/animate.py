@@ -1,0 +1,642 @@
+"""The optimal motions in Meshcat, exported as one self-contained HTML page that plays on a loop.
+
+From one optimum (the ``drake-cell optimize --json`` object) or several side by
+side, :func:`build_scene` makes one MultibodyPlant holding the cell's URDF once
+per optimum, each copy welded to the world at its own offset along world Y. The
+via-points (spheres), the end-effector's path (a thin tube) and a label are
+registered as visual geometry on the copy's own bodies before Finalize: the
+via-points and the path on the table body, in the table frame T, so that they
+ride with the table; the label on the copy's mount, fixed in the world.
+:func:`record` then publishes the diagram once per frame of trajectory time into
+a Meshcat recording, and :func:`export_animation` writes Meshcat's static HTML
+(the viewer's JavaScript and every command inlined) with ``write_atomic``.
+
+The Meshcat server that the export needs internally listens on a free localhost
+port chosen by the OS and is shut down when the export returns, so exports can
+run concurrently; no browser and no display are involved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import contextlib
+import dataclasses as dc
+import gc
+import io
+import json
+import math
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+import urllib.parse
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import MemoryFile
+from pydrake.geometry import (
+    InMemoryMesh,
+    Mesh,
+    Meshcat,
+    MeshcatAnimation,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from drake_cell.cell import Cell
+from drake_cell.config import load_config
+from drake_cell.errors import UserError
+from drake_cell.evaluate import Case, Evaluator
+from drake_cell.io import write_atomic
+from drake_cell.kinematics import forward_kinematics
+
+CELL_SPACING_M = 1.6  # the copies stand this far apart along world Y
+HOLD_S = 0.5  # the scene rests this long after the longest cycle, before the loop restarts
+PATH_SAMPLES_PER_S = 100  # resolution of the end-effector's path tube
+VIA_RADIUS_M = 0.02
+PATH_RADIUS_M = 0.005
+VIA_RGBA = np.array([0.9, 0.1, 0.65, 1.0])  # magenta: via-points
+PATH_RGBA = np.array([0.45, 0.15, 0.8, 1.0])  # purple: end-effector's path
+LOOP_REPETITIONS = 1_000_000  # three.js plays a LoopRepeat clip this many times: "forever"
+MOUNT = "mount"  # the link added to each copy of the URDF, in place of the world
+TABLE_LINK = "table"
+DRAKE_NS = "http://drake.mit.edu"
+FLOOR_Z_M = -0.1  # Meshcat's grid, moved from z = 0 (the workpiece's top) to just below the rail
+
+
+@dc.dataclass(frozen=True)
+class View:
+    """Where the camera and the labels stand. M is a copy's mount frame (the world for the first copy)."""
+
+    p_MTarget: tuple = (0.3, 0.2, 0.35)  # the camera aims at this point of the middle of the row of copies
+    p_TargetCamera: tuple = (1.45, -1.4, 0.95)  # the camera's offset from its target: front right, above
+    p_MLabel: tuple = (0.3, 0.2, 1.3)  # a label's centre, above its copy
+
+    @property
+    def label_yaw(self) -> float:
+        """The rotation about z that turns a label's face (-y) toward the camera."""
+        d = self.p_TargetCamera
+        return float(np.arctan2(d[0], -d[1]))
+
+
+VIEW = View()
+
+
+@dc.dataclass(frozen=True)
+class Motion:
+    """One optimum's motion at the animation's frame times, and what is drawn with it.
+
+    ``q`` (K, 3) robot joints and ``q4`` (K,) the table, at the frame times (held at
+    the end of the cycle); ``p_TV`` (N, 3) the via-points and ``p_TE`` (M, 3) the
+    end-effector's path over one cycle, both in the table frame T.
+    """
+
+    label: str
+    cycle_time_s: float
+    q: np.ndarray
+    q4: np.ndarray
+    p_TV: np.ndarray
+    p_TE: np.ndarray
+    urdf_path: Path
+
+
+@dc.dataclass(frozen=True)
+class Scene:
+    """The diagram (plant + scene graph + Meshcat visualizer) and each copy's model instance."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    instances: list[ModelInstanceIndex]
+
+
+@dc.dataclass(frozen=True)
+class Recording:
+    """What :func:`record` put into the Meshcat animation."""
+
+    frames_per_second: float
+    num_frames: int
+    duration_s: float  # trajectory time covered: (num_frames - 1) / frames_per_second
+
+
+# ---- the optimum -----------------------------------------------------------------------
+def load_optimum(path: str | Path) -> dict:
+    """Reads an optimum JSON; its "preset" is resolved against the CWD, then the JSON's directory."""
+    path = Path(path)
+    try:
+        optimum = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such optimum file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise UserError(f"{path}: not a valid optimum JSON ({str(e).splitlines()[0]})") from None
+    if not isinstance(optimum, dict):
+        raise UserError(f"{path}: expected a JSON object (an optimum), got {type(optimum).__name__}")
+    preset = optimum.get("preset")
+    if isinstance(preset, str) and not Path(preset).is_file() and (path.parent / preset).is_file():
+        optimum = {**optimum, "preset": str((path.parent / preset).resolve())}
+    return optimum
+
+
+def _require(optimum: dict, key: str, kind: type | tuple[type, ...]):
+    value = optimum.get(key)
+    if key not in optimum or not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise UserError(f"optimum: expected '{key}' as {getattr(kind, '__name__', kind)}, got {value!r}")
+    return value
+
+
+def case_of(optimum: dict) -> Case:
+    """The study case of an optimum's "case" object."""
+    case = _require(optimum, "case", dict)
+    names = {f.name for f in dc.fields(Case)}
+    unknown = sorted(set(case) - names)
+    if unknown:
+        raise UserError(f"optimum: unknown case key '{unknown[0]}' (expected {sorted(names)})")
+    return Case(**case)
+
+
+def default_label(optimum: dict) -> str:
+    """ "redundant cell" or "robot alone", with the energy and the cycle time when the optimum has them."""
+    case = optimum.get("case", {})
+    text = "robot alone" if case.get("robot_only") else "redundant cell"
+    energy = optimum.get("energy_J", {})
+    total = energy.get("total") if isinstance(energy, dict) else None
+    if isinstance(total, (int, float)):
+        text += f"  {total:.1f} J"
+    T = optimum.get("cycle_time_s")
+    if isinstance(T, (int, float)):
+        text += f"  T={T:.2f} s"
+    return text
+
+
+def evaluator_of(optimum: dict, cells: dict[Path, Cell] | None = None) -> tuple[Evaluator, np.ndarray]:
+    """The evaluator of an optimum's preset and case, and its timing x; UserError on a bad optimum."""
+    preset = Path(_require(optimum, "preset", str))
+    if not preset.is_file():
+        raise UserError(f"optimum: no such preset file '{preset}'")
+    cells = {} if cells is None else cells
+    key = preset.resolve()
+    if key not in cells:
+        cells[key] = Cell(load_config(preset))
+    T = _require(optimum, "segment_times_s", list)
+    t_a = optimum.get("accel_time_s")
+    if t_a is not None and (isinstance(t_a, bool) or not isinstance(t_a, (int, float))):
+        raise UserError(f"optimum: expected 'accel_time_s' as a number or null, got {t_a!r}")
+    ev = Evaluator(cells[key], case_of(optimum))
+    return ev, ev.check_timing(T, t_a)
+
+
+def sample_motion(ev: Evaluator, x: np.ndarray, frame_times: np.ndarray, label: str) -> Motion:
+    """The motion at the frame times (held at the cycle's end), via-points and path in the table frame."""
+    T = float(np.sum(x[: ev.num_via - 1]))
+    frames = ev.profiles(x, np.clip(frame_times, 0.0, T))
+    dense = ev.profiles(x, np.linspace(0.0, T, max(2, math.ceil(T * PATH_SAMPLES_PER_S) + 1)))
+    p_WE = forward_kinematics(dense["q"], ev.cell.link_lengths)
+    p_TE = p_WE - dense["q4"][:, None] * ev.axis_W[None, :]
+    return Motion(label, T, frames["q"], frames["q4"], ev.p_T.copy(), p_TE, ev.cell.config.urdf_path)
+
+
+def frame_times(cycle_times: Sequence[float], fps: float) -> np.ndarray:
+    """k / fps for every frame of the longest cycle plus the hold at its end."""
+    n = math.ceil((max(cycle_times) + HOLD_S) * fps) + 1
+    return np.arange(n) / fps
+
+
+def motions_of(optima: Sequence[dict], labels: Sequence[str] | None, fps: float) -> list[Motion]:
+    """Every optimum's motion on one common set of frame times."""
+    if not optima:
+        raise UserError("animate: expected at least one optimum")
+    if labels is not None and len(labels) != len(optima):
+        raise UserError(f"animate: {len(labels)} labels for {len(optima)} optima")
+    if not (math.isfinite(fps) and fps > 0):
+        raise UserError(f"animate: expected a positive frame rate, got {fps}")
+    cells: dict[Path, Cell] = {}
+    timed = [evaluator_of(o, cells) for o in optima]
+    t = frame_times([float(np.sum(x[: ev.num_via - 1])) for ev, x in timed], fps)
+    names = labels if labels is not None else [default_label(o) for o in optima]
+    return [sample_motion(ev, x, t, name) for (ev, x), name in zip(timed, names, strict=True)]
+
+
+# ---- geometry ---------------------------------------------------------------------------
+def mounted_urdf(urdf_path: Path) -> str:
+    """The URDF with every joint to the world re-parented to a new link ``mount``.
+
+    A copy can then be welded anywhere: X_WM places its world-fixed parts (the
+    column, the rail) and the table's rail joint together.
+    """
+    ET.register_namespace("drake", DRAKE_NS)
+    root = ET.parse(urdf_path).getroot()
+    ET.SubElement(root, "link", name=MOUNT)
+    for parent in root.iter("parent"):
+        if parent.get("link") == "world":
+            parent.set("link", MOUNT)
+    return ET.tostring(root, encoding="unicode")
+
+
+def tube_obj(p: np.ndarray, radius: float, sides: int = 8) -> str:
+    """An OBJ mesh of a tube of the given radius along the polyline p (M, 3), open at both ends."""
+    p = np.asarray(p, dtype=float)
+    keep = np.r_[True, np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-6]
+    p = p[keep]
+    if len(p) < 2:  # a path that stands still: a short vertical stub, so the mesh is valid
+        p = np.array([p[0], p[0] + [0.0, 0.0, 1e-3]])
+    tangent = np.gradient(p, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    ref = np.where(np.abs(tangent[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    u = np.cross(tangent, ref)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    w = np.cross(tangent, u)
+    phi = 2 * np.pi * np.arange(sides) / sides
+    ring = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * w[:, None, :]
+    vertices = (p[:, None, :] + radius * ring).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(len(p) - 1), np.arange(sides), indexing="ij")
+    a, b = i * sides + j, i * sides + (j + 1) % sides
+    c, d = a + sides, b + sides
+    faces = np.concatenate([np.stack([a, b, d], -1), np.stack([a, d, c], -1)]).reshape(-1, 3) + 1
+    lines = [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in vertices]
+    lines += [f"f {x} {y} {z}" for x, y, z in faces]
+    return "\n".join(lines) + "\n"
+
+
+def label_mesh(text: str, height_m: float = 0.12) -> Mesh:
+    """A flat, textured rectangle in its x-z plane (facing -y) showing ``text``, centred on its origin."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    px_per_m, dpi = 1200, 100
+    size_pt = 0.55 * height_m * px_per_m * 72 / dpi
+    fig = Figure(figsize=(1.0, height_m * px_per_m / dpi), dpi=dpi, facecolor=(0.15, 0.15, 0.18))
+    canvas = FigureCanvasAgg(fig)
+    label = fig.text(0.5, 0.5, text, ha="center", va="center", fontsize=size_pt, color="white")
+    text_px = label.get_window_extent(canvas.get_renderer()).width
+    width_m = (text_px + 0.6 * height_m * px_per_m) / px_per_m
+    fig.set_figwidth(width_m * px_per_m / dpi)
+    png = io.BytesIO()
+    canvas.print_png(png)
+    w, h = width_m / 2, height_m / 2
+    obj = (
+        "mtllib label.mtl\n"
+        f"v {-w} 0 {-h}\nv {w} 0 {-h}\nv {w} 0 {h}\nv {-w} 0 {h}\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 -1 0\n"
+        "usemtl label\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"
+    )
+    mtl = "newmtl label\nKa 1 1 1\nKd 1 1 1\nmap_Kd label.png\n"
+    mesh = InMemoryMesh()
+    mesh.mesh_file = MemoryFile(obj, ".obj", "label.obj")
+    mesh.supporting_files = {
+        "label.mtl": MemoryFile(mtl, ".mtl", "label.mtl"),
+        "label.png": MemoryFile(png.getvalue(), ".png", "label.png"),
+    }
+    return Mesh(mesh)
+
+
+def add_cell(plant: MultibodyPlant, motion: Motion, index: int) -> ModelInstanceIndex:
+    """Adds one copy of the cell at index * CELL_SPACING_M along world Y, with its via-points, path, label."""
+    parser = Parser(plant, f"cell{index}")
+    (instance,) = parser.AddModelsFromString(mounted_urdf(motion.urdf_path), "urdf")
+    X_WM = RigidTransform([0.0, index * CELL_SPACING_M, 0.0])
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(MOUNT, instance), X_WM)
+    table: RigidBody = plant.GetBodyByName(TABLE_LINK, instance)
+    for k, p_TV in enumerate(motion.p_TV):
+        plant.RegisterVisualGeometry(table, RigidTransform(p_TV), Sphere(VIA_RADIUS_M), f"via_point_{k + 1}", VIA_RGBA)
+    path = InMemoryMesh()
+    path.mesh_file = MemoryFile(tube_obj(motion.p_TE, PATH_RADIUS_M), ".obj", "ee_path.obj")
+    plant.RegisterVisualGeometry(table, RigidTransform(), Mesh(path), "ee_path", PATH_RGBA)
+    mount = plant.GetBodyByName(MOUNT, instance)
+    X_MLabel = RigidTransform(RotationMatrix.MakeZRotation(VIEW.label_yaw), VIEW.p_MLabel)
+    plant.RegisterVisualGeometry(mount, X_MLabel, label_mesh(motion.label), "label", np.ones(4))
+    return instance
+
+
+def build_scene(motions: Sequence[Motion], meshcat: Meshcat) -> Scene:
+    """One plant with a copy of the cell per motion, visualised in ``meshcat``."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    instances = [add_cell(plant, m, i) for i, m in enumerate(motions)]
+    plant.Finalize()
+    params = MeshcatVisualizerParams()
+    params.delete_on_initialization_event = False
+    MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+    return Scene(builder.Build(), plant, instances)
+
+
+def scene_positions(scene: Scene, motions: Sequence[Motion]) -> np.ndarray:
+    """The plant's positions (K, nq) at every frame: each copy's j1..j3 from q, its j4 from q4."""
+    plant = scene.plant
+    q = np.zeros((len(motions[0].q4), plant.num_positions()))
+    for instance, m in zip(scene.instances, motions, strict=True):
+        start = [plant.GetJointByName(j, instance).position_start() for j in ("j1", "j2", "j3", "j4")]
+        q[:, start[:3]] = m.q
+        q[:, start[3]] = m.q4
+    return q
+
+
+# ---- recording and export ---------------------------------------------------------------
+def record(scene: Scene, motions: Sequence[Motion], meshcat: Meshcat, fps: float) -> Recording:
+    """Publishes every frame into a looping Meshcat recording at ``fps`` frames per second."""
+    q = scene_positions(scene, motions)
+    context = scene.diagram.CreateDefaultContext()
+    plant_context = scene.plant.GetMyMutableContextFromRoot(context)
+    scene.plant.SetPositions(plant_context, q[0])
+    scene.diagram.ForcedPublish(context)  # sends the objects (not part of an animation)
+    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
+    for k, q_k in enumerate(q):
+        # Mid-frame time: the recording files it under frame floor(t * fps) = k, free of round-off.
+        context.SetTime((k + 0.5) / fps)
+        scene.plant.SetPositions(plant_context, q_k)
+        scene.diagram.ForcedPublish(context)
+    meshcat.StopRecording()
+    animation = meshcat.get_mutable_recording()
+    animation.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
+    animation.set_repetitions(LOOP_REPETITIONS)
+    animation.set_autoplay(True)
+    meshcat.PublishRecording()
+    return Recording(fps, len(q), (len(q) - 1) / fps)
+
+
+def new_meshcat() -> Meshcat:
+    """A Meshcat server on a free localhost port (the OS picks it), without the stats panel."""
+    return Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False))
+
+
+def set_view(meshcat: Meshcat, num_cells: int) -> None:
+    """Aims the camera at the middle of the row of copies; lowers the grid below the cells, hides the axes."""
+    p_WTarget = np.add(VIEW.p_MTarget, [0.0, (num_cells - 1) * CELL_SPACING_M / 2, 0.0])
+    meshcat.SetCameraPose(p_WTarget + VIEW.p_TargetCamera, p_WTarget)
+    meshcat.SetTransform("/Grid", RigidTransform([0.0, 0.0, FLOOR_Z_M]))
+    meshcat.SetProperty("/Axes", "visible", False)  # its red x axis would pass for the robot's orange
+
+
+def render_html(motions: Sequence[Motion], fps: float = 30.0) -> tuple[str, Recording]:
+    """The static HTML of the recorded scene, and what was recorded; the server is shut down after."""
+    meshcat = new_meshcat()
+    scene = None
+    try:
+        scene = build_scene(motions, meshcat)
+        set_view(meshcat, len(motions))
+        recording = record(scene, motions, meshcat, fps)
+        html = meshcat.StaticHtml()
+    finally:
+        # The visualizer in the diagram shares the Meshcat: with both gone, its server stops.
+        del scene, meshcat
+        gc.collect()
+    return html, recording
+
+
+def export_animation(optima: list[dict], out_html: Path, labels: list[str] | None = None, fps: float = 30.0) -> Path:
+    """Writes the optima's motions, side by side and on a loop, as one self-contained HTML page."""
+    html, _ = render_html(motions_of(optima, labels, fps), fps)
+    return write_atomic(out_html, html)
+
+
+# ---- command line -----------------------------------------------------------------------
+def cmd_animate(args: argparse.Namespace) -> int:
+    optima = [load_optimum(p) for p in args.optimum]
+    labels = args.label or None
+    out = export_animation(optima, Path(args.output), labels, args.fps)
+    print(f"written: {out}")
+    return 0
+
+
+def _animate_parser(sub) -> None:
+    p = sub.add_parser("animate", help="the optimal motions as a standalone Meshcat HTML page")
+    p.add_argument("optimum", nargs="+", help="optimum JSON (drake-cell optimize --json); several side by side")
+    p.add_argument("-o", "--output", required=True, help="the HTML file to write")
+    p.add_argument("--label", action="append", help="a label per optimum, in order (default: from its case)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of trajectory time (default 30)")
+    p.set_defaults(func=cmd_animate)
+
+
+PARSERS: list[Callable[[argparse._SubParsersAction], None]] = [_animate_parser]
+
+
+# ---- headless Chromium: the browser test and the benchmark -----------------------------
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--hide-scrollbars",
+    "--mute-audio",
+)
+
+
+def find_chromium() -> str | None:
+    """The Chromium executable on PATH (Debian's package installs ``chromium``), or None."""
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if path := shutil.which(name):
+            return path
+    return None
+
+
+class _WebSocket:
+    """The least of an RFC 6455 client that the DevTools protocol needs: text messages both ways."""
+
+    def __init__(self, url: str, timeout: float):
+        u = urllib.parse.urlsplit(url)
+        self.sock = socket.create_connection((u.hostname, u.port), timeout=timeout)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall(
+            f"GET {u.path} HTTP/1.1\r\nHost: {u.hostname}:{u.port}\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n".encode()
+        )
+        self.file = self.sock.makefile("rb")
+        status = self.file.readline()
+        if b" 101 " not in status:
+            raise ConnectionError(f"websocket handshake with {url} failed: {status!r}")
+        while self.file.readline() not in (b"\r\n", b""):
+            pass
+
+    def _send_frame(self, opcode: int, data: bytes) -> None:
+        n = len(data)
+        head = bytes([0x80 | opcode])
+        if n < 126:
+            head += bytes([0x80 | n])
+        elif n < 1 << 16:
+            head += bytes([0x80 | 126]) + n.to_bytes(2, "big")
+        else:
+            head += bytes([0x80 | 127]) + n.to_bytes(8, "big")
+        mask = os.urandom(4)  # a client masks every frame it sends
+        masked = (np.frombuffer(data, np.uint8) ^ np.resize(np.frombuffer(mask, np.uint8), n)).tobytes()
+        self.sock.sendall(head + mask + masked)
+
+    def _read(self, n: int) -> bytes:
+        data = self.file.read(n)
+        if len(data) < n:
+            raise ConnectionError("websocket closed by the browser")
+        return data
+
+    def send(self, text: str) -> None:
+        self._send_frame(0x1, text.encode())
+
+    def recv(self) -> str:
+        """The next text message (fragments joined; pings answered)."""
+        parts = []
+        while True:
+            b0, b1 = self._read(2)
+            n = b1 & 0x7F
+            if n >= 126:
+                n = int.from_bytes(self._read(2 if n == 126 else 8), "big")
+            payload = self._read(n)  # a server never masks
+            opcode = b0 & 0x0F
+            if opcode == 0x8:
+                raise ConnectionError("websocket closed by the browser")
+            if opcode == 0x9:
+                self._send_frame(0xA, payload)
+            elif opcode in (0x0, 0x1, 0x2):
+                parts.append(payload)
+                if b0 & 0x80:
+                    return b"".join(parts).decode()
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class HeadlessChromium:
+    """Headless Chromium driven over the DevTools protocol, on one page of a fixed size.
+
+    ``with HeadlessChromium() as browser: browser.open(url); png = browser.screenshot()``.
+    The page's network requests (every URL it asked for, any scheme) are in
+    :meth:`requested_urls`. The browser runs in a temporary profile, removed on exit.
+    """
+
+    def __init__(self, width: int = 960, height: int = 640, executable: str | None = None, timeout_s: float = 30.0):
+        self.width, self.height, self.timeout_s = width, height, timeout_s
+        self.executable = executable or find_chromium()
+        if self.executable is None:
+            raise FileNotFoundError("chromium not installed: apt-get install chromium")
+        self.events: list[dict] = []
+        self._id = 0
+
+    def __enter__(self) -> HeadlessChromium:
+        self._profile = tempfile.TemporaryDirectory(prefix="drake_cell_chromium_")
+        self.proc = subprocess.Popen(
+            [
+                self.executable,
+                *CHROMIUM_FLAGS,
+                f"--user-data-dir={self._profile.name}",
+                "--remote-debugging-port=0",
+                f"--window-size={self.width},{self.height}",
+                "about:blank",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        try:
+            self.ws = _WebSocket(self._browser_url(), self.timeout_s)
+            pages = [t for t in self.call("Target.getTargets")["targetInfos"] if t["type"] == "page"]
+            target = pages[0]["targetId"] if pages else self.call("Target.createTarget", url="about:blank")["targetId"]
+            self.session = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+            self.call(
+                "Emulation.setDeviceMetricsOverride",
+                width=self.width,
+                height=self.height,
+                deviceScaleFactor=1,
+                mobile=False,
+            )
+            self.call("Network.enable")
+            self.call("Page.enable")
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def _browser_url(self) -> str:
+        """The browser's DevTools websocket, from the port file Chromium writes into its profile."""
+        port_file = Path(self._profile.name) / "DevToolsActivePort"
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            lines = port_file.read_text().split() if port_file.is_file() else []
+            if len(lines) >= 2:
+                return f"ws://127.0.0.1:{lines[0]}{lines[1]}"
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"chromium exited with code {self.proc.returncode} at start")
+            time.sleep(0.02)
+        raise TimeoutError("chromium did not open its DevTools port")
+
+    def __exit__(self, *exc) -> None:
+        ws = getattr(self, "ws", None)
+        if ws is not None:
+            with contextlib.suppress(OSError, ConnectionError):
+                self.session = None
+                self.call("Browser.close")
+            ws.close()
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self._profile.cleanup()
+
+    def call(self, method: str, **params) -> dict:
+        """Sends one command (to the page once attached) and returns its result; events are kept."""
+        self._id += 1
+        message = {"id": self._id, "method": method, "params": params}
+        if getattr(self, "session", None):
+            message["sessionId"] = self.session
+        self.ws.send(json.dumps(message))
+        while True:
+            reply = json.loads(self.ws.recv())
+            if reply.get("id") == self._id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error'].get('message')}")
+                return reply.get("result", {})
+            self.events.append(reply)
+
+    def open(self, url: str, timeout_s: float | None = None) -> None:
+        """Navigates the page to url and waits for its load event."""
+        seen = len(self.events)
+        self.call("Page.navigate", url=url)
+        self.wait_for_event("Page.loadEventFired", seen, timeout_s)
+
+    def wait_for_event(self, method: str, since: int = 0, timeout_s: float | None = None) -> dict:
+        deadline = time.monotonic() + (timeout_s or self.timeout_s)
+        while True:
+            for e in self.events[since:]:
+                if e.get("method") == method:
+                    return e
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no {method} within the timeout")
+            self.evaluate("0")  # reads the events that arrived meanwhile
+
+    def evaluate(self, expression: str):
+        """The value of a JavaScript expression in the page (promises awaited)."""
+        result = self.call("Runtime.evaluate", expression=expression, returnByValue=True, awaitPromise=True)
+        if "exceptionDetails" in result:
+            raise RuntimeError(f"javascript error: {result['exceptionDetails'].get('text')}")
+        return result["result"].get("value")
+
+    def screenshot(self) -> np.ndarray:
+        """The page as an RGB image (height, width, 3), floats in [0, 1]."""
+        import matplotlib.image
+
+        png = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        return matplotlib.image.imread(io.BytesIO(png), format="png")[..., :3]
+
+    def requested_urls(self) -> list[str]:
+        """Every URL the page requested (documents, scripts, data: URIs, websockets...)."""
+        urls = [e["params"]["request"]["url"] for e in self.events if e.get("method") == "Network.requestWillBeSent"]
+        urls += [e["params"]["url"] for e in self.events if e.get("method") == "Network.webSocketCreated"]
+        return urls
+
+
+def robot_pixels(rgb: np.ndarray) -> np.ndarray:
+    """A mask of the pixels in the robot's orange (hue 15-45 degrees, saturated, lit) of an RGB image."""
+    from matplotlib.colors import rgb_to_hsv
+
+    hsv = rgb_to_hsv(np.clip(rgb, 0.0, 1.0))
+    return (hsv[..., 0] > 15 / 360) & (hsv[..., 0] < 45 / 360) & (hsv[..., 1] > 0.5) & (hsv[..., 2] > 0.4)
