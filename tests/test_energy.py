@@ -1,0 +1,263 @@
+"""The cell's electric energy: energy balance of an ideal cell, regenerative vs non-regenerative
+drives, convergence of the quadrature of Eq. 5, and the exact gradient used by the optimiser."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_cell.cell import Cell
+from drake_cell.config import load_config
+from drake_cell.evaluate import Case, Evaluator
+
+G = 9.81  # DESIGN.md
+M3 = 2.0  # quill mass, paper Table 1 (link 3)
+FAST = [0.4, 0.4, 0.6, 0.4, 0.4]  # T = 2.2 s
+SLOW = [0.5, 0.5, 1.2, 0.5, 0.5]  # T = 3.2 s
+# With synchronized via timing the table must not have left the workspace by via-point 3 (t = 0.6 s):
+# q4(0.6) = 0.129 m < 0.175 m (reach of via-point 3 at x = 0.6 + q4, y = 0.2).
+SYNC = [0.3, 0.3, 1.0, 0.3, 0.3]
+
+CASES = {
+    "robot_regen": Case(robot_only=True, regenerative=True),
+    "redundant_regen": Case(robot_only=False, regenerative=True),
+    "robot_nonregen": Case(robot_only=True, regenerative=False),
+    "redundant_nonregen": Case(robot_only=False, regenerative=False),
+}
+
+
+def ideal(raw: dict) -> None:
+    """No resistance and no friction anywhere: the drives turn electric power into mechanical power exactly
+    (k_b = k_t numerically, 0.6 V s/rad and 0.6 N m/A, paper Table 1)."""
+    for m in raw["motors"]:
+        m["resistance_ohm"] = 0.0
+        m["viscous_friction_Nms_per_rad"] = 0.0
+        m["coulomb_friction_Nm"] = 0.0
+    lu = raw["linear_unit"]
+    lu["resistance_ohm"] = lu["viscous_friction_Ns_per_m"] = lu["coulomb_friction_N"] = 0.0
+
+
+def dense_energy(ev: Evaluator, x: np.ndarray, per_segment: int = 20001) -> np.ndarray:
+    """Per-motor energy by a dense trapezoid of the instantaneous power over every segment (breaks included)."""
+    nseg = ev.num_via - 1
+    breaks = np.concatenate([[0.0], np.cumsum(x[:nseg])])
+    E = np.zeros(3)
+    for i in range(nseg):
+        t = np.linspace(breaks[i], breaks[i + 1], per_segment)
+        P = ev.profiles(x, t)["motor_power"]  # (n, 3)
+        if not ev.case.regenerative:
+            P = np.maximum(P, 0.0)  # each drive burns its own braking energy
+        E += np.trapezoid(P, t, axis=0)
+    return E
+
+
+# ---- 5. energy balance ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "case, times",
+    [(Case(robot_only=True), FAST), (Case(), FAST), (Case(), SLOW), (Case(via_timing="synchronized"), SYNC)],
+    ids=["robot", "redundant", "redundant_slow", "redundant_sync"],
+)
+@pytest.mark.parametrize("rise, payload", [(0.0, 0.0), (0.1, 0.0), (0.1, 0.5)], ids=["closed", "rise", "payload"])
+def test_ideal_cell_energy_is_potential_energy(write_preset, case, times, rise, payload):
+    """R = 0, no friction: regenerative energy of a rest-to-rest cycle = change of potential energy."""
+
+    def edit(raw):
+        ideal(raw)
+        raw["payload_kg"] = payload
+        raw["task"]["via_points_m"][-1][2] = raw["task"]["via_points_m"][0][2] + rise
+
+    cell = Cell(load_config(write_preset(edit)))
+    result = Evaluator(cell, case).evaluate(times)
+    expected = (M3 + payload) * G * rise
+    print(f"{case.label} rise {rise} payload {payload}: E = {result.energy_total_J:.12f} J, m g dz = {expected:.12f}")
+    assert result.energy_table_J == pytest.approx(0.0, abs=1e-12)
+    assert result.energy_total_J == pytest.approx(expected, abs=1e-6)
+    # the check has teeth: the motors do exchange energy (j1 <-> j2) during the cycle
+    assert np.max(np.abs(result.energy_per_motor_J[:2])) > 0.01
+
+
+# ---- 6. non-regenerative >= regenerative, motor by motor ------------------------------------------
+
+
+def test_non_regenerative_energy_exceeds_regenerative(cell, rng):
+    for robot_only in (True, False):
+        regen = Evaluator(cell, Case(robot_only=robot_only, regenerative=True))
+        burn = Evaluator(cell, Case(robot_only=robot_only, regenerative=False))
+        for _ in range(6):
+            T = rng.uniform(0.25, 1.2, 5)
+            ta = rng.uniform(0.05, 0.5) * T.sum()
+            a, b = regen.evaluate(T, ta), burn.evaluate(T, ta)
+            assert np.all(b.energy_per_motor_J >= a.energy_per_motor_J - 1e-12), (T, ta)
+            assert np.any(b.energy_per_motor_J > a.energy_per_motor_J + 1e-3)  # some braking happens
+            assert b.energy_table_J == a.energy_table_J
+
+
+@pytest.mark.parametrize("robot_only", [True, False])
+def test_non_regenerative_loss_is_per_drive_braking_energy(cell, robot_only):
+    """E_nonregen - E_regen = integral of max(-P_j, 0), per motor (not of the summed power)."""
+    x = Evaluator(cell, Case(robot_only=robot_only)).check_timing(FAST)
+    fine_r = Evaluator(cell, Case(robot_only=robot_only), nodes_per_segment=256)
+    fine_n = Evaluator(cell, Case(robot_only=robot_only, regenerative=False), nodes_per_segment=256)
+    diff = fine_n.robot_energy(x)[0] - fine_r.robot_energy(x)[0]
+    nseg = 5
+    breaks = np.concatenate([[0.0], np.cumsum(x[:nseg])])
+    braking = np.zeros(3)
+    for i in range(nseg):
+        t = np.linspace(breaks[i], breaks[i + 1], 20001)
+        P = fine_r.profiles(x, t)["motor_power"]
+        braking += np.trapezoid(np.maximum(-P, 0.0), t, axis=0)
+    print(f"braking energy per motor: {braking}, E_nonregen - E_regen: {diff}")
+    np.testing.assert_allclose(diff, braking, rtol=1e-4, atol=1e-4)
+
+
+# ---- 7. convergence of the quadrature -------------------------------------------------------------
+
+# Measured (K = 16, relative error vs K = 256): FAST robot/redundant regen 1.2e-5/1.9e-5, non-regen
+# 1.9e-3/5.5e-4; SLOW regen 1.4e-4/1.7e-4, non-regen 2.4e-4/4.0e-4. Gauss-Legendre assumes a smooth
+# integrand; P_j(t) jumps where qd_j changes sign (Coulomb friction F_c sign(qd)) and max(P_j, 0) has
+# kinks: with F_c = 0 the regenerative error at K = 16 is 1e-15 (see test_quadrature_is_exact_without_coulomb).
+QUADRATURE_BUG = pytest.mark.xfail(
+    strict=True,
+    reason="BUG (numerics): 16 Gauss nodes per segment (models/paper_literal.yaml "
+    "numerics.quadrature_nodes_per_segment, used by drake_cell/evaluate.py Evaluator.robot_energy) "
+    "miss 1e-4 because the integrand is not smooth (sign(qd) jumps, max(P, 0) kinks)",
+)
+
+
+def _convergence_params():
+    out = []
+    for tname, times in (("fast", FAST), ("slow", SLOW)):
+        for cname in CASES:
+            bad = "nonregen" in cname or tname == "slow"
+            marks = [QUADRATURE_BUG] if bad else []
+            out.append(pytest.param(cname, times, id=f"{tname}-{cname}", marks=marks))
+    return out
+
+
+KS = (4, 8, 16, 32, 64, 128)
+
+
+@pytest.mark.parametrize("cname, times", _convergence_params())
+def test_energy_converges_with_quadrature_nodes(cell, cname, times):
+    case = CASES[cname]
+    x = Evaluator(cell, case).check_timing(times)
+    ref = Evaluator(cell, case, nodes_per_segment=256).robot_energy(x)[0].sum()
+    errs = {K: abs(Evaluator(cell, case, nodes_per_segment=K).robot_energy(x)[0].sum() - ref) / abs(ref) for K in KS}
+    default = cell.config.numerics.quadrature_nodes_per_segment
+    err_default = abs(Evaluator(cell, case).robot_energy(x)[0].sum() - ref) / abs(ref)
+    print(
+        f"{cname} T={sum(times):.2f}: E(256) = {ref:.6f} J; rel err "
+        + ", ".join(f"K={K}: {e:.1e}" for K, e in errs.items())
+        + f"; default K={default}: {err_default:.1e}"
+    )
+    # it does converge (slowly: the integrand is not smooth)
+    assert errs[128] <= 1e-4
+    assert errs[128] < errs[8]
+    # the acceptance criterion at the preset's resolution
+    assert err_default <= 1e-4
+
+
+@pytest.mark.parametrize("cname", list(CASES))
+def test_fine_quadrature_equals_dense_trapezoid_of_profiles(cell, cname):
+    """Eq. 5 by the evaluator's quadrature (K = 256) = dense trapezoid of profiles()['motor_power']."""
+    case = CASES[cname]
+    x = Evaluator(cell, case).check_timing(FAST)
+    fine = Evaluator(cell, case, nodes_per_segment=256).robot_energy(x)[0]
+    dense = dense_energy(Evaluator(cell, case), x)
+    print(f"{cname}: K=256 {fine.sum():.8f} J, dense trapezoid {dense.sum():.8f} J")
+    np.testing.assert_allclose(fine, dense, rtol=2e-5, atol=2e-5 * np.abs(dense).sum())
+
+
+@pytest.mark.parametrize("cname", [pytest.param(c, marks=[QUADRATURE_BUG] if "nonregen" in c else []) for c in CASES])
+def test_default_quadrature_equals_dense_trapezoid_of_profiles(cell, cname):
+    case = CASES[cname]
+    ev = Evaluator(cell, case)
+    x = ev.check_timing(FAST)
+    E = ev.robot_energy(x)[0].sum()
+    dense = dense_energy(ev, x).sum()
+    print(f"{cname}: default quadrature {E:.8f} J, dense trapezoid {dense:.8f} J, rel {abs(E - dense) / dense:.1e}")
+    assert abs(E - dense) <= 1e-4 * abs(dense)
+
+
+def test_quadrature_is_exact_without_coulomb(write_preset):
+    """Diagnosis of the slow convergence: with F_c = 0 the regenerative integrand is smooth per segment and
+    16 Gauss nodes are exact to rounding; the plateau comes from the sign(qd) jumps."""
+
+    def edit(raw):
+        for m in raw["motors"]:
+            m["coulomb_friction_Nm"] = 0.0
+
+    cell = Cell(load_config(write_preset(edit)))
+    for case in (Case(robot_only=True), Case()):
+        x = Evaluator(cell, case).check_timing(SLOW)
+        ref = Evaluator(cell, case, nodes_per_segment=256).robot_energy(x)[0].sum()
+        E16 = Evaluator(cell, case, nodes_per_segment=16).robot_energy(x)[0].sum()
+        assert abs(E16 - ref) <= 1e-12 * abs(ref)
+
+
+# ---- 8. exact gradient against finite differences -------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "case, times",
+    [
+        (CASES["robot_regen"], FAST),
+        (CASES["redundant_regen"], FAST),
+        (CASES["robot_nonregen"], FAST),
+        (CASES["redundant_nonregen"], FAST),
+        (CASES["robot_regen"], SLOW),
+        (CASES["redundant_nonregen"], SLOW),
+        (Case(via_timing="synchronized"), SYNC),
+        (Case(via_timing="synchronized", regenerative=False), SYNC),
+    ],
+    ids=lambda p: p.label.replace(", ", "-") + f"-{p.via_timing}" if isinstance(p, Case) else f"T{sum(p):.1f}",
+)
+def test_energy_gradient_matches_finite_differences(cell, case, times):
+    ev = Evaluator(cell, case)
+    ta = None if case.robot_only else 0.3 * sum(times)
+    x = ev.check_timing(times, ta)
+    if case.via_timing == "synchronized":  # every via-point in reach: IK succeeds, no exception
+        ev.via_joint_positions(x)
+    E, g = ev.energy(x, with_gradient=True, smooth=True)
+    assert g.shape == x.shape
+    h = 1e-6
+    fd = np.array(
+        [
+            (ev.energy(x + h * e, smooth=True)[0] - ev.energy(x - h * e, smooth=True)[0]) / (2 * h)
+            for e in np.eye(len(x))
+        ]
+    )
+    rel = np.max(np.abs(g - fd)) / np.linalg.norm(g)
+    print(f"{case.label} {case.via_timing}: E = {E:.6f}, |g - fd| / |g| = {rel:.1e}")
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-5 * np.linalg.norm(g))
+    # the smooth energy is close to the exact one it stands for
+    assert ev.energy(x, smooth=True)[0] == pytest.approx(ev.energy(x)[0], rel=2e-3)
+
+
+# ---- reported peaks against a dense grid -----------------------------------------------------------
+
+
+@pytest.mark.parametrize("times", [FAST, SLOW], ids=["fast", "slow"])
+@pytest.mark.parametrize("cname", ["robot_regen", "redundant_nonregen"])
+def test_peaks_equal_dense_grid_maxima(cell, cname, times):
+    """Evaluation.peaks (the drive-limit check) = max |.| of profiles() on a dense grid, breaks included."""
+    ev = Evaluator(cell, CASES[cname])
+    x = ev.check_timing(times)
+    peaks = ev.evaluate(times).peaks
+    breaks = np.concatenate([[0.0], np.cumsum(times)])
+    t = np.concatenate([np.linspace(breaks[i], breaks[i + 1], 20001) for i in range(5)])
+    prof = ev.profiles(x, t)
+    for name, key in [
+        ("motor_torque_Nm", "motor_torque"),
+        ("motor_power_W", "motor_power"),
+        ("speed", "qd"),
+        ("acceleration", "qdd"),
+        ("jerk", "qddd"),
+    ]:
+        dense = np.abs(prof[key]).max(axis=0)
+        got = getattr(peaks, name)
+        np.testing.assert_allclose(got, dense, rtol=1e-6, err_msg=name)
+        # a peak over the continuum is not below a sample (measured: at most 4e-8 below, the refinement's tolerance)
+        assert np.all(got >= dense * (1 - 1e-6)), name
