@@ -32,7 +32,9 @@ import socket
 import subprocess
 import tempfile
 import time
+import traceback
 import urllib.parse
+import weakref
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -318,15 +320,16 @@ def add_cell(plant: MultibodyPlant, motion: Motion, index: int) -> ModelInstance
     return instance
 
 
-def build_scene(motions: Sequence[Motion], meshcat: Meshcat) -> Scene:
-    """One plant with a copy of the cell per motion, visualised in ``meshcat``."""
+def build_scene(motions: Sequence[Motion], meshcat: Meshcat | None) -> Scene:
+    """One plant with a copy of the cell per motion, visualised in ``meshcat`` (if given)."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     instances = [add_cell(plant, m, i) for i, m in enumerate(motions)]
     plant.Finalize()
-    params = MeshcatVisualizerParams()
-    params.delete_on_initialization_event = False
-    MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+    if meshcat is not None:
+        params = MeshcatVisualizerParams()
+        params.delete_on_initialization_event = False
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     return Scene(builder.Build(), plant, instances)
 
 
@@ -380,17 +383,41 @@ def set_view(meshcat: Meshcat, num_cells: int) -> None:
 def render_html(motions: Sequence[Motion], fps: float = 30.0) -> tuple[str, Recording]:
     """The static HTML of the recorded scene, and what was recorded; the server is shut down after."""
     meshcat = new_meshcat()
-    scene = None
+    diagrams: list[weakref.ref] = []
     try:
-        scene = build_scene(motions, meshcat)
-        set_view(meshcat, len(motions))
-        recording = record(scene, motions, meshcat, fps)
-        html = meshcat.StaticHtml()
+        html, recording = _recorded_page(motions, meshcat, fps, diagrams)
+    except BaseException as e:
+        traceback.clear_frames(e.__traceback__)  # the failed call's locals must not keep the diagram
+        raise
     finally:
-        # The visualizer in the diagram shares the Meshcat: with both gone, its server stops.
-        del scene, meshcat
-        gc.collect()
+        # Drake destroys a Meshcat only in the thread that made it (elsewhere it aborts the process).
+        # The diagram shares it through its visualizer and is a reference cycle, which the garbage
+        # collector may free in any thread: wait until it is gone, so that ``del`` drops the last
+        # reference and the server stops now, in this thread.
+        _wait_until_collected(diagrams)
+        del meshcat
     return html, recording
+
+
+def _recorded_page(
+    motions: Sequence[Motion], meshcat: Meshcat, fps: float, diagrams: list[weakref.ref]
+) -> tuple[str, Recording]:
+    """Builds the scene, records it and returns the static HTML; the diagram stays local to this call."""
+    scene = build_scene(motions, meshcat)
+    diagrams.append(weakref.ref(scene.diagram))
+    set_view(meshcat, len(motions))
+    recording = record(scene, motions, meshcat, fps)
+    return meshcat.StaticHtml(), recording
+
+
+def _wait_until_collected(refs: list[weakref.ref], timeout_s: float = 30.0) -> None:
+    """Collects garbage until every referent is gone (another thread may be collecting meanwhile)."""
+    deadline = time.monotonic() + timeout_s
+    while any(r() is not None for r in refs):
+        if not gc.collect():  # 0 also when another thread's collection is under way: let it finish
+            time.sleep(0.005)
+        if time.monotonic() > deadline:
+            raise RuntimeError("the animation's diagram was not freed; its Meshcat server would outlive it")
 
 
 def export_animation(optima: list[dict], out_html: Path, labels: list[str] | None = None, fps: float = 30.0) -> Path:
