@@ -1,0 +1,155 @@
+"""The exported page in a real browser: headless Chromium shows the robots, animates them, loops, fetches nothing.
+
+Chromium is driven over the DevTools protocol (drake_cell.animate.HeadlessChromium,
+stdlib only). Where the robots stand on screen comes from the page itself: the
+bounding boxes of their orange links, projected with the viewer's camera. The
+pixels there must be the robot's orange, and they must change as the animation
+plays. The screenshots are kept in the test's tmp_path for a look.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from drake_cell import animate
+
+REPO = Path(__file__).resolve().parents[1]
+PRESET = REPO / "models" / "paper_literal.yaml"
+CELLS = ("cell0", "cell1")
+ORANGE_LINKS = ("link1", "link2")  # the robot's orange links (URDF material robot_orange)
+WIDTH, HEIGHT = 800, 500
+
+if animate.find_chromium() is None:
+    pytest.skip("chromium not installed: apt-get install chromium", allow_module_level=True)
+
+
+def optimum(robot_only: bool) -> dict:
+    return {
+        "preset": str(PRESET),
+        "case": {"robot_only": robot_only, "regenerative": True, "via_timing": "paper", "table_formula": "corrected"},
+        "segment_times_s": [0.6] * 5,
+        "accel_time_s": None if robot_only else 1.0,
+        "energy_J": {"total": 20.0 if robot_only else 14.0},
+        "cycle_time_s": 3.0,
+        "status": "hand-picked",
+    }
+
+
+# The screen rectangle [x0, y0, x1, y1] (CSS px) of each cell's orange links, from the viewer's camera.
+ROBOT_BOXES_JS = """(() => {
+  const THREE = MeshCat.THREE;
+  const rect = viewer.renderer.domElement.getBoundingClientRect();
+  return %s.map(cell => {
+    const box = new THREE.Box3();
+    for (const link of %s) {
+      const node = viewer.scene_tree.find(["drake", "visualizer", cell, "scara_cell", link]);
+      node.object.updateMatrixWorld(true);
+      box.expandByObject(node.object);
+    }
+    const xs = [], ys = [];
+    for (const x of [box.min.x, box.max.x]) for (const y of [box.min.y, box.max.y])
+      for (const z of [box.min.z, box.max.z]) {
+        const v = new THREE.Vector3(x, y, z).project(viewer.camera);
+        xs.push(rect.left + (v.x + 1) / 2 * rect.width);
+        ys.push(rect.top + (1 - v.y) / 2 * rect.height);
+      }
+    return [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
+  });
+})()""" % (json.dumps(CELLS), json.dumps(ORANGE_LINKS))
+
+# True once the robots' meshes are in the scene and a frame has been rendered since they arrived.
+DRAWN_JS = """(() => {
+  if (typeof viewer === "undefined") return false;
+  let meshes = 0;
+  viewer.scene_tree.find(["drake", "visualizer", "cell0", "scara_cell", "link1"]).object
+    .traverse(o => { meshes += o.isMesh ? 1 : 0; });
+  return meshes > 0 && !viewer.needs_render && viewer.animator.actions.length > 0;
+})()"""
+
+
+def animation_time(browser: animate.HeadlessChromium) -> float:
+    return browser.evaluate("viewer.animator.actions[0].time")
+
+
+def region_mask(boxes: list[list[float]], margin: int = 3) -> np.ndarray:
+    """A mask of the union of the screen rectangles (widened by margin pixels)."""
+    mask = np.zeros((HEIGHT, WIDTH), dtype=bool)
+    for x0, y0, x1, y1 in boxes:
+        r0, r1 = max(int(y0) - margin, 0), min(int(np.ceil(y1)) + margin, HEIGHT)
+        c0, c1 = max(int(x0) - margin, 0), min(int(np.ceil(x1)) + margin, WIDTH)
+        mask[r0:r1, c0:c1] = True
+    return mask
+
+
+def frozen_view(browser: animate.HeadlessChromium) -> tuple[np.ndarray, list[list[float]], float]:
+    """Pauses the animation: a screenshot, the robots' screen boxes and the animation time, all of one pose."""
+    browser.evaluate("viewer.animator.pause()")
+    image = browser.screenshot()
+    return image, browser.evaluate(ROBOT_BOXES_JS), animation_time(browser)
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("browser") / "side.html"
+    return animate.export_animation([optimum(True), optimum(False)], out, labels=["robot alone", "redundant cell"])
+
+
+@pytest.fixture(scope="module")
+def browser(page):
+    with animate.HeadlessChromium(WIDTH, HEIGHT) as b:
+        b.open(page.as_uri())
+        deadline = time.monotonic() + 30
+        while not b.evaluate(DRAWN_JS):
+            assert time.monotonic() < deadline, "the page never drew the robot"
+            time.sleep(0.05)
+        yield b
+
+
+def test_page_shows_the_robots_and_animates_them(browser, tmp_path):
+    # The animation plays by itself.
+    t0 = animation_time(browser)
+    time.sleep(0.3)
+    assert animation_time(browser) > t0
+    first, boxes1, t1 = frozen_view(browser)
+    browser.evaluate("viewer.animator.play()")
+    time.sleep(0.8)
+    second, boxes2, t2 = frozen_view(browser)
+    browser.evaluate("viewer.animator.play()")
+    matplotlib.image.imsave(tmp_path / "first.png", first)
+    matplotlib.image.imsave(tmp_path / "second.png", second)
+
+    # (a) Not a blank canvas; the robot's orange is where each robot stands, and only there.
+    assert first.std(axis=(0, 1)).max() > 0.05
+    orange = animate.robot_pixels(first)
+    for box in boxes1:
+        inside = orange & region_mask([box])
+        assert inside.sum() >= 150, f"too few orange pixels where a robot stands {box}: {inside.sum()}"
+    assert (orange & region_mask(boxes1)).sum() >= 0.97 * orange.sum()
+
+    # (b) The animation advanced and the robots' region changed.
+    assert 0.3 < (t2 - t1) % 3.5
+    region = region_mask(boxes1 + boxes2)
+    changed = np.abs(second - first).max(axis=-1) > 0.1
+    assert changed[region].mean() > 0.05, f"only {changed[region].mean():.1%} of the robots' region changed"
+
+
+def test_animation_loops(browser):
+    duration = browser.evaluate("viewer.animator.duration")
+    assert duration == pytest.approx(3.0 + animate.HOLD_S, abs=0.05)
+    browser.evaluate(f"viewer.animator.seek({duration - 0.1})")
+    time.sleep(0.4)
+    assert animation_time(browser) < duration - 0.1, "the clip did not start over"
+
+
+def test_page_made_no_network_request(browser):
+    urls = browser.requested_urls()
+    assert urls, "the DevTools protocol reported no request at all (not even the page)"
+    assert urls[0].startswith("file://")
+    foreign = [u for u in urls if not u.startswith(("file://", "data:", "blob:", "about:"))]
+    assert not foreign, foreign
