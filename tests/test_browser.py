@@ -45,9 +45,9 @@ def optimum(robot_only: bool) -> dict:
 ROBOT_BOXES_JS = """(() => {
   const THREE = MeshCat.THREE;
   const rect = viewer.renderer.domElement.getBoundingClientRect();
-  return %s.map(cell => {
+  return CELLS.map(cell => {
     const box = new THREE.Box3();
-    for (const link of %s) {
+    for (const link of LINKS) {
       const node = viewer.scene_tree.find(["drake", "visualizer", cell, "scara_cell", link]);
       node.object.updateMatrixWorld(true);
       box.expandByObject(node.object);
@@ -61,7 +61,7 @@ ROBOT_BOXES_JS = """(() => {
       }
     return [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
   });
-})()""" % (json.dumps(CELLS), json.dumps(ORANGE_LINKS))
+})()""".replace("CELLS", json.dumps(CELLS)).replace("LINKS", json.dumps(ORANGE_LINKS))
 
 # True once the robots' meshes are in the scene and a frame has been rendered since they arrived.
 DRAWN_JS = """(() => {
