@@ -116,6 +116,9 @@ def test_page_shows_the_robots_and_animates_them(browser, tmp_path):
     t0 = animation_time(browser)
     time.sleep(0.3)
     assert animation_time(browser) > t0
+    # The first view at 1.0 s, when the pick lift (the quill alone) ends and the links start to turn
+    # toward the place; then the animation plays on for 0.8 s of wall time.
+    browser.evaluate("viewer.animator.pause(); viewer.animator.seek(1.0)")
     first, boxes1, t1 = frozen_view(browser)
     browser.evaluate("viewer.animator.play()")
     time.sleep(0.8)
@@ -132,8 +135,9 @@ def test_page_shows_the_robots_and_animates_them(browser, tmp_path):
         assert inside.sum() >= 150, f"too few orange pixels where a robot stands {box}: {inside.sum()}"
     assert (orange & region_mask(boxes1)).sum() >= 0.97 * orange.sum()
 
-    # (b) The animation advanced and the robots' region changed.
-    assert 0.3 < (t2 - t1) % 3.5
+    # (b) The animation advanced (without wrapping round) and the robots' region changed.
+    assert t1 == pytest.approx(1.0, abs=1e-6)
+    assert 1.3 < t2 < 3.0 + animate.HOLD_S, f"the animation went from {t1} s to {t2} s in 0.8 s"
     region = region_mask(boxes1 + boxes2)
     changed = np.abs(second - first).max(axis=-1) > 0.1
     assert changed[region].mean() > 0.05, f"only {changed[region].mean():.1%} of the robots' region changed"
