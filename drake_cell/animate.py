@@ -168,7 +168,7 @@ def case_of(optimum: dict) -> Case:
 
 
 def default_label(optimum: dict) -> str:
-    """ "redundant cell" or "robot alone", with the energy and the cycle time when the optimum has them."""
+    """The label "redundant cell" or "robot alone", with the energy and cycle time when the optimum has them."""
     case = optimum.get("case", {})
     text = "robot alone" if case.get("robot_only") else "redundant cell"
     energy = optimum.get("energy_J", {})
@@ -246,18 +246,15 @@ def mounted_urdf(urdf_path: Path) -> str:
 
 
 def tube_obj(p: np.ndarray, radius: float, sides: int = 8) -> str:
-    """An OBJ mesh of a tube of the given radius along the polyline p (M, 3), open at both ends."""
+    """An OBJ mesh of a tube of the given radius along the polyline p (M, 3), open at both ends.
+
+    The rings follow the path by parallel transport, so the tube does not twist.
+    """
     p = np.asarray(p, dtype=float)
-    keep = np.r_[True, np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-6]
-    p = p[keep]
+    p = p[np.r_[True, np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-6]]  # drop repeated points
     if len(p) < 2:  # a path that stands still: a short vertical stub, so the mesh is valid
         p = np.array([p[0], p[0] + [0.0, 0.0, 1e-3]])
-    tangent = np.gradient(p, axis=0)
-    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-    ref = np.where(np.abs(tangent[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    u = np.cross(tangent, ref)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    w = np.cross(tangent, u)
+    u, w = _ring_frames(p)
     phi = 2 * np.pi * np.arange(sides) / sides
     ring = np.cos(phi)[None, :, None] * u[:, None, :] + np.sin(phi)[None, :, None] * w[:, None, :]
     vertices = (p[:, None, :] + radius * ring).reshape(-1, 3)
@@ -268,6 +265,24 @@ def tube_obj(p: np.ndarray, radius: float, sides: int = 8) -> str:
     lines = [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in vertices]
     lines += [f"f {x} {y} {z}" for x, y, z in faces]
     return "\n".join(lines) + "\n"
+
+
+def _ring_frames(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors u, w (M, 3) normal to the polyline at each vertex, carried along by parallel transport."""
+    seg = np.diff(p, axis=0)
+    seg /= np.linalg.norm(seg, axis=1, keepdims=True)
+    tangent = np.vstack([seg[:1], seg[:-1] + seg[1:], seg[-1:]])
+    norm = np.linalg.norm(tangent, axis=1, keepdims=True)
+    incoming = np.vstack([seg[:1], seg])
+    tangent = np.where(norm > 1e-9, tangent / np.maximum(norm, 1e-12), incoming)  # a reversal: incoming
+    u = np.zeros_like(p)
+    u_prev = np.cross(tangent[0], [0.0, 0.0, 1.0] if abs(tangent[0, 2]) < 0.9 else [1.0, 0.0, 0.0])
+    for k, t in enumerate(tangent):  # not a hot path: a few hundred vertices, once per export
+        v = u_prev - (u_prev @ t) * t
+        if np.linalg.norm(v) < 1e-9:
+            v = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
+        u[k] = u_prev = v / np.linalg.norm(v)
+    return u, np.cross(tangent, u)
 
 
 def label_mesh(text: str, height_m: float = 0.12) -> Mesh:

@@ -317,3 +317,22 @@ def test_cli_label_count_must_match(tmp_path, capsys):
     path.write_text(json.dumps(optimum(True)))
     code, _, err = run_cli(capsys, str(path), "-o", str(tmp_path / "o.html"), "--label", "a", "--label", "b")
     assert code == 2 and "2 labels for 1 optima" in err
+
+
+def test_path_tube_surrounds_the_path_even_where_it_turns_back():
+    """Every ring of the tube lies at the radius from its own path point, normal to the path."""
+    s = np.linspace(0.0, 1.0, 40)
+    p = np.vstack(
+        [np.c_[0.3 * s, 0 * s, 0 * s], np.c_[0.3 + 0 * s, 0 * s, 0.2 * s], np.c_[0.3 - 0.3 * s, 0 * s, 0.2 + 0 * s]]
+    )
+    p = np.vstack([p, p[::-1][1:]])  # and back the same way: a reversal
+    radius, sides = 0.005, 8
+    obj = animate.tube_obj(p, radius, sides)
+    vertices = np.array([[float(c) for c in line.split()[1:]] for line in obj.splitlines() if line.startswith("v ")])
+    faces = np.array([[int(c) for c in line.split()[1:]] for line in obj.splitlines() if line.startswith("f ")])
+    kept = p[np.r_[True, np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-6]]
+    rings = vertices.reshape(len(kept), sides, 3)
+    np.testing.assert_allclose(
+        np.linalg.norm(rings - kept[:, None, :], axis=-1), radius, atol=1e-5
+    )  # 10 um: the OBJ has 5 decimals
+    assert faces.min() == 1 and faces.max() == len(vertices) and len(faces) == 2 * sides * (len(kept) - 1)
