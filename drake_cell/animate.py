@@ -443,9 +443,12 @@ def export_animation(optima: list[dict], out_html: Path, labels: list[str] | Non
 
 # ---- command line -----------------------------------------------------------------------
 def cmd_animate(args: argparse.Namespace) -> int:
+    """``drake-cell animate OPTIMUM.json [...] -o FILE.html``: the optima side by side in one page."""
     optima = [load_optimum(p) for p in args.optimum]
-    labels = args.label or None
-    out = export_animation(optima, Path(args.output), labels, args.fps)
+    try:
+        out = export_animation(optima, Path(args.output), args.label or None, args.fps)
+    except OSError as e:
+        raise UserError(f"{args.output}: cannot write the page ({e.strerror or e})") from None
     print(f"written: {out}")
     return 0
 

@@ -312,6 +312,14 @@ def test_cli_errors_are_one_line(tmp_path, capsys, content, message):
     assert not (tmp_path / "out.html").exists()
 
 
+def test_cli_unwritable_output_is_one_line(tmp_path, capsys):
+    path = tmp_path / "optimum.json"
+    path.write_text(json.dumps(optimum(True)))
+    (tmp_path / "taken").mkdir()
+    code, _, err = run_cli(capsys, str(path), "-o", str(tmp_path / "taken"))
+    assert code == 2 and err.count("\n") == 1 and "cannot write the page" in err, err
+
+
 def test_cli_label_count_must_match(tmp_path, capsys):
     path = tmp_path / "optimum.json"
     path.write_text(json.dumps(optimum(True)))
