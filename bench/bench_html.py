@@ -6,15 +6,16 @@ and 2.25 s) with equal segments and t_a = T/3, recorded at 30 frames per second:
 the page's size depends on the cycle times and the frame rate, not on the exact
 segment times.
 
-``html_first_frame_s`` is real wall time, in a running headless Chromium (swiftshader
-WebGL, no GPU): from just before the DevTools ``Page.navigate`` to the page's own
-``file://`` URL, to the end of the first animation frame in which the robot's
-meshes are in the scene and the viewer has rendered them. That frame is marked
-from inside the page by a ``requestAnimationFrame`` hook installed before the page's
-scripts run (``Page.addScriptToEvaluateOnNewDocument``), and converted to wall time
-with ``performance.timeOrigin``; a screenshot then confirms the robot's orange is on
-screen. The median of 3 loads; launching Chromium itself is not counted.
-Without Chromium, ``html_first_frame_s`` is None.
+``html_first_frame_s`` is real wall time, cold: from launching a fresh headless
+Chromium (swiftshader WebGL, no GPU, new profile) to the end of the first animation
+frame in which the robot's meshes are in the scene and the viewer has rendered
+them. The browser starts on about:blank and is sent to the page's ``file://`` URL
+over the DevTools protocol as soon as it listens (``Page.navigate``). The frame is
+marked from inside the page by a ``requestAnimationFrame`` hook installed before the
+page's scripts run (``Page.addScriptToEvaluateOnNewDocument``) and converted to wall
+time with ``performance.timeOrigin``; a screenshot then confirms that the robot's
+orange is on screen. The median of 3 launches. (A second load in the same, warm
+browser takes about half as long.) Without Chromium, ``html_first_frame_s`` is None.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from drake_cell import animate
 
 PRESET = Path(__file__).resolve().parent.parent / "models" / "paper_literal.yaml"
 PAPER_OPTIMA = {True: 3.23, False: 2.25}  # robot_only -> the paper's optimal cycle time (s), Fig. 2
-LOADS = 3
+LAUNCHES = 3
 
 # Marks the first frame drawn with the robot in it, in ms since navigation start.
 FIRST_FRAME_HOOK = """(() => {
@@ -60,10 +61,10 @@ def paper_optimum(robot_only: bool) -> dict:
     }
 
 
-def first_frame_s(browser: animate.HeadlessChromium, url: str, timeout_s: float = 30.0) -> float:
-    """Wall time from navigating to url to the first frame that drew the robot."""
+def first_frame_s(browser: animate.HeadlessChromium, url: str, t0: float, timeout_s: float = 30.0) -> float:
+    """Wall time from t0 (epoch s) to the first frame that drew the robot, navigating to url now."""
+    browser.call("Page.addScriptToEvaluateOnNewDocument", source=FIRST_FRAME_HOOK)
     since = len(browser.events)
-    t0 = time.time()
     browser.call("Page.navigate", url=url)
     browser.wait_for_event("Page.loadEventFired", since, timeout_s)
     deadline = time.monotonic() + timeout_s
@@ -85,11 +86,15 @@ def run() -> dict:
         if animate.find_chromium() is None:
             print("chromium not installed (apt-get install chromium): html_first_frame_s not measured")
             return figures
-        with animate.HeadlessChromium(960, 640) as browser:
-            browser.call("Page.addScriptToEvaluateOnNewDocument", source=FIRST_FRAME_HOOK)
-            times = [first_frame_s(browser, page.as_uri()) for _ in range(LOADS)]
-        figures["html_first_frame_s"] = statistics.median(times)
+        figures["html_first_frame_s"] = statistics.median(cold_first_frame_s(page) for _ in range(LAUNCHES))
         return figures
+
+
+def cold_first_frame_s(page: Path) -> float:
+    """Wall time from launching a fresh headless Chromium to its first frame of the page with the robot."""
+    t0 = time.time()
+    with animate.HeadlessChromium(960, 640) as browser:
+        return first_frame_s(browser, page.as_uri(), t0)
 
 
 if __name__ == "__main__":
