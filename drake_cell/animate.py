@@ -12,8 +12,13 @@ a Meshcat recording, and :func:`export_animation` writes Meshcat's static HTML
 (the viewer's JavaScript and every command inlined) with ``write_atomic``.
 
 The Meshcat server that the export needs internally listens on a free localhost
-port chosen by the OS and is shut down when the export returns, so exports can
-run concurrently; no browser and no display are involved.
+port chosen by the OS and is shut down when the export returns, in the thread
+that started it (Drake aborts otherwise), so exports can run concurrently, in
+threads or processes; no browser and no display are involved.
+
+:class:`HeadlessChromium` (stdlib only: the DevTools protocol over a minimal
+websocket client) opens an exported page in headless Chromium for the browser
+test and the benchmark: screenshots, JavaScript, the page's requests.
 """
 
 from __future__ import annotations
