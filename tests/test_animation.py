@@ -14,6 +14,8 @@ import re
 import shutil
 import socket
 import struct
+import subprocess
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from html.parser import HTMLParser
 from pathlib import Path
@@ -263,6 +265,28 @@ def test_concurrent_exports_do_not_clash_and_servers_stop(tmp_path, monkeypatch)
     for port in ports:  # both servers were shut down
         with pytest.raises(OSError):
             socket.create_connection(("localhost", port), timeout=1.0).close()
+
+
+def test_two_cli_exports_at_once_in_processes(tmp_path):
+    paths = []
+    for robot_only in (True, False):
+        path = tmp_path / f"{robot_only}.json"
+        path.write_text(json.dumps(optimum(robot_only)))
+        paths.append(path)
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "drake_cell.cli", "animate", str(p), "-o", str(p.with_suffix(".html"))],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for p in paths
+    ]
+    for proc in procs:
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 0, err
+    for p in paths:
+        assert animation_of(p.with_suffix(".html").read_text())["options"]["play"] is True
 
 
 # ---- the command line -------------------------------------------------------------------
