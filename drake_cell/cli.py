@@ -105,27 +105,28 @@ def _evaluate_parser(sub) -> None:
     p = sub.add_parser("evaluate", help="energy and peaks of one timing")
     add_case_arguments(p)
     p.add_argument("--segment-times", required=True, help="T1,...,T(N-1) in s")
-    p.add_argument(
-        "--accel-time", type=float, default=None, help="table acceleration time t_a in s (default T/3)"
-    )
+    p.add_argument("--accel-time", type=float, default=None, help="table acceleration time t_a in s (default T/3)")
     p.set_defaults(func=cmd_evaluate)
 
 
-# Each command module adds its parser here; the order is the order of `drake-cell --help`.
-PARSERS: list[Callable] = [_evaluate_parser]
+# The command modules, each with PARSERS (functions adding a subparser); their order is `drake-cell --help`'s.
+COMMAND_MODULES = ("drake_cell.optimize_cli", "drake_cell.reproduce", "drake_cell.animate")
 
 
-def _register_optional() -> None:
+def parsers() -> list[Callable]:
+    """The functions that add the subcommands: evaluate here, the rest from the command modules present."""
     import importlib
 
-    for mod in ("drake_cell.optimize_cli", "drake_cell.reproduce", "drake_cell.animate"):
+    out: list[Callable] = [_evaluate_parser]
+    for mod in COMMAND_MODULES:
         try:
             m = importlib.import_module(mod)
         except ModuleNotFoundError as e:
             if e.name != mod:
                 raise
             continue
-        PARSERS.extend(m.PARSERS)
+        out.extend(m.PARSERS)
+    return out
 
 
 class _Parser(argparse.ArgumentParser):
@@ -134,10 +135,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv: list[str] | None = None) -> int:
-    _register_optional()
     parser = _Parser(prog="drake-cell", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in PARSERS:
+    for add in parsers():
         add(sub)
     args = parser.parse_args(argv)
     try:

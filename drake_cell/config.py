@@ -71,12 +71,12 @@ class TaskParams:
 
 @dc.dataclass
 class NumericsParams:
-    """Resolution of the energy integral and of the solver's smooth approximations."""
+    """Resolution of the energy integral and of the solver's peak grid; the shortest segment."""
 
-    quadrature_nodes_per_segment: int = 0
+    quadrature_nodes_per_piece: int = 0
+    solver_nodes_per_segment: int = 0
     min_segment_time_s: float = _num(POSITIVE)
-    sign_smoothing_speed: float = _num(POSITIVE)
-    max_smoothing_power_W: float = _num(POSITIVE)
+    rest_speed: float = _num(POSITIVE)
 
 
 @dc.dataclass
@@ -110,9 +110,7 @@ def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
         names = {f.name for f in fields}
         unknown = sorted(set(raw) - names)
         if unknown:
-            raise UserError(
-                f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})"
-            )
+            raise UserError(f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})")
         for f in fields:
             path = f"{where}.{f.name}" if where else f.name
             if f.name not in raw:
@@ -168,11 +166,9 @@ def _check_cell(cfg: CellConfig) -> None:
         raise UserError(f"motors: expected 3 SCARA drives (j1, j2, j3), got {len(cfg.motors)}")
     if [m.joint for m in cfg.motors] != [j.joint for j in cfg.joint_limits]:
         raise UserError("joint_limits: expected one entry per motor, in the same joint order as motors")
-    if cfg.numerics.quadrature_nodes_per_segment < 2:
-        raise UserError(
-            "numerics.quadrature_nodes_per_segment: expected an integer >= 2, "
-            f"got {cfg.numerics.quadrature_nodes_per_segment}"
-        )
+    for name in ("quadrature_nodes_per_piece", "solver_nodes_per_segment"):
+        if getattr(cfg.numerics, name) < 2:
+            raise UserError(f"numerics.{name}: expected an integer >= 2, got {getattr(cfg.numerics, name)}")
 
 
 def load_config(path: str | Path) -> CellConfig:

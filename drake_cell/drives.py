@@ -27,6 +27,7 @@ class DriveModel:
     back_emf: np.ndarray
     peak_torque: np.ndarray
     peak_power: np.ndarray
+    rest_speed: float  # |qd| at or below this counts as at rest: no Coulomb friction (rounding noise)
 
     @classmethod
     def from_cell(cls, cell: Cell) -> DriveModel:
@@ -44,6 +45,7 @@ class DriveModel:
             back_emf=col("back_emf_Vs_per_rad"),
             peak_torque=col("peak_torque_Nm"),
             peak_power=col("peak_power_W"),
+            rest_speed=cell.config.numerics.rest_speed,
         )
 
 
@@ -59,35 +61,31 @@ class MotorSamples:
     d_power: np.ndarray | None = None
 
 
+def rest_sign(qd: np.ndarray, rest_speed: float) -> np.ndarray:
+    """sign(qd), 0 where |qd| <= rest_speed (a joint at rest, up to rounding)."""
+    return np.where(np.abs(qd) > rest_speed, np.sign(qd), 0.0)
+
+
 def motor_samples(
     drive: DriveModel,
     tau_joint: np.ndarray,
     qd: np.ndarray,
     d_tau_joint: np.ndarray | None = None,
     d_qd: np.ndarray | None = None,
-    sign_smoothing: float = 0.0,
 ) -> MotorSamples:
-    """Eqs. 1-4 on all samples. With ``sign_smoothing`` > 0, sign(qd) ~ tanh(qd / sign_smoothing)."""
+    """Eqs. 1-4 on all samples; with the derivatives of tau_joint and qd, also those of torque and power.
+
+    d sign(qd) / dx is 0 wherever it exists: its jumps are handled where the energy is integrated.
+    """
     n = drive.gear_ratio
-    if sign_smoothing > 0:
-        sgn = np.tanh(qd / sign_smoothing)
-        dsgn = (1 - sgn**2) / sign_smoothing
-    else:
-        sgn, dsgn = np.sign(qd), 0.0
-    torque = tau_joint / n + drive.viscous * n * qd + drive.coulomb * sgn
+    torque = tau_joint / n + drive.viscous * n * qd + drive.coulomb * rest_sign(qd, drive.rest_speed)
     current = torque / drive.torque_constant
     emf = drive.back_emf * n * qd
     voltage = drive.resistance * current + emf
     power = voltage * current
     if d_tau_joint is None:
         return MotorSamples(torque, current, voltage, power)
-    d_torque = d_tau_joint / n + (drive.viscous * n + drive.coulomb * dsgn) * d_qd
+    d_torque = d_tau_joint / n + drive.viscous * n * d_qd
     d_current = d_torque / drive.torque_constant
     d_power = (2 * drive.resistance * current + emf) * d_current + drive.back_emf * n * current * d_qd
     return MotorSamples(torque, current, voltage, power, d_torque, d_power)
-
-
-def smooth_positive_part(p: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """max(p, 0) ~ (p + sqrt(p^2 + w^2)) / 2 and its derivative (solver only; exact for |p| >> w)."""
-    root = np.sqrt(p * p + width * width)
-    return 0.5 * (p + root), 0.5 * (1 + p / root)

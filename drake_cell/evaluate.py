@@ -17,11 +17,12 @@ from functools import cached_property
 import numpy as np
 
 from drake_cell.cell import Cell
-from drake_cell.drives import DriveModel, MotorSamples, motor_samples, smooth_positive_part
+from drake_cell.drives import DriveModel, MotorSamples, motor_samples
 from drake_cell.errors import UserError
 from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics
 from drake_cell.peaks import segment_peaks
-from drake_cell.spline434 import Spline434, evaluate_at, fit_434, sample_coeffs
+from drake_cell.quadrature import gauss_legendre, nodes_on_pieces, pieces, sign_change_roots, velocity_roots
+from drake_cell.spline434 import Spline434, derivative_basis, evaluate_at, fit_434
 from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
 
 VIA_TIMINGS = ("paper", "synchronized")
@@ -41,9 +42,7 @@ class Case:
         if self.via_timing not in VIA_TIMINGS:
             raise UserError(f"via timing '{self.via_timing}': expected one of {', '.join(VIA_TIMINGS)}")
         if self.table_formula not in TABLE_FORMULAS:
-            raise UserError(
-                f"table formula '{self.table_formula}': expected one of {', '.join(TABLE_FORMULAS)}"
-            )
+            raise UserError(f"table formula '{self.table_formula}': expected one of {', '.join(TABLE_FORMULAS)}")
 
     @property
     def label(self) -> str:
@@ -115,18 +114,21 @@ def _peaks_json(p: Peaks) -> dict:
 
 @dc.dataclass(frozen=True)
 class Samples:
-    """Joint motion (orders 0..3) and motor quantities at the nodes s of every segment."""
+    """Joint motion (orders 0..3) and motor quantities at n points (segment, normalised time)."""
 
-    s: np.ndarray  # (K,) normalised times, the same in every segment, or (nseg, K)
-    q: np.ndarray  # (4, 3, nseg * K): position, velocity, acceleration, jerk
+    seg: np.ndarray  # (n,) segment index
+    s: np.ndarray  # (n,) normalised time in the segment
+    q: np.ndarray  # (4, 3, n): position, velocity, acceleration, jerk
     motor: MotorSamples
-    d_q: np.ndarray | None = None  # (4, nvar, 3, nseg * K)
+    d_q: np.ndarray | None = None  # (4, nvar, 3, n)
 
 
 class Evaluator:
     """Evaluates timings of one cell and case; the hot path of the optimiser."""
 
-    def __init__(self, cell: Cell, case: Case, nodes_per_segment: int | None = None):
+    def __init__(
+        self, cell: Cell, case: Case, nodes_per_segment: int | None = None, nodes_per_piece: int | None = None
+    ):
         self.cell, self.case = cell, case
         cfg = cell.config
         self.drive = DriveModel.from_cell(cell)
@@ -143,10 +145,15 @@ class Evaluator:
         self.p_T = np.asarray(cfg.task.via_points_m, dtype=float)  # via-points in the table frame
         self.num_via = len(self.p_T)
         self.axis_W = np.asarray(cell.table_joint.translation_axis(), dtype=float)
-        K = nodes_per_segment or cfg.numerics.quadrature_nodes_per_segment
-        x, w = np.polynomial.legendre.leggauss(K)
-        self.nodes, self.weights = (x + 1) / 2, w / 2
+        K = nodes_per_segment or cfg.numerics.solver_nodes_per_segment
+        self.nodes = gauss_legendre(K)[0]
+        self.piece_nodes, self.piece_weights = gauss_legendre(
+            nodes_per_piece or cfg.numerics.quadrature_nodes_per_piece
+        )
         self.num_vars = self.num_via - 1 + (0 if case.robot_only else 1)
+        self.fixed_via_q = None
+        if case.robot_only or case.via_timing == "paper":  # the via-points do not move with the timing
+            self.fixed_via_q = self.via_joint_positions(np.ones(self.num_vars))[0]
         lim = cfg.joint_limits
         self.limits = Peaks(
             motor_torque_Nm=self.drive.peak_torque[:, 0],
@@ -162,8 +169,7 @@ class Evaluator:
         T = np.asarray(segment_times, dtype=float).ravel()
         if T.size != self.num_via - 1:
             raise UserError(
-                f"segment times: expected {self.num_via - 1} values (N - 1 for {self.num_via} "
-                f"via-points), got {T.size}"
+                f"segment times: expected {self.num_via - 1} values (N - 1 for {self.num_via} via-points), got {T.size}"
             )
         if not np.all(np.isfinite(T)) or np.any(T <= 0):
             raise UserError(f"segment times: expected positive values in s, got {T.tolist()}")
@@ -205,9 +211,10 @@ class Evaluator:
 
     def via_joint_positions(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
         """The via-points in joint space (N, 3) and their gradient (nvar, N, 3)."""
+        if self.fixed_via_q is not None:  # they do not depend on the timing
+            return self.fixed_via_q, np.zeros((self.num_vars, *self.fixed_via_q.shape)) if with_gradient else None
         p_W, d_p_W = self.via_world_positions(x, with_gradient)
-        labels = [f"via-point {k + 1}" for k in range(self.num_via)]
-        q = inverse_kinematics(p_W, self.cell.link_lengths, self.cell.config.task.elbow_sign, labels, strict)
+        q = inverse_kinematics(p_W, self.cell.link_lengths, self.cell.config.task.elbow_sign, "via-point", strict)
         if not with_gradient:
             return q, None
         dq_dp = ik_jacobian_inverse(q, self.cell.link_lengths)  # (N, 3, 3)
@@ -220,65 +227,97 @@ class Evaluator:
         return fit_434(q_via, T, d_q_via if with_gradient else None, with_gradient=with_gradient)
 
     # ---- samples ------------------------------------------------------------------
-    def samples(
-        self, x: np.ndarray, s: np.ndarray, with_gradient: bool = False, smooth: bool = False
-    ) -> Samples:
+    def samples(self, x: np.ndarray, s: np.ndarray, with_gradient: bool = False, strict: bool = True) -> Samples:
         """Joint motion and motor quantities at normalised times s ((K,) or (nseg, K)) of every segment.
 
-        ``smooth`` is the solver's mode: sign(qd) smoothed, and IK clamped at the edge of the reach.
+        ``strict=False`` is the optimiser's mode: IK clamped at the edge of the reach instead of raising.
+        The samples are ordered segment by segment.
         """
-        sp = self.spline(x, with_gradient, strict=not smooth)
-        nseg, nc, nj = sp.coeffs.shape
-        T = sp.durations
-        q = np.stack([sp.sample(s, d) for d in range(4)])  # (4, nseg, K, nj)
-        flat = q.transpose(0, 3, 1, 2).reshape(4, nj, -1)  # (4, nj, nseg*K)
-        sign_smoothing = self.cell.config.numerics.sign_smoothing_speed if smooth else 0.0
+        nseg = self.num_via - 1
+        s = np.asarray(s, dtype=float)
+        per = s.shape[-1]
+        flat_s = np.broadcast_to(s, (nseg, per)).ravel()
+        return self.samples_at(x, np.repeat(np.arange(nseg), per), flat_s, with_gradient, strict)
+
+    def samples_at(
+        self,
+        x: np.ndarray,
+        seg: np.ndarray,
+        s: np.ndarray,
+        with_gradient: bool = False,
+        strict: bool = True,
+        spline: Spline434 | None = None,
+    ) -> Samples:
+        """Joint motion and motor quantities at points (seg[n], s[n]): segment index and normalised time."""
+        sp = spline or self.spline(x, with_gradient, strict)
+        nc = sp.coeffs.shape[1]
+        T = sp.durations[seg]
+        coeffs = sp.coeffs[seg]  # (n, nc, nj)
+        basis = np.stack([derivative_basis(s, d, nc) for d in range(4)])  # (4, nc, n)
+        scale = T[None, :] ** -np.arange(4.0)[:, None]  # (4, n): d/dt = (1/T) d/ds
+        flat = np.einsum("nkj,dkn->djn", coeffs, basis) * scale[:, None, :]  # (4, nj, n)
         dyn = self.cell.dynamics
         tau = dyn.tau(flat[0], flat[1], flat[2])
         if not with_gradient:
-            return Samples(s, flat, motor_samples(self.drive, tau, flat[1], sign_smoothing=sign_smoothing))
-        nvar = self.num_vars
-        dq = np.zeros((4, nvar, nseg, s.shape[-1], nj))
-        for d in range(4):
-            dq[d] = sample_coeffs(sp.d_coeffs, s, d) / T[None, :, None, None] ** d
-            dq[d, np.arange(nseg), np.arange(nseg)] -= d / T[:, None, None] * q[d]
-        d_flat = dq.transpose(0, 1, 4, 2, 3).reshape(4, nvar, nj, -1)
+            return Samples(seg, s, flat, motor_samples(self.drive, tau, flat[1]))
+        d_coeffs = sp.d_coeffs[:, seg]  # (nvar, n, nc, nj)
+        own = (np.arange(self.num_vars)[:, None] == seg[None, :]) / T  # d/dT_seg of T_seg^-d is -d/T_seg
+        d_flat = (
+            np.einsum("vnkj,dkn->dvjn", d_coeffs, basis) * scale[:, None, None, :]
+            - np.arange(4.0)[:, None, None, None] * own[None, :, None, :] * flat[:, None]
+        )  # (4, nvar, nj, n)
         J = dyn.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
         d_tau = sum(np.einsum("tjn,vjn->vtn", J[w], d_flat[w]) for w in range(3))
-        motor = motor_samples(self.drive, tau, flat[1], d_tau, d_flat[1], sign_smoothing)
-        return Samples(s, flat, motor, d_flat)
+        motor = motor_samples(self.drive, tau, flat[1], d_tau, d_flat[1])
+        return Samples(seg, s, flat, motor, d_flat)
 
     # ---- energy -------------------------------------------------------------------
-    def robot_energy(self, x: np.ndarray, with_gradient: bool = False, smooth: bool = False):
-        """Per-motor energy (3,) by Eq. 5, regenerative or not; and its gradient (nvar, 3)."""
-        sm = self.samples(x, self.nodes, with_gradient, smooth)
-        return self.energy_from_samples(sm, x, self.weights, smooth)
+    def robot_energy(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
+        """Per-motor energy (3,) by Eq. 5, regenerative or not; and its exact gradient (nvar, 3).
 
-    def energy_from_samples(self, sm: Samples, x: np.ndarray, weights: np.ndarray, smooth: bool = False):
-        """Eq. 5 by quadrature with ``weights`` on [0, 1] at the samples' nodes, on every segment.
-
-        Regenerative: the integral of each P_j; non-regenerative: of max(P_j, 0)
-        (smoothed inside the solver). Returns (3,) and the gradient (nvar, 3) if sampled.
+        Gauss-Legendre on the smooth pieces of every segment, cut where a joint's velocity
+        or, without regeneration, a motor's power changes sign; the exact sign() and max().
+        The gradient holds the moving cuts (Leibniz): where qd_j = 0, P_j jumps by the
+        Coulomb term, and the cut moves with x. The optimiser minimises this same function.
         """
+        sp = self.spline(x, with_gradient, strict)
         nseg = self.num_via - 1
-        T = x[:nseg]
-        K = len(weights)
-        P = sm.motor.power
-        dP = sm.motor.d_power
+        rest = self.drive.rest_speed * np.broadcast_to(sp.durations[:, None], (nseg, 3))  # d q / ds = T qd
+        root_seg, root_s, root_joint = velocity_roots(sp.coeffs, rest)
+        cut_seg, cut_s = root_seg, root_s
+        seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
+        sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
+        if not self.case.regenerative:  # cut where a motor's power changes sign too
+
+            def power_at(rs, ms):
+                return self.samples_at(x, rs, ms, strict=strict, spline=sp).motor.power
+
+            more_seg, more_s, _ = sign_change_roots(seg, s, sm.motor.power, power_at)
+            if more_seg.size:
+                cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
+                seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
+                sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
+        P, dP = sm.motor.power, sm.motor.d_power
         if not self.case.regenerative:
-            if smooth:
-                P, slope = smooth_positive_part(P, self.cell.config.numerics.max_smoothing_power_W)
-                dP = None if dP is None else dP * slope
-            else:
-                pos = P > 0
-                P = np.where(pos, P, 0.0)
-                dP = None if dP is None else np.where(pos, dP, 0.0)
-        per_seg = (P.reshape(3, nseg, K) * weights).sum(-1)  # (3, nseg) mean power per segment
-        E = per_seg @ T
-        if dP is None:
+            burn = P > 0
+            P = np.where(burn, P, 0.0)
+            dP = None if dP is None else np.where(burn, dP, 0.0)
+        wT = w * sp.durations[seg]
+        E = P @ wT
+        if not with_gradient:
             return E, None
-        dE = np.einsum("vjik,k,i->vj", dP.reshape(-1, 3, nseg, K), weights, T)
-        dE[:nseg] += per_seg.T
+        dE = dP @ wT  # (nvar, 3)
+        np.add.at(dE, (seg,), (P * w).T)  # d/dT_i of the factor T_i
+        if root_seg.size:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
+            at = self.samples_at(x, root_seg, root_s, True, strict, spline=sp)
+            m = np.arange(root_seg.size)
+            slope = at.q[2][root_joint, m] * sp.durations[root_seg]  # d qd / ds at the root
+            ds_dx = -at.d_q[1][:, root_joint, m] / slope  # (nvar, m)
+            tau_c = at.motor.torque[root_joint, m]  # sign(0) = 0: the torque without the Coulomb term
+            d = self.drive
+            R, kt, Fc = (v[root_joint, 0] for v in (d.resistance, d.torque_constant, d.coulomb))
+            jump = 4 * R * Fc * tau_c * -np.sign(slope) / kt**2  # P(b-) - P(b+), qd = 0 there
+            np.add.at(dE.T, (root_joint,), (sp.durations[root_seg] * jump * ds_dx).T)
         return E, dE
 
     def reach_excess(self, x: np.ndarray, with_gradient: bool = False):
@@ -298,13 +337,11 @@ class Evaluator:
         if self.case.robot_only:
             return np.zeros(3)
         T = float(np.sum(x[: self.num_via - 1]))
-        return table_energy(
-            self.linear_unit, self.stroke, T, float(x[-1]), self.case.table_formula == "printed"
-        )
+        return table_energy(self.linear_unit, self.stroke, T, float(x[-1]), self.case.table_formula == "printed")
 
-    def energy(self, x: np.ndarray, with_gradient: bool = False, smooth: bool = False):
+    def energy(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
         """Total energy E_robot + E_table (J) of the cost of Eq. 22, and its gradient (nvar,)."""
-        E_m, dE_m = self.robot_energy(x, with_gradient, smooth)
+        E_m, dE_m = self.robot_energy(x, with_gradient, strict)
         tab = self.table_energy(x)
         E = float(E_m.sum() + tab[0])
         if not with_gradient:
@@ -324,11 +361,9 @@ class Evaluator:
     def peaks(self, x: np.ndarray) -> Peaks:
         """Peak absolute values over the cycle with the exact model: on the check grid, refined between nodes."""
         grid = self.samples(x, self.check_nodes)
-        peak, _ = segment_peaks(self, x, self.check_nodes, grid, with_gradient=False, smooth=False)
+        peak, _ = segment_peaks(self, x, self.check_nodes, grid, with_gradient=False)
         top = np.abs(peak).max(axis=-1)  # (5, 3)
-        return Peaks(
-            motor_torque_Nm=top[3], motor_power_W=top[4], speed=top[0], acceleration=top[1], jerk=top[2]
-        )
+        return Peaks(motor_torque_Nm=top[3], motor_power_W=top[4], speed=top[0], acceleration=top[1], jerk=top[2])
 
     def evaluate(self, segment_times, accel_time: float | None = None) -> Evaluation:
         """Energy per motor and of the table, peaks and limits of one timing (exact sign and max)."""

@@ -29,7 +29,7 @@ def inverse_kinematics(
     p_WE: np.ndarray,
     link_lengths: np.ndarray,
     elbow_sign: float,
-    labels: list[str] | None = None,
+    label: str = "point",
     strict: bool = True,
 ) -> np.ndarray:
     """Joint positions (n, 3) reaching the points p_WE (n, 3) on the elbow branch sign(q2) = elbow_sign.
@@ -42,9 +42,9 @@ def inverse_kinematics(
     excess = reach_excess(p_WE, link_lengths)
     if strict and np.any(excess > 0):
         k = int(np.argmax(excess > 0))
-        name = labels[k] if labels else f"point {k + 1}"
         raise UserError(
-            f"{name} at {np.round(p_WE[k], 4).tolist()} m is out of the robot's reach by {1e3 * excess[k]:.1f} mm"
+            f"{label} {k + 1} at {np.round(p_WE[k], 4).tolist()} m is out of the robot's reach "
+            f"by {1e3 * excess[k]:.1f} mm"
         )
     x, y, z = p_WE.T
     c2 = np.clip((x**2 + y**2 - L1**2 - L2**2) / (2 * L1 * L2), -1.0, 1.0)

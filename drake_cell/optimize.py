@@ -28,6 +28,7 @@ from drake_cell.evaluate import Evaluation, Evaluator
 from drake_cell.peaks import QUANTITIES, segment_peaks
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
+SNOPT_CANNOT_IMPROVE = 41  # SNOPT's exit "current point cannot be improved upon"
 # Exactly re-evaluated violations up to this (relative to each bound) count as feasible.
 FEASIBILITY_TOLERANCE = 1e-6
 
@@ -89,13 +90,10 @@ class TimingProblem:
                 f"cycle time {T_lo:g} s: expected at least {self.nseg} x the minimum segment "
                 f"time {self.t_min:g} s = {self.nseg * self.t_min:g} s"
             )
-        # Grid for the peaks: the quadrature nodes and the segment ends (weight 0 in the energy).
+        # Grid for the peaks: Gauss-Legendre nodes and the segment ends.
         self.grid = np.concatenate([[0.0], ev.nodes, [1.0]])
-        self.grid_weights = np.concatenate([[0.0], ev.weights, [0.0]])
         lim = ev.limits
-        self.bounds = np.stack(
-            [lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W]
-        )
+        self.bounds = np.stack([lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W])
         self._cache_key: bytes | None = None
         self._cache = None
         self.num_evaluations = 0
@@ -108,16 +106,10 @@ class TimingProblem:
         if key == self._cache_key:
             return self._cache
         self.num_evaluations += 1
-        ev, nseg = self.ev, self.nseg
-        # Energy, on the grid (ends weigh 0), with the solver's smooth sign and max.
-        grid = ev.samples(x, self.grid, with_gradient=True, smooth=True)
-        E, dE = ev.energy_from_samples(grid, x, self.grid_weights, smooth=True)
-        tab = ev.table_energy(x)
-        cost, d_cost = float(E.sum() + tab[0]), dE.sum(axis=1)
-        if self.redundant:
-            d_cost[:nseg] += tab[1]
-            d_cost[-1] += tab[2]
-        peak, d_peak = segment_peaks(ev, x, self.grid, grid, with_gradient=True, smooth=True)
+        ev = self.ev
+        cost, d_cost = ev.energy(x, with_gradient=True, strict=False)
+        grid = ev.samples(x, self.grid, with_gradient=True, strict=False)
+        peak, d_peak = segment_peaks(ev, x, self.grid, grid, with_gradient=True, strict=False)
         g = np.abs(peak) / self.bounds[:, :, None]
         dg = np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]
         g, dg = g.reshape(-1), dg.reshape(len(x), -1)
@@ -158,9 +150,7 @@ class TimingProblem:
             prog.AddBoundingBoxConstraint(self.t_min, np.inf, x[-1])
             prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
         prog.AddCost(self._wrap(0), vars=x)
-        n_g = 15 * self.nseg + (
-            self.ev.num_via if self.ev.case.via_timing == "synchronized" and self.redundant else 0
-        )
+        n_g = 15 * self.nseg + (self.ev.num_via if self.ev.case.via_timing == "synchronized" and self.redundant else 0)
         ub = np.ones(n_g)
         ub[15 * self.nseg :] = 0.0  # reach excess (m) <= 0
         prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
@@ -175,7 +165,7 @@ class TimingProblem:
         if solver == "snopt":
             s = SnoptSolver()
             options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
-            options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-8)
+            options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
         else:
             s = IpoptSolver()
             options.SetOption(s.solver_id(), "tol", 1e-9)
@@ -187,20 +177,19 @@ class TimingProblem:
         x = np.asarray(result.GetSolution(self.vars), dtype=float)
         violation, binding = self.exact_violation(x)
         outcome = result.get_solution_result().name
-        if result.is_success() and violation <= FEASIBILITY_TOLERANCE:
+        if solver == "snopt" and result.get_solver_details().info == SNOPT_CANNOT_IMPROVE:
+            # The energy has kinks (a joint's Coulomb sign, a drive's max(P, 0)); at a minimum on a
+            # kink SNOPT ends with "current point cannot be improved". Accepted only if feasible.
+            outcome = "SNOPT info 41 (current point cannot be improved: a kink of E)"
+        if (result.is_success() or outcome.startswith("SNOPT info 41")) and violation <= FEASIBILITY_TOLERANCE:
             status = "optimal"
-        elif (
-            outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded")
-            and violation > FEASIBILITY_TOLERANCE
-        ):
+        elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and violation > FEASIBILITY_TOLERANCE:
             status = "infeasible"
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
             status = "failed"
         detail = f"{solver}: {outcome}; exact max violation {violation:.3g} ({binding})"
         evaluation = (
-            self.ev.evaluate(x[: self.nseg], x[-1] if self.redundant else None)
-            if status == "optimal"
-            else None
+            self.ev.evaluate(x[: self.nseg], x[-1] if self.redundant else None) if status == "optimal" else None
         )
         return SolveRecord(
             solver, status, detail, self.num_evaluations, elapsed, violation, binding, start, x, evaluation
@@ -234,8 +223,7 @@ class TimingProblem:
             j = int(np.argmax(ratio))
             unit = ("N m", "W")[q - 3] if q >= 3 else ""
             viol[
-                f"peak {QUANTITIES[q]} of j{j + 1}: {getattr(peaks, name)[j]:.4g} {unit}"
-                f" against {self.bounds[q, j]:g}"
+                f"peak {QUANTITIES[q]} of j{j + 1}: {getattr(peaks, name)[j]:.4g} {unit} against {self.bounds[q, j]:g}"
             ] = float(ratio[j])
         worst = max(viol, key=viol.get)
         if viol[worst] <= 1e-12:  # all met (to rounding): name the limit nearest to its bound

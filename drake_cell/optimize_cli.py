@@ -61,9 +61,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         "shortest_feasible_s": result.shortest_feasible_s,
         "stopped_at_s": result.stopped_at_s,
         "stop_reason": None if result.stopped_at_s is None else result.records[-1].binding,
-        "best": None
-        if best is None
-        else {"cycle_time_s": best[0], "energy_J": best[1].evaluation.energy_total_J},
+        "best": None if best is None else {"cycle_time_s": best[0], "energy_J": best[1].evaluation.energy_total_J},
     }
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -71,15 +69,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(
             f"wrote {args.output}: {summary['points']} cycle times; shortest feasible "
             f"{summary['shortest_feasible_s']} s"
-            + (
-                ""
-                if best is None
-                else f"; least energy {best[1].evaluation.energy_total_J:.4f} J at T = {best[0]:g} s"
-            )
+            + ("" if best is None else f"; least energy {best[1].evaluation.energy_total_J:.4f} J at T = {best[0]:g} s")
             + (
                 ""
                 if result.stopped_at_s is None
-                else f"; stopped at T = {result.stopped_at_s:g} s ({result.records[-1].status}: {summary['stop_reason']})"
+                else f"; stopped at T = {result.stopped_at_s:g} s "
+                f"({result.records[-1].status}: {summary['stop_reason']})"
             )
         )
     return 0

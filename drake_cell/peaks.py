@@ -48,7 +48,7 @@ def _own(f: np.ndarray, nseg: int, per: int) -> np.ndarray:
 
 
 def segment_peaks(
-    ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, with_gradient: bool, smooth: bool
+    ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, with_gradient: bool, strict: bool = True
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient."""
     nseg = ev.num_via - 1
@@ -62,11 +62,11 @@ def segment_peaks(
     delta = 0.25 * np.diff(grid)[k - 1]
     s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (5, 3, nseg, 3)
     nodes3 = s3.reshape(NQ * 3, nseg, 3).transpose(1, 0, 2).reshape(nseg, -1)
-    f3 = np.abs(_own(quantities(ev.samples(x, nodes3, smooth=smooth))[0], nseg, 3))
+    f3 = np.abs(_own(quantities(ev.samples(x, nodes3, strict=strict))[0], nseg, 3))
     # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is
     # then the exact gradient of the function the solver sees, at a cost below 1e-7 of the peak.
     s_ref = np.round(parabola_vertex(*np.moveaxis(s3, -1, 0), *np.moveaxis(f3, -1, 0)) * LATTICE) / LATTICE
-    sm = ev.samples(x, s_ref.reshape(NQ * 3, nseg).T, with_gradient=with_gradient, smooth=smooth)
+    sm = ev.samples(x, s_ref.reshape(NQ * 3, nseg).T, with_gradient=with_gradient, strict=strict)
     f, df = quantities(sm)
     peak = _own(f, nseg, 1)[..., 0]
     at_grid = np.take_along_axis(g_grid.reshape(NQ, 3, nseg, -1), k_max[..., None], -1)[..., 0]
@@ -75,7 +75,5 @@ def segment_peaks(
     if not with_gradient:
         return peak, None
     d_peak = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 1)[..., 0, :], -1, 0)  # (nvar, 5, 3, nseg)
-    d_grid = np.take_along_axis(dg_grid.reshape(-1, NQ, 3, nseg, len(grid)), k_max[None, ..., None], -1)[
-        ..., 0
-    ]
+    d_grid = np.take_along_axis(dg_grid.reshape(-1, NQ, 3, nseg, len(grid)), k_max[None, ..., None], -1)[..., 0]
     return peak, np.where(use_grid[None], d_grid, d_peak)

@@ -37,10 +37,16 @@ def segment_degrees(num_via: int) -> np.ndarray:
 def derivative_basis(s: np.ndarray, order: int, num_coeffs: int) -> np.ndarray:
     """D[k, n] = d^order/ds^order of s^k at s[n] (shape num_coeffs x len(s))."""
     s = np.asarray(s, dtype=float)
-    out = np.zeros((num_coeffs, s.size))
-    for k in range(order, num_coeffs):
-        out[k] = factorial(k) / factorial(k - order) * s ** (k - order)
-    return out
+    coef, power = _falling_factorials(order, num_coeffs)
+    return coef[:, None] * s[None, :] ** power[:, None]
+
+
+@lru_cache(maxsize=64)
+def _falling_factorials(order: int, num_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
+    """k! / (k - order)! (0 for k < order) and the power k - order (clamped at 0), for k < num_coeffs."""
+    k = np.arange(num_coeffs)
+    coef = np.array([factorial(i) / factorial(i - order) if i >= order else 0.0 for i in k])
+    return coef, np.maximum(k - order, 0).astype(float)
 
 
 def sample_coeffs(coeffs: np.ndarray, s: np.ndarray, order: int) -> np.ndarray:

@@ -76,9 +76,7 @@ def sweep(
         tried = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
         good = [r for r in tried if r.success]
         rec = (
-            min(good, key=lambda r: r.evaluation.energy_total_J)
-            if good
-            else min(tried, key=lambda r: r.max_violation)
+            min(good, key=lambda r: r.evaluation.energy_total_J) if good else min(tried, key=lambda r: r.max_violation)
         )
         records.append(rec)
         times.append(float(T))
@@ -119,10 +117,7 @@ def sweep_csv(result: SweepResult) -> str:
         ta = e.accel_time_s if e is not None else None
         row = [f"{T:.4f}", r.status]
         if e is not None:
-            row += [
-                f"{v:.9g}"
-                for v in (e.energy_total_J, e.energy_robot_J, e.energy_table_J, *e.energy_per_motor_J)
-            ]
+            row += [f"{v:.9g}" for v in (e.energy_total_J, e.energy_robot_J, e.energy_table_J, *e.energy_per_motor_J)]
         else:
             row += [""] * 6
         row += [

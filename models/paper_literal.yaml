@@ -61,7 +61,7 @@ task:
   elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
 
 numerics:
-  quadrature_nodes_per_segment: 16        # Gauss-Legendre nodes per spline segment (energy integral)
+  quadrature_nodes_per_piece: 8           # Gauss-Legendre nodes per smooth piece (the reported energy)
+  solver_nodes_per_segment: 16            # grid of the peaks in the solver: Gauss-Legendre nodes and the ends
   min_segment_time_s: 0.05                # lower bound on each T_i in the optimiser
-  sign_smoothing_speed: 0.001             # sign(qd) ~ tanh(qd / this) inside the solver only
-  max_smoothing_power_W: 0.01             # max(P, 0) ~ smooth max with this width, inside the solver only
+  rest_speed: 1.0e-9                      # |qd| (rad/s, m/s) at or below this is rest: no Coulomb term (rounding)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -21,12 +20,8 @@ T_TOTAL = 2.2
 @pytest.fixture
 def run(monkeypatch, capsys):
     """Runs cli.main in-process; returns (exit code, stdout, stderr)."""
-    # Work on a copy of the command registry: cli.main() extends cli.PARSERS on every call (see the
-    # test_main_can_run_twice_in_one_process bug below).
-    pristine = list(cli.PARSERS)
 
     def _run(*argv: str):
-        monkeypatch.setattr(cli, "PARSERS", list(pristine))
         code = cli.main(list(argv))
         out = capsys.readouterr()
         return code, out.out, out.err
@@ -108,20 +103,7 @@ def test_evaluate_text_table(run):
     assert code == 0 and "energy [J]" in out and "motor torque" in out
 
 
-def _has_optional_commands() -> bool:
-    return any(importlib.util.find_spec(m) for m in ("drake_cell.optimize_cli", "drake_cell.reproduce",
-                                                      "drake_cell.animate"))  # fmt: skip
-
-
-@pytest.mark.xfail(
-    condition=_has_optional_commands(),
-    strict=True,
-    raises=Exception,
-    reason="BUG: drake_cell/cli.py _register_optional() extends the module-level PARSERS on every main() call, "
-    "so a second in-process main() adds 'optimize' twice: argparse.ArgumentError 'conflicting subparser'",
-)
-def test_main_can_run_twice_in_one_process(monkeypatch, capsys):
-    monkeypatch.setattr(cli, "PARSERS", list(cli.PARSERS))
+def test_main_can_run_twice_in_one_process(capsys):
     for _ in range(2):
         assert cli.main(["evaluate", str(PRESET), "--segment-times", TIMES, "--json"]) == 0
         json.loads(capsys.readouterr().out)

@@ -65,8 +65,8 @@ BROKEN = [
     ("unknown_top", _set(["wheels"], 4), ["wheels"]),
     ("unknown_in_list", _set(["motors", 1, "brake"], 1.0), ["motors[1]", "brake"]),
     ("string_for_number", _set(["motors", 0, "resistance_ohm"], "three"), ["motors[0].resistance_ohm", "number"]),
-    ("string_for_int", _set(["numerics", "quadrature_nodes_per_segment"], "16"),
-     ["numerics.quadrature_nodes_per_segment"]),
+    ("string_for_int", _set(["numerics", "quadrature_nodes_per_piece"], "16"),
+     ["numerics.quadrature_nodes_per_piece"]),
     ("bool_for_number", _set(["motors", 0, "resistance_ohm"], True), ["motors[0].resistance_ohm", "number"]),
     ("nan", _set(["gravity_m_per_s2"], float("nan")), ["gravity_m_per_s2", "finite"]),
     ("negative_resistance", _set(["motors", 1, "resistance_ohm"], -1.0), ["motors[1].resistance_ohm", "-1"]),
@@ -80,7 +80,7 @@ BROKEN = [
     ("two_coordinates", _set(["task", "via_points_m"], [[0.6, 0.2], [0.6, 0.2, 0.1]]), ["task.via_points_m[0]"]),
     ("bad_elbow", _set(["task", "elbow_sign"], 0.5), ["task.elbow_sign"]),
     ("two_motors", lambda raw: raw["motors"].pop(), ["motors"]),
-    ("one_node", _set(["numerics", "quadrature_nodes_per_segment"], 1), ["numerics.quadrature_nodes_per_segment"]),
+    ("one_node", _set(["numerics", "quadrature_nodes_per_piece"], 1), ["numerics.quadrature_nodes_per_piece"]),
     ("no_urdf", _set(["urdf"], "/nonexistent/robot.urdf"), ["urdf", "/nonexistent/robot.urdf"]),
 ]  # fmt: skip
 

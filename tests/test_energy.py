@@ -114,87 +114,46 @@ def test_non_regenerative_loss_is_per_drive_braking_energy(cell, robot_only):
 
 # ---- 7. convergence of the quadrature -------------------------------------------------------------
 
-# Measured (K = 16, relative error vs K = 256): FAST robot/redundant regen 1.2e-5/1.9e-5, non-regen
-# 1.9e-3/5.5e-4; SLOW regen 1.4e-4/1.7e-4, non-regen 2.4e-4/4.0e-4. Gauss-Legendre assumes a smooth
-# integrand; P_j(t) jumps where qd_j changes sign (Coulomb friction F_c sign(qd)) and max(P_j, 0) has
-# kinks: with F_c = 0 the regenerative error at K = 16 is 1e-15 (see test_quadrature_is_exact_without_coulomb).
-QUADRATURE_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="BUG (numerics): 16 Gauss nodes per segment (models/paper_literal.yaml "
-    "numerics.quadrature_nodes_per_segment, used by drake_cell/evaluate.py Evaluator.robot_energy) "
-    "miss 1e-4 because the integrand is not smooth (sign(qd) jumps, max(P, 0) kinks)",
-)
+# The reported energy integrates on the smooth pieces of every segment (cut where a velocity or, without
+# regeneration, a motor power changes sign), with Gauss-Legendre nodes on each piece.
+KS = (2, 4, 6, 8, 12, 16)
 
 
 def _convergence_params():
-    out = []
-    for tname, times in (("fast", FAST), ("slow", SLOW)):
-        for cname in CASES:
-            bad = "nonregen" in cname or tname == "slow"
-            marks = [QUADRATURE_BUG] if bad else []
-            out.append(pytest.param(cname, times, id=f"{tname}-{cname}", marks=marks))
-    return out
-
-
-KS = (4, 8, 16, 32, 64, 128)
+    return [
+        pytest.param(cname, times, id=f"{tname}-{cname}")
+        for tname, times in (("fast", FAST), ("slow", SLOW))
+        for cname in CASES
+    ]
 
 
 @pytest.mark.parametrize("cname, times", _convergence_params())
 def test_energy_converges_with_quadrature_nodes(cell, cname, times):
     case = CASES[cname]
     x = Evaluator(cell, case).check_timing(times)
-    ref = Evaluator(cell, case, nodes_per_segment=256).robot_energy(x)[0].sum()
-    errs = {K: abs(Evaluator(cell, case, nodes_per_segment=K).robot_energy(x)[0].sum() - ref) / abs(ref) for K in KS}
-    default = cell.config.numerics.quadrature_nodes_per_segment
+    ref = Evaluator(cell, case, nodes_per_piece=64).robot_energy(x)[0].sum()
+    errs = {K: abs(Evaluator(cell, case, nodes_per_piece=K).robot_energy(x)[0].sum() - ref) / abs(ref) for K in KS}
+    default = cell.config.numerics.quadrature_nodes_per_piece
     err_default = abs(Evaluator(cell, case).robot_energy(x)[0].sum() - ref) / abs(ref)
     print(
-        f"{cname} T={sum(times):.2f}: E(256) = {ref:.6f} J; rel err "
+        f"{cname} T={sum(times):.2f}: E(64) = {ref:.6f} J; rel err "
         + ", ".join(f"K={K}: {e:.1e}" for K, e in errs.items())
         + f"; default K={default}: {err_default:.1e}"
     )
-    # it does converge (slowly: the integrand is not smooth)
-    assert errs[128] <= 1e-4
-    assert errs[128] < errs[8]
-    # the acceptance criterion at the preset's resolution
-    assert err_default <= 1e-4
+    assert errs[16] < errs[2] and errs[16] <= 1e-5  # it converges
+    assert err_default <= 1e-4  # the acceptance criterion at the preset's resolution
 
 
 @pytest.mark.parametrize("cname", list(CASES))
-def test_fine_quadrature_equals_dense_trapezoid_of_profiles(cell, cname):
-    """Eq. 5 by the evaluator's quadrature (K = 256) = dense trapezoid of profiles()['motor_power']."""
-    case = CASES[cname]
-    x = Evaluator(cell, case).check_timing(FAST)
-    fine = Evaluator(cell, case, nodes_per_segment=256).robot_energy(x)[0]
-    dense = dense_energy(Evaluator(cell, case), x)
-    print(f"{cname}: K=256 {fine.sum():.8f} J, dense trapezoid {dense.sum():.8f} J")
-    np.testing.assert_allclose(fine, dense, rtol=2e-5, atol=2e-5 * np.abs(dense).sum())
-
-
-@pytest.mark.parametrize("cname", [pytest.param(c, marks=[QUADRATURE_BUG] if "nonregen" in c else []) for c in CASES])
-def test_default_quadrature_equals_dense_trapezoid_of_profiles(cell, cname):
-    case = CASES[cname]
-    ev = Evaluator(cell, case)
-    x = ev.check_timing(FAST)
-    E = ev.robot_energy(x)[0].sum()
-    dense = dense_energy(ev, x).sum()
-    print(f"{cname}: default quadrature {E:.8f} J, dense trapezoid {dense:.8f} J, rel {abs(E - dense) / dense:.1e}")
-    assert abs(E - dense) <= 1e-4 * abs(dense)
-
-
-def test_quadrature_is_exact_without_coulomb(write_preset):
-    """Diagnosis of the slow convergence: with F_c = 0 the regenerative integrand is smooth per segment and
-    16 Gauss nodes are exact to rounding; the plateau comes from the sign(qd) jumps."""
-
-    def edit(raw):
-        for m in raw["motors"]:
-            m["coulomb_friction_Nm"] = 0.0
-
-    cell = Cell(load_config(write_preset(edit)))
-    for case in (Case(robot_only=True), Case()):
-        x = Evaluator(cell, case).check_timing(SLOW)
-        ref = Evaluator(cell, case, nodes_per_segment=256).robot_energy(x)[0].sum()
-        E16 = Evaluator(cell, case, nodes_per_segment=16).robot_energy(x)[0].sum()
-        assert abs(E16 - ref) <= 1e-12 * abs(ref)
+@pytest.mark.parametrize("times", [FAST, SLOW], ids=["fast", "slow"])
+def test_default_quadrature_equals_dense_trapezoid_of_profiles(cell, cname, times):
+    """Eq. 5 at the default resolution = a dense trapezoid of profiles()['motor_power'] (20001 points a segment)."""
+    ev = Evaluator(cell, CASES[cname])
+    x = ev.check_timing(times)
+    E = ev.robot_energy(x)[0]
+    dense = dense_energy(ev, x)
+    print(f"{cname}: default quadrature {E.sum():.8f} J, dense trapezoid {dense.sum():.8f} J")
+    np.testing.assert_allclose(E, dense, rtol=1e-5, atol=1e-5 * np.abs(dense).sum())
 
 
 # ---- 8. exact gradient against finite differences -------------------------------------------------
@@ -215,25 +174,24 @@ def test_quadrature_is_exact_without_coulomb(write_preset):
     ids=lambda p: p.label.replace(", ", "-") + f"-{p.via_timing}" if isinstance(p, Case) else f"T{sum(p):.1f}",
 )
 def test_energy_gradient_matches_finite_differences(cell, case, times):
+    """The exact gradient handed to the solver (with the moving cuts at qd_j = 0) against central differences.
+
+    The timing is made generic (not symmetric): at a symmetric timing of the symmetric task a joint can rest
+    through a whole segment, where the Coulomb term sign(qd) makes E jump under any perturbation."""
     ev = Evaluator(cell, case)
     ta = None if case.robot_only else 0.3 * sum(times)
+    times = np.asarray(times) * np.array([1.0, 1.03, 0.98, 1.01, 0.97])
     x = ev.check_timing(times, ta)
     if case.via_timing == "synchronized":  # every via-point in reach: IK succeeds, no exception
         ev.via_joint_positions(x)
-    E, g = ev.energy(x, with_gradient=True, smooth=True)
+    E, g = ev.energy(x, with_gradient=True)
     assert g.shape == x.shape
-    h = 1e-6
-    fd = np.array(
-        [
-            (ev.energy(x + h * e, smooth=True)[0] - ev.energy(x - h * e, smooth=True)[0]) / (2 * h)
-            for e in np.eye(len(x))
-        ]
-    )
+    assert E == ev.energy(x)[0]
+    h = 1e-5
+    fd = np.array([(ev.energy(x + h * e)[0] - ev.energy(x - h * e)[0]) / (2 * h) for e in np.eye(len(x))])
     rel = np.max(np.abs(g - fd)) / np.linalg.norm(g)
     print(f"{case.label} {case.via_timing}: E = {E:.6f}, |g - fd| / |g| = {rel:.1e}")
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-5 * np.linalg.norm(g))
-    # the smooth energy is close to the exact one it stands for
-    assert ev.energy(x, smooth=True)[0] == pytest.approx(ev.energy(x)[0], rel=2e-3)
 
 
 # ---- reported peaks against a dense grid -----------------------------------------------------------

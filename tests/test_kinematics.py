@@ -71,11 +71,11 @@ def _mm(message: str) -> float:
 def test_unreachable_point_names_the_label_and_millimetres(cell, point, excess_mm):
     pts = np.array([[0.5, 0.1, 0.0], point])
     with pytest.raises(UserError) as info:
-        inverse_kinematics(pts, cell.link_lengths, 1.0, labels=["pick", "place"])
+        inverse_kinematics(pts, cell.link_lengths, 1.0, label="target")
     msg = str(info.value)
     print(msg)
     assert "\n" not in msg
-    assert "place" in msg and "pick" not in msg
+    assert "target 2" in msg and "target 1" not in msg
     assert _mm(msg) == pytest.approx(excess_mm, abs=0.051)
 
 

@@ -80,20 +80,14 @@ def test_snopt_and_ipopt_reach_the_same_energy(evaluators, T):
 
 @pytest.mark.parametrize("name", ["redundant_regen", "robot_non_regen"])
 def test_no_small_feasible_perturbation_lowers_the_energy(optima, evaluators, name):
-    """First-order check: moves that keep sum T_i = T and the limits never lower E.
-
-    Regenerative energy is smooth in x, so the tolerance is the solver's convergence. Without
-    regeneration the kinks of max(P, 0) move across the quadrature nodes as x moves,
-    so E is only as smooth as the quadrature is accurate: the tolerance is 2e-5
-    relative, below the 1e-4 accuracy the convergence test measures.
-    """
+    """First-order check: moves that keep sum T_i = T and the limits never lower E (to the solver's tolerance)."""
     rec, ev = optima[name], evaluators[name]
     x0 = rec.x
     e0 = rec.evaluation.energy_total_J
     nseg = ev.num_via - 1
     rng = np.random.default_rng(3)
     problem = TimingProblem(ev, cycle_time=3.0)
-    tol = 1e-7 if ev.case.regenerative else 2e-5
+    tol = 1e-7
     tried = 0
     for _ in range(60):
         d = rng.normal(size=x0.size)

@@ -1,0 +1,159 @@
+"""Quadrature of Eq. 5 on the smooth pieces of each segment.
+
+The motor power is smooth inside a spline segment except where a joint's
+velocity changes sign (the Coulomb term F_c sign(qd) jumps) and, without
+regeneration, where a motor's power changes sign (max(P, 0) has a kink). Each
+segment is split at those instants, and every piece gets its own Gauss-Legendre
+rule, so that the quadrature converges spectrally on every piece.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import lru_cache
+
+import numpy as np
+
+from drake_cell.spline434 import derivative_basis
+
+ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
+
+
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """n Gauss-Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    return (x + 1) / 2, w / 2
+
+
+def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
+
+    ``coeffs`` (nseg, nc, nj) are the normalised spline coefficients; ``rest`` (nseg, nj)
+    the velocity, in these units, below which a joint counts as at rest. Sign changes are
+    bracketed on a uniform grid, then polished by Newton's method on the polynomial.
+    """
+    nseg, nc, nj = coeffs.shape
+    grid, basis = _root_grid(nc)
+    v = np.matmul(coeffs.transpose(0, 2, 1), basis)  # (nseg, nj, grid)
+    v = np.where(np.abs(v) > rest[:, :, None], v, 0.0)
+    # A sign change between grid points, or through a zero on one (the roots of a symmetric timing
+    # often fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
+    seg, joint, k = np.nonzero(v[..., :-1] * v[..., 1:] < 0)
+    zs, zj, zk = np.nonzero((v[..., 1:-1] == 0) & (v[..., :-2] * v[..., 2:] < 0))
+    seg, joint = np.concatenate([seg, zs]), np.concatenate([joint, zj])
+    lo_k, hi_k = np.concatenate([k, zk]), np.concatenate([k + 1, zk + 2])
+    lo, hi = grid[lo_k], grid[hi_k]
+    va, vb = v[seg, joint, lo_k], v[seg, joint, hi_k]
+    s = lo - va * (hi - lo) / (vb - va)
+    c = coeffs[seg, :, joint]  # (m, nc)
+    d1 = c[:, 1:] * np.arange(1, nc)  # coefficients of the velocity, then of the acceleration
+    d2 = d1[:, 1:] * np.arange(1, nc - 1)
+    for _ in range(2):  # from the secant on a grid of 1/64, two Newton steps reach rounding
+        slope = _horner(d2, s)
+        step = _horner(d1, s) / np.where(slope == 0, np.inf, slope)
+        s = np.clip(s - step, lo, hi)
+    return seg, s, joint
+
+
+@lru_cache(maxsize=8)
+def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray]:
+    grid = np.linspace(0.0, 1.0, ROOT_GRID + 1)
+    return grid, derivative_basis(grid, 1, nc)
+
+
+def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """sum_k c[m, k] s[m]^k, row by row."""
+    out = c[:, -1].copy()
+    for k in range(c.shape[1] - 2, -1, -1):
+        out = out * s + c[:, k]
+    return out
+
+
+def pieces(nseg: int, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pieces (segment, start, end) of [0, 1] in every segment, cut at the points (seg, s)."""
+    cut_seg = np.concatenate([np.arange(nseg), np.arange(nseg), seg])
+    cut_s = np.concatenate([np.zeros(nseg), np.ones(nseg), s])
+    order = np.lexsort((cut_s, cut_seg))
+    cut_seg, cut_s = cut_seg[order], cut_s[order]
+    keep = cut_seg[:-1] == cut_seg[1:]
+    return cut_seg[:-1][keep], cut_s[:-1][keep], cut_s[1:][keep]
+
+
+def nodes_on_pieces(
+    seg: np.ndarray, a: np.ndarray, b: np.ndarray, nodes: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss-Legendre points (segment, s) and weights (in units of the segment) on every piece."""
+    length = b - a
+    s = (a[:, None] + length[:, None] * nodes[None, :]).ravel()
+    w = (length[:, None] * weights[None, :]).ravel()
+    return np.repeat(seg, len(nodes)), s, w
+
+
+def _brackets(seg: np.ndarray, s: np.ndarray, f: np.ndarray, evaluate) -> tuple[np.ndarray, ...]:
+    """Brackets (row, segment, a, b, f(a), f(b)) of the sign changes of each row of f between points.
+
+    Besides the sign changes between consecutive points, a row that turns back towards zero
+    between points (a local extremum whose parabola through its neighbours crosses zero) is
+    evaluated at the parabola's vertex: a narrow dip through zero there gives two brackets.
+    """
+    same = seg[:-1] == seg[1:]
+    row, k = np.nonzero((f[:, :-1] * f[:, 1:] < 0) & same[None, :])
+    out = [(row, seg[k], s[k], s[k + 1], f[row, k], f[row, k + 1])]
+    g = f * np.sign(f)  # |f|, with the sign of each point's own side
+    inner = same[:-1] & same[1:] & (s[1:-1] > s[:-2]) & (s[2:] > s[1:-1])  # zero-length pieces repeat points
+    y0, y1, y2 = g[:, :-2], g[:, 1:-1], g[:, 2:]
+    side = np.sign(f[:, 1:-1])
+    turn = inner & (y1 <= y0) & (y1 <= y2) & (side * np.sign(f[:, :-2]) > 0) & (side * np.sign(f[:, 2:]) > 0)
+    r, k = np.nonzero(turn)
+    if k.size:
+        s0, s1, s2 = s[k], s[k + 1], s[k + 2]
+        a0, a1, a2 = y0[r, k], y1[r, k], y2[r, k]
+        den = (s1 - s0) * (a1 - a2) - (s1 - s2) * (a1 - a0)
+        num = (s1 - s0) ** 2 * (a1 - a2) - (s1 - s2) ** 2 * (a1 - a0)
+        vertex = np.clip(s1 - 0.5 * num / np.where(den == 0, np.inf, den), s0, s2)
+        # the parabola's value at its vertex, by Lagrange interpolation
+        L0 = (vertex - s1) * (vertex - s2) / ((s0 - s1) * (s0 - s2))
+        L1 = (vertex - s0) * (vertex - s2) / ((s1 - s0) * (s1 - s2))
+        L2 = (vertex - s0) * (vertex - s1) / ((s2 - s0) * (s2 - s1))
+        dips = a0 * L0 + a1 * L1 + a2 * L2 < 0
+        r, k, vertex = r[dips], k[dips], vertex[dips]
+        if k.size:
+            fv = evaluate(seg[k + 1], vertex)[r, np.arange(k.size)]
+            crossed = fv * f[r, k + 1] < 0
+            r, k, vertex, fv = r[crossed], k[crossed], vertex[crossed], fv[crossed]
+            left = np.where(vertex > s[k + 1], k + 1, k)  # the points just before and after the vertex
+            right = left + 1
+            out.append((r, seg[k + 1], s[left], vertex, f[r, left], fv))
+            out.append((r, seg[k + 1], vertex, s[right], fv, f[r, right]))
+    return tuple(np.concatenate(parts) for parts in zip(*out, strict=True))
+
+
+def sign_change_roots(
+    seg: np.ndarray,
+    s: np.ndarray,
+    f: np.ndarray,
+    evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    iterations: int = 8,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Roots (segment, s, row) where a row of f (nj, n), sampled at (seg, s), changes sign.
+
+    ``evaluate(seg, s)`` returns f (nj, m) at new points; the brackets are narrowed
+    by the Illinois variant of regula falsi, all at once.
+    """
+    row, rs, a, b, fa, fb = _brackets(seg, s, f, evaluate)
+    if rs.size == 0:
+        return rs, a, row
+    m = np.arange(rs.size)
+    c = a
+    last = np.zeros(rs.size)  # which end the previous step replaced: +1 b, -1 a
+    for _ in range(iterations):  # Illinois: regula falsi, halving the end kept twice in a row
+        c = (a * fb - b * fa) / (fb - fa)
+        fc = evaluate(rs, c)[row, m]
+        keep_a = np.sign(fc) == np.sign(fb)  # the root is in [a, c]: c replaces b
+        fa = np.where(keep_a & (last > 0), 0.5 * fa, np.where(keep_a, fa, fc))
+        fb = np.where(~keep_a & (last < 0), 0.5 * fb, np.where(keep_a, fc, fb))
+        a, b = np.where(keep_a, a, c), np.where(keep_a, c, b)
+        last = np.where(keep_a, 1.0, -1.0)
+        done = fc == 0
+        a, b = np.where(done, c, a), np.where(done, c, b)
+    return rs, c, row
