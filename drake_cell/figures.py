@@ -1,0 +1,337 @@
+"""The paper's figures as PNG: energy against cycle time (Figs. 2, 7), joint speed and
+acceleration (Figs. 3-4, 8-9), the end-effector path (Fig. 5), motor power (Figs. 6, 10).
+
+Every figure compares the two configurations of one study case with the paper's
+conventions: the redundant cell (robot + linear unit) solid, the robot alone dashed.
+``optima`` maps "robot_only" / "redundant" to (Evaluator, SolveRecord); either may be
+absent. Each ``plot_*`` renders with the Agg backend and writes the PNG atomically
+(drake_cell.io.write_atomic); each ``*_figure`` builds the same figure and returns it
+open, for a caller (or a test) that wants to inspect or restyle it, and must close it.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from drake_cell.evaluate import Evaluator  # noqa: E402
+from drake_cell.io import write_atomic  # noqa: E402
+from drake_cell.kinematics import forward_kinematics  # noqa: E402
+from drake_cell.optimize import SolveRecord  # noqa: E402
+from drake_cell.sweep import SweepResult  # noqa: E402
+from drake_cell.table_motion import table_power  # noqa: E402
+
+DPI = 110
+SAMPLES = 600
+CONFIGS = ("redundant", "robot_only")  # drawing order: the redundant cell first, under the dashes
+STYLE = {
+    "redundant": {"color": "C0", "linestyle": "-", "label": "redundant cell"},
+    "robot_only": {"color": "C1", "linestyle": "--", "label": "robot alone"},
+}
+SHADE = {"color": "0.55", "alpha": 0.45, "linewidth": 0, "zorder": 1}
+SHADE_LABEL = "dissipated (not regenerated)"
+JOINT_NAMES = ("joint 1", "joint 2", "joint 3")
+UNITS = {  # joint 1, joint 2, joint 3, linear unit
+    "speed": ("rad/s", "rad/s", "m/s", "m/s"),
+    "acceleration": ("rad/s$^2$", "rad/s$^2$", "m/s$^2$", "m/s$^2$"),
+}
+Optima = Mapping[str, tuple[Evaluator, SolveRecord]]
+
+
+# ---- helpers ----------------------------------------------------------------------
+def save_png(fig: Figure, path: str | Path) -> Path:
+    """Renders ``fig`` to PNG in memory, closes it, and writes the bytes atomically to ``path``."""
+    try:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI)
+    finally:
+        plt.close(fig)
+    return write_atomic(path, buf.getvalue())
+
+
+def _new_figure(width: float, height: float, nrows: int = 1, ncols: int = 1, top: float = 0.45, **kw):
+    """A figure with fixed margins in inches (a layout engine would double the render time)."""
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), **kw)
+    fig.subplots_adjust(
+        left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - top / height, hspace=0.32, wspace=0.2
+    )
+    return fig, axes
+
+
+def _panel_title(ax, text: str, loc: str = "right", fontsize: float = 9) -> None:
+    """A panel's name just above its top edge (ax.set_title would cost a tight-bbox pass per draw)."""
+    x = {"left": 0.0, "center": 0.5, "right": 1.0}[loc]
+    ax.text(x, 1.015, text, transform=ax.transAxes, ha=loc, va="bottom", fontsize=fontsize)
+
+
+def _top_legend(fig, handles, y_in: float = 0.42) -> None:
+    """One legend for all panels, centred under the title (y_in inches from the top edge)."""
+    h = fig.get_figheight()
+    fig.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 1 - y_in / h),
+        ncols=len(handles),
+        fontsize=8.5,
+        frameon=False,
+    )
+
+
+def _present(optima: Optima) -> list[str]:
+    keys = [k for k in CONFIGS if k in optima]
+    unknown = set(optima) - set(CONFIGS)
+    if unknown:
+        raise ValueError(f"optima: unknown configuration {sorted(unknown)}; expected {', '.join(CONFIGS)}")
+    if not keys:
+        raise ValueError("optima: nothing to plot")
+    return keys
+
+
+def _cycle(rec: SolveRecord) -> float:
+    if rec.evaluation is None:
+        raise ValueError(f"solve record '{rec.status}' has no evaluation to plot")
+    return rec.evaluation.cycle_time_s
+
+
+def via_times(rec: SolveRecord) -> np.ndarray:
+    """The times (s) at which the robot's spline passes its via-points: 0, T_1, T_1 + T_2, ..., T."""
+    return np.concatenate([[0.0], np.cumsum(rec.evaluation.segment_times_s)])
+
+
+def sample_times(rec: SolveRecord, with_vias: bool = False) -> np.ndarray:
+    """SAMPLES uniform times over the record's own cycle [0, T] (and, if asked, its via-point times)."""
+    t = np.linspace(0.0, _cycle(rec), SAMPLES)
+    return np.union1d(t, via_times(rec)) if with_vias else t
+
+
+def path_in_table_frame(ev: Evaluator, rec: SolveRecord, t: np.ndarray) -> np.ndarray:
+    """p_TE (n, 3): the end effector in the workpiece (table) frame, p_WE - q4 * axis_W."""
+    prof = ev.profiles(rec.x, t)
+    p_WE = forward_kinematics(prof["q"], ev.cell.link_lengths)
+    return p_WE - prof["q4"][:, None] * ev.axis_W
+
+
+def power_profiles(ev: Evaluator, rec: SolveRecord, t: np.ndarray) -> np.ndarray:
+    """Electric power (n, 4) of motors 1-3 (Eq. 4) and of the linear unit (Eq. 7; zero for the robot alone)."""
+    prof = ev.profiles(rec.x, t)
+    P4 = np.zeros_like(t) if ev.case.robot_only else table_power(ev.linear_unit, prof["q4d"], prof["q4dd"])
+    return np.column_stack([prof["motor_power"], P4])
+
+
+def dissipated_energy_J(t: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Integral of max(-P, 0) over t per column (trapezoid): the braking energy a non-regenerative drive burns."""
+    neg = np.maximum(-np.asarray(P, dtype=float), 0.0)
+    dt = np.diff(t)[:, None] if neg.ndim == 2 else np.diff(t)
+    return np.sum(0.5 * (neg[1:] + neg[:-1]) * dt, axis=0)
+
+
+def _legend_handles(keys, extra=()):
+    return [Line2D([], [], lw=1.6, **STYLE[k]) for k in keys] + list(extra)
+
+
+# ---- Fig. 2 / 7 -------------------------------------------------------------------
+def energy_vs_cycle_time_figure(sweeps: Mapping[str, SweepResult], title: str) -> Figure:
+    """Total energy [J] against cycle time T [s] of each configuration's feasible optima, least energy marked."""
+    keys = _present(sweeps)
+    fig, ax = _new_figure(7.0, 4.4, top=0.35)
+    best = {k: min(r.evaluation.energy_total_J for _, r in sweeps[k].feasible) for k in keys if sweeps[k].feasible}
+    lowest = min(best, key=best.get) if best else None
+    for k in keys:
+        pts = sweeps[k].feasible
+        if not pts:
+            continue
+        T = np.array([p[0] for p in pts])
+        E = np.array([p[1].evaluation.energy_total_J for p in pts])
+        order = np.argsort(T)
+        ax.plot(T[order], E[order], lw=1.8, marker=".", ms=4, gid=f"energy:{k}", **STYLE[k])
+        i = int(np.argmin(E))
+        ax.plot(T[i], E[i], marker="o", ms=8, mfc="white", mec=STYLE[k]["color"], mew=2, zorder=4)
+        ax.annotate(
+            f"E* = {E[i]:.2f} J at T = {T[i]:.2f} s",
+            (T[i], E[i]),
+            xytext=(12, -30) if k == lowest else (12, 22),
+            textcoords="offset points",
+            color=STYLE[k]["color"],
+            fontsize=9,
+            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85},
+            arrowprops={"arrowstyle": "-", "color": STYLE[k]["color"], "lw": 0.8},
+        )
+    ax.set_xlabel("cycle time T [s]")
+    ax.set_ylabel("total energy per cycle [J]")
+    fig.suptitle(title, y=1 - 0.1 / fig.get_figheight(), va="top")
+    ax.grid(True, alpha=0.35)
+    ax.margins(x=0.04, y=0.18)
+    ax.legend(handles=_legend_handles(keys), loc="upper right")
+    return fig
+
+
+def plot_energy_vs_cycle_time(sweeps: dict[str, SweepResult], path, title: str) -> Path:
+    """Fig. 2 / 7: total energy against cycle time for both configurations, as a PNG at ``path``."""
+    return save_png(energy_vs_cycle_time_figure(sweeps, title), path)
+
+
+# ---- Figs. 3-4 / 8-9 --------------------------------------------------------------
+def joint_profiles_figure(optima: Optima, quantity: str, title: str) -> Figure:
+    """Joint speed or acceleration of joints 1-3 (and of the linear unit, for the redundant cell)."""
+    if quantity not in UNITS:
+        raise ValueError(f"quantity '{quantity}': expected one of {', '.join(UNITS)}")
+    keys = _present(optima)
+    robot_key, table_key = ("qd", "q4d") if quantity == "speed" else ("qdd", "q4dd")
+    symbol = r"\dot{q}" if quantity == "speed" else r"\ddot{q}"
+    with_table = "redundant" in optima
+    n = 4 if with_table else 3
+    fig, axes = _new_figure(7.0, 1.85 * n + 1.0, n, 1, top=0.75, sharex=True)
+    for k in keys:
+        ev, rec = optima[k]
+        t = sample_times(rec)
+        prof = ev.profiles(rec.x, t)
+        for j in range(3):
+            axes[j].plot(t, prof[robot_key][:, j], lw=1.6, gid=f"{quantity}:{k}:{j + 1}", **STYLE[k])
+        if with_table and k == "redundant":
+            axes[3].plot(t, prof[table_key], lw=1.6, gid=f"{quantity}:{k}:4", **STYLE[k])
+            T, ta = _cycle(rec), rec.evaluation.accel_time_s
+            for tv, name in ((ta, "$t_a$"), (T - ta, "$T - t_a$")):
+                axes[3].axvline(tv, color="0.3", ls=":", lw=1.1)
+                axes[3].annotate(
+                    name, (tv, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12), textcoords="offset points"
+                )
+    for j in range(n):
+        name = JOINT_NAMES[j] if j < 3 else "linear unit"
+        axes[j].set_ylabel(f"${symbol}_{j + 1}$ [{UNITS[quantity][j]}]")
+        _panel_title(axes[j], name)
+        axes[j].axhline(0.0, color="0.6", lw=0.6, zorder=0)
+        axes[j].grid(True, alpha=0.35)
+    axes[-1].set_xlabel("time t [s]")
+    axes[-1].set_xlim(0.0, max(_cycle(optima[k][1]) for k in keys))
+    _top_legend(fig, _legend_handles(keys))
+    fig.suptitle(title, y=1 - 0.1 / fig.get_figheight(), va="top")
+    return fig
+
+
+def plot_joint_profiles(optima, quantity: str, path, title: str) -> Path:
+    """Figs. 3/4 and 8/9: joint speed ("speed") or acceleration ("acceleration") against time, as a PNG."""
+    return save_png(joint_profiles_figure(optima, quantity, title), path)
+
+
+# ---- Fig. 5 -----------------------------------------------------------------------
+def _label_vias(ax, pts2: np.ndarray, dx: float) -> None:
+    """Numbered via-point markers; points that coincide in this view share one label ("1,2,3")."""
+    ax.plot(pts2[:, 0], pts2[:, 1], "o", ms=7, mfc="white", mec="k", mew=1.3, zorder=5, gid="via-points")
+    groups: list[tuple[np.ndarray, list[int]]] = []
+    for i, p in enumerate(pts2):
+        for g in groups:
+            if np.linalg.norm(g[0] - p) < 1e-6:
+                g[1].append(i + 1)
+                break
+        else:
+            groups.append((p, [i + 1]))
+    for p, ids in groups:
+        ax.annotate(
+            ",".join(map(str, ids)),
+            p,
+            xytext=(dx, 5),
+            textcoords="offset points",
+            fontsize=9,
+            fontweight="bold",
+            zorder=6,
+        )
+
+
+def path_figure(optima: Optima, title: str) -> Figure:
+    """The end-effector path in the workpiece frame: top view X-Y and side view X-Z, with the via-points."""
+    keys = _present(optima)
+    fig, (top, side) = _new_figure(10.0, 4.8, 1, 2, top=0.95)
+    p_T = None
+    for k in keys:
+        ev, rec = optima[k]
+        p = path_in_table_frame(ev, rec, sample_times(rec, with_vias=True))
+        top.plot(p[:, 0], p[:, 1], lw=1.7, gid=f"path:{k}:xy", **STYLE[k])
+        side.plot(p[:, 0], p[:, 2], lw=1.7, gid=f"path:{k}:xz", **STYLE[k])
+        p_T = ev.p_T
+    _label_vias(top, p_T[:, [0, 1]], 6)
+    _label_vias(side, p_T[:, [0, 2]], 6)
+    top.set_aspect("equal", adjustable="datalim")
+    top.set(xlabel="X [m]", ylabel="Y [m]")
+    side.set(xlabel="X [m]", ylabel="Z [m]")
+    _panel_title(top, "top view (X-Y)", "center", 10.5)
+    _panel_title(side, "side view (X-Z)", "center", 10.5)
+    for ax in (top, side):
+        ax.grid(True, alpha=0.35)
+        ax.margins(0.08)
+    via = Line2D([], [], ls="", marker="o", mfc="white", mec="k", label="via-points (table frame)")
+    _top_legend(fig, _legend_handles(keys, [via]))
+    fig.suptitle(title, y=1 - 0.1 / fig.get_figheight(), va="top")
+    return fig
+
+
+def plot_path(optima, path, title: str) -> Path:
+    """Fig. 5: the end-effector path in the table frame, top and side views, as a PNG at ``path``."""
+    return save_png(path_figure(optima, title), path)
+
+
+# ---- Fig. 6 / 10 ------------------------------------------------------------------
+def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure:
+    """Electric power of motors 1-3 and of the linear unit; without regeneration, the braking energy shaded.
+
+    The shading (gid "dissipated:<config>:<motor>") covers the robot's motors, whose energy
+    (Eq. 5) counts only max(P, 0) without regeneration; the linear unit's energy is Eq. 21's
+    closed-form integral of P in both cases, so its panel is not shaded.
+    """
+    keys = _present(optima)
+    fig, axes = _new_figure(7.0, 8.4, 4, 1, top=0.75, sharex=True)
+    burnt: dict[str, np.ndarray] = {}
+    for k in keys:
+        ev, rec = optima[k]
+        t = sample_times(rec)
+        P = power_profiles(ev, rec, t)
+        for j in range(4):
+            axes[j].plot(t, P[:, j], lw=1.5, zorder=3, gid=f"power:{k}:{j + 1}", **STYLE[k])
+        if not regenerative:
+            burnt[k] = dissipated_energy_J(t, P[:, :3])
+            for j in range(3):
+                axes[j].fill_between(
+                    t, P[:, j], 0.0, where=P[:, j] < 0, interpolate=True, gid=f"dissipated:{k}:{j + 1}", **SHADE
+                )
+    for j in range(4):
+        name = f"motor {j + 1}" if j < 3 else "linear unit"
+        axes[j].set_ylabel(f"$P_{j + 1}$ [W]")
+        _panel_title(axes[j], name)
+        axes[j].axhline(0.0, color="0.4", lw=0.7, zorder=2)
+        axes[j].grid(True, alpha=0.35)
+        if j < 3 and burnt:
+            text = "dissipated: " + ", ".join(f"{burnt[k][j]:.2f} J ({STYLE[k]['label']})" for k in burnt)
+            axes[j].text(
+                0.99,
+                0.04,
+                text,
+                transform=axes[j].transAxes,
+                ha="right",
+                va="bottom",
+                fontsize=7.5,
+                zorder=5,
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.8},
+            )
+    axes[-1].set_xlabel("time t [s]")
+    axes[-1].set_xlim(0.0, max(_cycle(optima[k][1]) for k in keys))
+    extra = [] if regenerative else [Patch(facecolor=SHADE["color"], alpha=SHADE["alpha"])]
+    handles = _legend_handles(keys, extra)
+    if extra:
+        handles[-1].set_label(SHADE_LABEL)
+    _top_legend(fig, handles)
+    fig.suptitle(title, y=1 - 0.1 / fig.get_figheight(), va="top")
+    return fig
+
+
+def plot_motor_power(optima, path, title: str, regenerative: bool) -> Path:
+    """Figs. 6 / 10: motor electric power against time, negative power shaded without regeneration."""
+    return save_png(motor_power_figure(optima, title, regenerative), path)

@@ -1,0 +1,205 @@
+"""The paper's figures: valid PNGs written atomically, and the data they draw checked against
+independent computations (hand-written forward kinematics, the evaluator's exact energy
+quadrature, the integral of the plotted acceleration).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from drake_cell import figures
+from drake_cell.evaluate import Case, Evaluator
+from drake_cell.optimize import optimize
+from drake_cell.sweep import sweep
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def evaluators(cell):
+    """Both configurations, regenerative and not (same motion model; only the energy differs)."""
+    return {
+        (cfg, regen): Evaluator(cell, Case(robot_only=cfg == "robot_only", regenerative=regen))
+        for cfg in figures.CONFIGS
+        for regen in (True, False)
+    }
+
+
+@pytest.fixture(scope="module")
+def optima(evaluators):
+    """Regenerative optima (fast to solve): robot alone at T = 3 s, redundant cell at T = 2.5 s."""
+    times = {"robot_only": 3.0, "redundant": 2.5}
+    out = {}
+    for cfg, T in times.items():
+        ev = evaluators[(cfg, True)]
+        rec = optimize(ev, cycle_time=T)
+        assert rec.success, rec.detail
+        out[cfg] = (ev, rec)
+    return out
+
+
+@pytest.fixture(scope="module")
+def sweeps(evaluators):
+    return {cfg: sweep(evaluators[(cfg, True)], 3.5, 2.5, 0.5, progress=False) for cfg in figures.CONFIGS}
+
+
+def _gid(fig, gid):
+    """The one artist with this gid in any of the figure's axes."""
+    found = [a for ax in fig.axes for a in (*ax.lines, *ax.collections) if a.get_gid() == gid]
+    assert len(found) == 1, f"{gid}: {len(found)} artists"
+    return found[0]
+
+
+def _check_png(path, builder):
+    """A real PNG of the builder's figure size at figures.DPI, and nothing else left in its folder."""
+    fig = builder()
+    w, h = fig.get_size_inches() * figures.DPI
+    figures.plt.close(fig)
+    data = path.read_bytes()
+    assert data.startswith(PNG_SIGNATURE)
+    assert len(data) > 10_000
+    img = imread(path)
+    assert img.shape[:2] == (round(h), round(w))
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name]  # no temporary file left behind
+
+
+def test_energy_vs_cycle_time(tmp_path, sweeps):
+    out = figures.plot_energy_vs_cycle_time(sweeps, tmp_path / "fig2.png", "Energy vs cycle time")
+    assert out == tmp_path / "fig2.png"
+    _check_png(out, lambda: figures.energy_vs_cycle_time_figure(sweeps, "x"))
+    fig = figures.energy_vs_cycle_time_figure(sweeps, "x")
+    try:
+        for cfg, result in sweeps.items():
+            feasible = sorted(result.feasible, key=lambda p: p[0])
+            assert len(feasible) >= 2
+            T, E = _gid(fig, f"energy:{cfg}").get_data()
+            np.testing.assert_allclose(T, [p[0] for p in feasible])
+            np.testing.assert_allclose(E, [p[1].evaluation.energy_total_J for p in feasible])
+            best_T, best = result.best()
+            labels = [t.get_text() for t in fig.axes[0].texts]
+            assert f"E* = {best.evaluation.energy_total_J:.2f} J at T = {best_T:.2f} s" in labels
+    finally:
+        figures.plt.close(fig)
+
+
+@pytest.mark.parametrize("quantity", ["speed", "acceleration"])
+def test_joint_profiles_write_a_png(tmp_path, optima, quantity):
+    out = figures.plot_joint_profiles(optima, quantity, tmp_path / f"{quantity}.png", f"Joint {quantity}")
+    _check_png(out, lambda: figures.joint_profiles_figure(optima, quantity, "x"))
+
+
+def test_plotted_speed_is_the_integral_of_the_plotted_acceleration(optima):
+    speed = figures.joint_profiles_figure(optima, "speed", "x")
+    accel = figures.joint_profiles_figure(optima, "acceleration", "x")
+    try:
+        assert len(speed.axes) == 4  # joints 1-3 and the linear unit (the redundant cell is there)
+        for cfg in optima:
+            for j in range(1, 5 if cfg == "redundant" else 4):
+                t, v = _gid(speed, f"speed:{cfg}:{j}").get_data()
+                t2, a = _gid(accel, f"acceleration:{cfg}:{j}").get_data()
+                np.testing.assert_array_equal(t, t2)
+                assert t[0] == 0.0 and t[-1] == pytest.approx(optima[cfg][1].evaluation.cycle_time_s)
+                integral = v[0] + np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(t))])
+                assert np.max(np.abs(integral - v)) < 1e-3 * np.max(np.abs(v)) + 1e-9, (cfg, j)
+        # the table's dotted lines at t_a and T - t_a
+        rec = optima["redundant"][1]
+        ta, T = rec.evaluation.accel_time_s, rec.evaluation.cycle_time_s
+        xs = sorted(line.get_xdata()[0] for line in speed.axes[3].lines if line.get_linestyle() == ":")
+        np.testing.assert_allclose(xs, [ta, T - ta])
+    finally:
+        figures.plt.close(speed)
+        figures.plt.close(accel)
+
+
+def test_robot_alone_has_no_table_panel(optima):
+    fig = figures.joint_profiles_figure({"robot_only": optima["robot_only"]}, "speed", "x")
+    try:
+        assert len(fig.axes) == 3
+    finally:
+        figures.plt.close(fig)
+
+
+def _table_frame_path(ev, rec, t):
+    """p_TE by hand: SCARA forward kinematics minus the table's displacement along world X."""
+    prof = ev.profiles(rec.x, t)
+    q1, q2, q3 = prof["q"].T
+    L1, L2 = ev.cell.link_lengths
+    x = L1 * np.cos(q1) + L2 * np.cos(q1 + q2) - prof["q4"]  # the table slides along +X (DESIGN.md)
+    y = L1 * np.sin(q1) + L2 * np.sin(q1 + q2)
+    return np.column_stack([x, y, q3])
+
+
+def test_path(tmp_path, optima):
+    out = figures.plot_path(optima, tmp_path / "fig5.png", "End-effector path")
+    _check_png(out, lambda: figures.path_figure(optima, "x"))
+    fig = figures.path_figure(optima, "x")
+    try:
+        for cfg, (ev, rec) in optima.items():
+            x, y = _gid(fig, f"path:{cfg}:xy").get_data()
+            x2, z = _gid(fig, f"path:{cfg}:xz").get_data()
+            np.testing.assert_array_equal(x, x2)
+            plotted = np.column_stack([x, y, z])
+            T = rec.evaluation.cycle_time_s
+            t_via = np.concatenate([[0.0], np.cumsum(rec.evaluation.segment_times_s)])
+            expected = _table_frame_path(ev, rec, np.union1d(np.linspace(0.0, T, figures.SAMPLES), t_via))
+            np.testing.assert_allclose(plotted, expected, atol=1e-12)
+            miss = np.linalg.norm(plotted[:, None, :] - ev.p_T[None], axis=-1).min(axis=0)  # (N,) m
+            if cfg == "robot_only":  # the spline interpolates every via-point
+                assert np.all(miss < 1e-3), miss
+            else:  # paper via timing: only the first and last are touched (paper, Fig. 5 text)
+                assert np.all(miss[[0, -1]] < 1e-3), miss
+                assert np.all(miss[1:-1] > 0.01), miss
+        p_T = optima["robot_only"][0].p_T
+        for ax, cols in zip(fig.axes, ([0, 1], [0, 2]), strict=True):  # the numbered via-point markers
+            (marks,) = [line for line in ax.lines if line.get_gid() == "via-points"]
+            np.testing.assert_array_equal(np.column_stack(marks.get_data()), p_T[:, cols])
+    finally:
+        figures.plt.close(fig)
+
+
+def _polygon_area(fill) -> float:
+    """Total area enclosed by the polygons of a fill_between collection (shoelace), in data units."""
+    area = 0.0
+    for path in fill.get_paths():
+        x, y = path.vertices.T
+        area += 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    return area
+
+
+@pytest.mark.parametrize("regenerative", [True, False])
+def test_motor_power_writes_a_png(tmp_path, optima, regenerative):
+    out = figures.plot_motor_power(optima, tmp_path / "power.png", "Motor power", regenerative)
+    _check_png(out, lambda: figures.motor_power_figure(optima, "x", regenerative))
+
+
+def test_shaded_area_is_the_energy_a_non_regenerative_drive_loses(optima, evaluators):
+    """The grey area of motor j = E_j(non-regen) - E_j(regen), each by the evaluator's exact quadrature."""
+    shaded = figures.motor_power_figure(optima, "x", regenerative=False)
+    plain = figures.motor_power_figure(optima, "x", regenerative=True)
+    try:
+        assert not [c for ax in plain.axes for c in ax.collections if str(c.get_gid()).startswith("dissipated")]
+        for cfg, (_, rec) in optima.items():
+            lost = evaluators[(cfg, False)].robot_energy(rec.x)[0] - evaluators[(cfg, True)].robot_energy(rec.x)[0]
+            assert np.all(lost >= 0) and lost.sum() > 0.1
+            for j in range(3):
+                area = _polygon_area(_gid(shaded, f"dissipated:{cfg}:{j + 1}"))
+                assert area == pytest.approx(lost[j], rel=5e-3, abs=2e-3), (cfg, j)
+            # the plotted power is the evaluator's; the table's is zero for the robot alone
+            t, P4 = _gid(shaded, f"power:{cfg}:4").get_data()
+            if cfg == "robot_only":
+                assert np.all(P4 == 0)
+            else:
+                assert np.trapezoid(P4, t) == pytest.approx(optima[cfg][0].table_energy(rec.x)[0], rel=1e-4)
+    finally:
+        figures.plt.close(shaded)
+        figures.plt.close(plain)
+
+
+def test_failed_render_leaves_nothing(tmp_path, optima):
+    with pytest.raises(ValueError, match="quantity"):
+        figures.plot_joint_profiles(optima, "jerk", tmp_path / "x.png", "x")
+    with pytest.raises(ValueError, match="unknown configuration"):
+        figures.plot_path({"robot": optima["robot_only"]}, tmp_path / "x.png", "x")
+    assert list(tmp_path.iterdir()) == []
