@@ -278,7 +278,7 @@ class Evaluator:
         Gauss-Legendre on the smooth pieces of every segment, cut where a joint's velocity
         or, without regeneration, a motor's power changes sign; the exact sign() and max().
         The gradient holds the moving cuts (Leibniz): where qd_j = 0, P_j jumps by the
-        Coulomb term, and the cut moves with x. The optimiser minimises this same function.
+        Coulomb term, and the cut moves with x.
         """
         sp = self.spline(x, with_gradient, strict)
         nseg = self.num_via - 1
@@ -287,7 +287,8 @@ class Evaluator:
         cut_seg, cut_s = root_seg, root_s
         seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
         sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
-        if not self.case.regenerative:  # cut where a motor's power changes sign too
+        burns = not self.case.regenerative
+        if burns:  # cut where a motor's power changes sign too
 
             def power_at(rs, ms):
                 return self.samples_at(x, rs, ms, strict=strict, spline=sp).motor.power
@@ -297,16 +298,18 @@ class Evaluator:
                 cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
                 seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
                 sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
-        P, dP = sm.motor.power, sm.motor.d_power
-        if not self.case.regenerative:
-            burn = P > 0
-            P = np.where(burn, P, 0.0)
-            dP = None if dP is None else np.where(burn, dP, 0.0)
+
+        def drawn(p):  # the power a drive draws from the supply, and its slope in p
+            if not burns:
+                return p, np.ones_like(p)
+            return np.maximum(p, 0.0), (p > 0).astype(float)
+
+        P, slope_P = drawn(sm.motor.power)
         wT = w * sp.durations[seg]
         E = P @ wT
         if not with_gradient:
             return E, None
-        dE = dP @ wT  # (nvar, 3)
+        dE = (sm.motor.d_power * slope_P) @ wT  # (nvar, 3)
         np.add.at(dE, (seg,), (P * w).T)  # d/dT_i of the factor T_i
         if root_seg.size:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
             at = self.samples_at(x, root_seg, root_s, True, strict, spline=sp)
@@ -316,7 +319,8 @@ class Evaluator:
             tau_c = at.motor.torque[root_joint, m]  # sign(0) = 0: the torque without the Coulomb term
             d = self.drive
             R, kt, Fc = (v[root_joint, 0] for v in (d.resistance, d.torque_constant, d.coulomb))
-            jump = 4 * R * Fc * tau_c * -np.sign(slope) / kt**2  # P(b-) - P(b+), qd = 0 there
+            before = -np.sign(slope)  # sign(qd) just before the root; qd = 0 there, so P = R I^2
+            jump = drawn(R * ((tau_c + Fc * before) / kt) ** 2)[0] - drawn(R * ((tau_c - Fc * before) / kt) ** 2)[0]
             np.add.at(dE.T, (root_joint,), (sp.durations[root_seg] * jump * ds_dx).T)
         return E, dE
 

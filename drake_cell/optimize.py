@@ -28,7 +28,8 @@ from drake_cell.evaluate import Evaluation, Evaluator
 from drake_cell.peaks import QUANTITIES, segment_peaks
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
-SNOPT_CANNOT_IMPROVE = 41  # SNOPT's exit "current point cannot be improved upon"
+SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
+SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
 # Exactly re-evaluated violations up to this (relative to each bound) count as feasible.
 FEASIBILITY_TOLERANCE = 1e-6
 
@@ -166,6 +167,7 @@ class TimingProblem:
             s = SnoptSolver()
             options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
             options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
+            options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
         else:
             s = IpoptSolver()
             options.SetOption(s.solver_id(), "tol", 1e-9)
@@ -177,13 +179,20 @@ class TimingProblem:
         x = np.asarray(result.GetSolution(self.vars), dtype=float)
         violation, binding = self.exact_violation(x)
         outcome = result.get_solution_result().name
-        if solver == "snopt" and result.get_solver_details().info == SNOPT_CANNOT_IMPROVE:
-            # The energy has kinks (a joint's Coulomb sign, a drive's max(P, 0)); at a minimum on a
-            # kink SNOPT ends with "current point cannot be improved". Accepted only if feasible.
-            outcome = "SNOPT info 41 (current point cannot be improved: a kink of E)"
-        if (result.is_success() or outcome.startswith("SNOPT info 41")) and violation <= FEASIBILITY_TOLERANCE:
+        feasible = violation <= FEASIBILITY_TOLERANCE
+        if solver == "snopt" and result.get_solver_details().info in SNOPT_STALLED and feasible:
+            # The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's power
+            # touches zero); SNOPT stalls on a minimum at a kink, or runs out of major iterations
+            # crawling along one. Such a point is accepted only if no small feasible step lowers E.
+            step = self.lowering_step(x)
+            info = result.get_solver_details().info
+            outcome = f"SNOPT info {info}, {'then a lower point nearby' if step else 'no lower point nearby'}"
+            stalled_at_minimum = step is None
+        else:
+            stalled_at_minimum = False
+        if (result.is_success() or stalled_at_minimum) and feasible:
             status = "optimal"
-        elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and violation > FEASIBILITY_TOLERANCE:
+        elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and not feasible:
             status = "infeasible"
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
             status = "failed"
@@ -194,6 +203,25 @@ class TimingProblem:
         return SolveRecord(
             solver, status, detail, self.num_evaluations, elapsed, violation, binding, start, x, evaluation
         )
+
+    def lowering_step(self, x: np.ndarray, step: float = 1e-4, tol: float = 1e-8) -> np.ndarray | None:
+        """A feasible step of +-``step`` s along each timing direction (keeping sum T_i) that lowers
+        the exact energy by more than ``tol`` relative, or None: a first-order check of a kink."""
+        e0 = self.ev.energy(x)[0]
+        n = self.ev.num_vars
+        nseg = self.nseg
+        dirs = []
+        for k in range(n):
+            d = np.zeros(n)
+            d[k] = 1.0
+            if k < nseg and self.cycle_time is not None:
+                d[:nseg] -= 1.0 / nseg  # keep the cycle time
+            dirs += [d, -d]
+        for d in dirs:
+            y = x + step * d / np.linalg.norm(d)
+            if self.ev.energy(y, strict=False)[0] < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
+                return y - x
+        return None
 
     def exact_violation(self, x: np.ndarray) -> tuple[float, str]:
         """Largest relative violation of every constraint, with the exact model, and which limit it is."""
