@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import MultibodyForces_
+from pydrake.multibody.tree import MultibodyForces_, RotationalInertia, SpatialInertia
 from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable
 from pydrake.systems.framework import Context
 
@@ -52,9 +52,25 @@ def build_plant(cfg: CellConfig) -> tuple[MultibodyPlant, Context]:
 
 
 def apply_preset_parameters(plant: MultibodyPlant, context: Context, cfg: CellConfig) -> None:
-    """Adds the preset's payload to the quill's mass (its COM is on the j3 axis, as the payload's)."""
+    """Sets the preset's changes to the URDF's mechanics in the context's parameters.
+
+    The payload adds to the quill's mass (its COM is on the j3 axis, as the quill's). The links'
+    mass distribution moves each link's COM along the link and scales its inertia about the COM.
+    """
     body = plant.GetBodyByName(PAYLOAD_BODY)
     body.SetMass(context, body.default_mass() + cfg.payload_kg)
+    dist = cfg.link_mass_distribution
+    for joint_name, next_joint in zip(ROBOT_JOINTS[:2], ROBOT_JOINTS[1:], strict=True):
+        link = plant.GetJointByName(joint_name).child_body()
+        p_LJ = plant.GetJointByName(next_joint).frame_on_parent().GetFixedPoseInBodyFrame().translation()
+        M = link.default_spatial_inertia()
+        p_com = M.get_com()
+        I_com = M.Shift(p_com).CalcRotationalInertia()
+        moments, products = I_com.get_moments(), I_com.get_products()
+        k = dist.inertia_scale
+        I_new = RotationalInertia(*(k * moments), *(k * products))
+        M_new = SpatialInertia.MakeFromCentralInertia(M.get_mass(), p_com + dist.com_shift_fraction * p_LJ, I_new)
+        link.SetSpatialInertiaInBodyFrame(context, M_new)
 
 
 class Cell:

@@ -80,6 +80,18 @@ class NumericsParams:
 
 
 @dc.dataclass
+class LinkMassDistribution:
+    """How the mass of links 1 and 2 is spread, relative to the URDF's (which stays the one source).
+
+    ``com_shift_fraction``: each link's COM moved along the link by this fraction of its length
+    (0: as in the URDF). ``inertia_scale``: factor on each link's moment of inertia about its COM.
+    """
+
+    com_shift_fraction: float = _num()
+    inertia_scale: float = _num(POSITIVE)
+
+
+@dc.dataclass
 class CellConfig:
     """A whole preset: the URDF it names, the drives, the limits, the task."""
 
@@ -87,6 +99,7 @@ class CellConfig:
     urdf: str = ""
     gravity_m_per_s2: float = _num(NONNEGATIVE)
     payload_kg: float = _num(NONNEGATIVE)
+    link_mass_distribution: LinkMassDistribution = dc.field(default_factory=LinkMassDistribution)
     motors: list[MotorParams] = dc.field(default_factory=list)
     joint_limits: list[JointLimits] = dc.field(default_factory=list)
     linear_unit: LinearUnitParams = dc.field(default_factory=LinearUnitParams)

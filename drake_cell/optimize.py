@@ -186,7 +186,7 @@ class TimingProblem:
             # crawling along one. Such a point is accepted only if no small feasible step lowers E.
             step = self.lowering_step(x)
             info = result.get_solver_details().info
-            outcome = f"SNOPT info {info}, {'then a lower point nearby' if step else 'no lower point nearby'}"
+            outcome = f"SNOPT info {info}, {'no lower point nearby' if step is None else 'a lower point nearby'}"
             stalled_at_minimum = step is None
         else:
             stalled_at_minimum = False

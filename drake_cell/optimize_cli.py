@@ -6,14 +6,10 @@ import argparse
 import json
 import sys
 
-from drake_cell.cli import add_case_arguments, evaluator_from_args
+from drake_cell.cli import add_case_arguments, case_from_args, evaluator_from_args
 from drake_cell.errors import UserError
 from drake_cell.optimize import SOLVERS, SolveRecord, optimize
-
-
-def optimum_json(record: SolveRecord, preset: str) -> dict:
-    """The optimize JSON: the record, its exact evaluation, and the preset it came from."""
-    return {"preset": preset, **record.to_json_dict()}
+from drake_cell.study import optimum_json
 
 
 def format_record(record: SolveRecord) -> str:
@@ -53,7 +49,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     ev = evaluator_from_args(args)
     result = sweep(ev, args.t_from, args.t_to, args.step, args.solver, progress=sys.stderr.isatty())
-    write_sweep_csv(result, args.output)
+    write_sweep_csv({case_from_args(args).label: result}, args.output)
     best = result.best()
     summary = {
         "output": args.output,

@@ -89,50 +89,37 @@ def sweep(
 
 
 CSV_FIELDS = (
-    "cycle_time_s",
-    "status",
-    "energy_total_J",
-    "energy_robot_J",
-    "energy_table_J",
-    "energy_j1_J",
-    "energy_j2_J",
-    "energy_j3_J",
-    "accel_time_s",
-    "accel_ratio",
-    "segment_times_s",
-    "solver",
-    "start",
-    "max_violation",
-    "binding",
-)
+    "configuration", "cycle_time_s", "status", "energy_total_J", "energy_robot_J", "energy_table_J",
+    "energy_j1_J", "energy_j2_J", "energy_j3_J", "accel_time_s", "accel_ratio", "segment_times_s",
+    "solver", "start", "max_violation", "binding",
+)  # fmt: skip
 
 
-def sweep_csv(result: SweepResult) -> str:
-    """The sweep as CSV text: one row per cycle time, energies per part and per motor."""
+def sweep_csv(results: dict[str, SweepResult]) -> str:
+    """Sweeps as CSV text: one row per configuration and cycle time, energies per part and per motor."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_FIELDS)
-    for T, r in zip(result.cycle_times_s, result.records, strict=True):
-        e = r.evaluation
-        ta = e.accel_time_s if e is not None else None
-        row = [f"{T:.4f}", r.status]
-        if e is not None:
-            row += [f"{v:.9g}" for v in (e.energy_total_J, e.energy_robot_J, e.energy_table_J, *e.energy_per_motor_J)]
-        else:
-            row += [""] * 6
-        row += [
-            "" if ta is None else f"{ta:.6g}",
-            "" if ta is None else f"{ta / T:.6g}",
-            " ".join(f"{t:.6g}" for t in r.x[: len(r.x) - (ta is not None)]),
-            r.solver,
-            r.start,
-            f"{r.max_violation:.3g}",
-            r.binding,
-        ]
-        w.writerow(row)
+    for name, result in results.items():
+        for T, r in zip(result.cycle_times_s, result.records, strict=True):
+            e = r.evaluation
+            ta = e.accel_time_s if e is not None else None
+            row = [name, f"{T:.4f}", r.status]
+            if e is not None:
+                energies = (e.energy_total_J, e.energy_robot_J, e.energy_table_J, *e.energy_per_motor_J)
+                row += [f"{v:.9g}" for v in energies]
+            else:
+                row += [""] * 6
+            row += [
+                "" if ta is None else f"{ta:.6g}",
+                "" if ta is None else f"{ta / T:.6g}",
+                " ".join(f"{t:.6g}" for t in r.x[: len(r.x) - (ta is not None)]),
+                r.solver, r.start, f"{r.max_violation:.3g}", r.binding,
+            ]  # fmt: skip
+            w.writerow(row)
     return buf.getvalue()
 
 
-def write_sweep_csv(result: SweepResult, path) -> None:
-    """Writes the sweep CSV atomically."""
-    write_atomic(path, sweep_csv(result))
+def write_sweep_csv(results: dict[str, SweepResult], path) -> None:
+    """Writes the sweeps' CSV atomically."""
+    write_atomic(path, sweep_csv(results))

@@ -6,6 +6,9 @@ name: paper_literal
 urdf: scara_cell.urdf
 gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md frames)
 payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
+link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
+  com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
+  inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
 
 motors:                         # motor-side values, paper Table 1
   - joint: j1

@@ -1,0 +1,171 @@
+"""results/summary.json, results/REPORT.md and results/index.html from a reproduce run.
+
+Every number in the report is read from the run's results (the same values as
+summary.json); nothing is typed in but the paper's own published numbers.
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+from drake_cell.calibrate import PAPER_OPTIMA, UNKNOWNS, _get
+from drake_cell.cell import Cell
+from drake_cell.claims import all_claims
+from drake_cell.config import load_config
+from drake_cell.evaluate import Evaluator
+from drake_cell.io import write_atomic, write_json
+from drake_cell.study import CASES, CONFIGS, CaseResult, SweepRange, case_of, free_optimum
+
+CONFIG_NAMES = {"robot_only": "robot alone", "redundant": "redundant cell"}
+CASE_NAMES = {"regen": "regenerative", "non_regen": "non-regenerative"}
+FIGURES = (
+    ("energy_vs_cycle_time.png", "Energy against cycle time (Fig. 2 / 7)"),
+    ("joint_speed.png", "Joint speeds of the optima (Fig. 3 / 8)"),
+    ("joint_acceleration.png", "Joint accelerations of the optima (Fig. 4 / 9)"),
+    ("path.png", "End-effector path in the workpiece frame (Fig. 5)"),
+    ("motor_power.png", "Motor power of the optima (Fig. 6 / 10)"),
+)
+TYPOS = (
+    ("Eq. 7 (and Eq. 10)", "f_v and F_c where f_v^2 and F_c^2 belong (R/k_t^2 (f_v qd + F_c)^2 expanded)",
+     "with Table 2's f_v = 1e-3 and F_c = 0.02 both terms are below 1e-4 J: no visible change"),
+    ("Eqs. 11-12", "the integral of qd (and qdd) where the integral of its square is meant",
+     "notation only: Eq. 13 uses the squares"),
+    ("Eq. 19", "the deceleration phase's cosine measured from 0, not from T - t_a",
+     "as printed the table does not stop at H at T; measured from T - t_a it does (tested)"),
+    ("Eq. 21", "the acceleration term lacks pi^2, and the F_c term an F_c^2",
+     "the table's acceleration energy is pi^2 = 9.87 times the printed one (see the printed-Eq. 21 rows)"),
+    ("Table 1", "peak motor torque in N", "a torque: N m"),
+)  # fmt: skip
+
+
+def printed_eq21_optima(preset: str, case: str, rng: SweepRange) -> dict:
+    """The redundant cell's free-cycle-time optimum with the paper's Eq. 21 as printed (a unit of work)."""
+    ev = Evaluator(Cell(load_config(preset)), case_of("redundant", CASES[case], "printed"))
+    return {"redundant": free_optimum(ev, None, rng)}
+
+
+def _entry(rec) -> dict:
+    if not rec.success:
+        return {"status": rec.status, "detail": rec.detail, "energy_J": None, "cycle_time_s": None}
+    e = rec.evaluation
+    return {
+        "status": rec.status,
+        "energy_J": e.energy_total_J,
+        "cycle_time_s": e.cycle_time_s,
+        "energy_robot_J": e.energy_robot_J,
+        "energy_table_J": e.energy_table_J,
+        "accel_ratio": None if e.accel_time_s is None else e.accel_time_s / e.cycle_time_s,
+    }
+
+
+def _pct(ours: float | None, paper: float) -> str:
+    return "n/a" if ours is None else f"{100 * (ours / paper - 1):+.1f} %"
+
+
+def _num(v: float | None, digits: int) -> str:
+    return "n/a" if v is None else f"{v:.{digits}f}"
+
+
+def headline_rows(summary: dict, preset: str, printed: bool = False) -> list[str]:
+    """Markdown rows of the headline table: paper, ours and the relative difference."""
+    rows = []
+    for (case, config), (E, T) in PAPER_OPTIMA.items():
+        if printed and config != "redundant":
+            continue
+        s = (summary["printed_eq21"][preset] if printed else summary[preset])[case][config]
+        label = f"{preset}{' (printed Eq. 21)' if printed else ''}"
+        rows.append(f"| {label} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
+                    f"{_pct(s['energy_J'], E)} | {T:g} | {_num(s['cycle_time_s'], 3)} | {_pct(s['cycle_time_s'], T)} |")
+    return rows
+
+
+def write_outputs(out: Path, results: dict[tuple[str, str], CaseResult], printed: dict, wall_s: float) -> dict:
+    """summary.json, REPORT.md and index.html of a reproduce run."""
+    presets = sorted({p for p, _ in results}, key=lambda p: p != "paper_calibrated")
+    summary: dict = {}
+    claims = {}
+    for p in presets:
+        summary[p] = {c: {g: _entry(results[(p, c)].optima[g]) for g in CONFIGS} for c in CASES}
+        cell = Cell(load_config(results[(p, "regen")].preset))
+        optima = {c: {g: (Evaluator(cell, case_of(g, CASES[c])), results[(p, c)].optima[g]) for g in CONFIGS}
+                  for c in CASES}  # fmt: skip
+        sweeps = {c: results[(p, c)].sweeps for c in CASES}
+        claims[p] = all_claims(sweeps, optima)
+        summary.setdefault("claims", {})[p] = [
+            {"key": k.key, "claim": k.text, "holds": bool(k.holds), "numbers": k.numbers} for k in claims[p]
+        ]
+    if printed:
+        summary["printed_eq21"] = {"paper_literal": {c: {"redundant": _entry(v["redundant"])} for c, v in printed.items()}}
+    summary["reproduce_wall_s"] = wall_s
+    write_json(out / "summary.json", summary)
+    write_atomic(out / "REPORT.md", report_markdown(summary, results, claims, presets))
+    write_atomic(out / "index.html", index_html(results, presets))
+    return summary
+
+
+def report_markdown(summary: dict, results: dict, claims: dict, presets: list[str]) -> str:
+    lines = [
+        "# drake-cell: reproduction of Boscariol & Richiedei (2019)",
+        "",
+        f"Produced by `make reproduce` (`drake-cell reproduce`) in {summary['reproduce_wall_s']:.1f} s wall time. "
+        "Every number below was printed by this run into `summary.json`; the paper's are its published ones.",
+        "",
+        "## The eight headline numbers",
+        "",
+        "Least energy over the cycle time (free-cycle-time optimum, via timing `paper`) and its cycle time. "
+        "The table's energy is the corrected Eq. 21 unless marked.",
+        "",
+        "| preset | drives | configuration | paper E [J] | ours E [J] | diff | paper T [s] | ours T [s] | diff |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for p in presets:
+        lines += headline_rows(summary, p)
+    if "printed_eq21" in summary:
+        lines += headline_rows(summary, "paper_literal", printed=True)
+    lines += ["", "Optimal acceleration time of the table, t_a / T:", ""]
+    for p in presets:
+        for c in CASES:
+            r = summary[p][c]["redundant"].get("accel_ratio")
+            lines.append(f"- {p}, {CASE_NAMES[c]}: t_a / T = {_num(r, 4)}")
+    cal = next((results[k].preset for k in results if k[0] == "paper_calibrated"), None)
+    if cal:
+        cfg = load_config(cal)
+        lines += ["", "## The calibrated values", "",
+                  "`models/paper_calibrated.yaml`, written by `drake-cell calibrate` (least squares on the relative "
+                  "errors of the eight numbers above), differs from the literal preset in:", ""]
+        lines += [f"- `{u.field}` = {_get(cfg, u.field):.4g} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
+                  for u in UNKNOWNS]
+        worst = max(abs(summary["paper_calibrated"][c][g]["energy_J"] / E - 1) if summary["paper_calibrated"][c][g][
+            "energy_J"] else 1.0 for (c, g), (E, _) in PAPER_OPTIMA.items())
+        worst_t = max(abs(summary["paper_calibrated"][c][g]["cycle_time_s"] / T - 1) if summary["paper_calibrated"][c][
+            g]["cycle_time_s"] else 1.0 for (c, g), (_, T) in PAPER_OPTIMA.items())
+        lines += ["", f"Largest relative difference from the paper after calibration: {100 * worst:.1f} % in energy, "
+                  f"{100 * worst_t:.1f} % in cycle time (target 10 %)."]
+    lines += ["", "## The claims of the text", ""]
+    for p in presets:
+        lines += [f"### {p}", "", "| claim | verdict | the numbers |", "| --- | --- | --- |"]
+        lines += [f"| {k.text} | {'holds' if k.holds else '**does not hold**'} | {k.numbers} |" for k in claims[p]]
+        lines.append("")
+    lines += ["## The paper's typos that the model corrects", "", "| where | printed | what the correction changes |",
+              "| --- | --- | --- |"]
+    lines += [f"| {w} | {t} | {c} |" for w, t, c in TYPOS]
+    lines += ["", "## Figures", ""]
+    for p in presets:
+        for c in CASES:
+            lines += [f"### {p}, {CASE_NAMES[c]} drives", ""]
+            lines += [f"![{t}]({p}/{c}/{f})" for f, t in FIGURES]
+            lines += ["", f"Animation: [{p}/{c}/animation.html]({p}/{c}/animation.html)", ""]
+    return "\n".join(lines) + "\n"
+
+
+def index_html(results: dict, presets: list[str]) -> str:
+    items = ['<li><a href="REPORT.md">REPORT.md</a> (the report) and <a href="summary.json">summary.json</a></li>']
+    for p in presets:
+        for c in CASES:
+            base = f"{p}/{c}"
+            figs = " ".join(f'<a href="{base}/{f}">{html.escape(t.split(" (")[0])}</a>' for f, t in FIGURES)
+            items.append(f'<li>{p}, {CASE_NAMES[c]}: <a href="{base}/animation.html">animation</a>, '
+                         f'<a href="{base}/sweep.csv">sweep.csv</a>; figures: {figs}</li>')
+    return ("<!doctype html><html><head><meta charset='utf-8'><title>drake-cell results</title></head><body>"
+            "<h1>drake-cell results</h1><ul>" + "".join(items) + "</ul></body></html>\n")
