@@ -107,8 +107,14 @@ def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple
 
     x0 = np.array([_get(base, u.field) for u in UNKNOWNS])
     x0 = np.clip(x0, [u.lower for u in UNKNOWNS], [u.upper for u in UNKNOWNS])
-    res = least_squares(residuals, x0, bounds=([u.lower for u in UNKNOWNS], [u.upper for u in UNKNOWNS]),
-                        diff_step=1e-2, max_nfev=max_evaluations, x_scale=[u.upper - u.lower for u in UNKNOWNS])
+    res = least_squares(
+        residuals,
+        x0,
+        bounds=([u.lower for u in UNKNOWNS], [u.upper for u in UNKNOWNS]),
+        diff_step=1e-2,
+        max_nfev=max_evaluations,
+        x_scale=[u.upper - u.lower for u in UNKNOWNS],
+    )
     cfg = copy.deepcopy(base)
     for u, value in zip(UNKNOWNS, res.x, strict=True):
         _set(cfg, u.field, value)
@@ -132,13 +138,17 @@ def calibrated_yaml(literal_text: str, values: np.ndarray, residuals: np.ndarray
         found = line.search(text, start.end()) if start else None
         if found is None:
             raise RuntimeError(f"calibrate: field {u.field} not found in the literal preset")
-        new = f"{found.group(1)} {value:.6g}   # identified by drake-cell calibrate (range {u.lower:g} to {u.upper:g}: {u.reason})"
+        source = f"identified by drake-cell calibrate (range {u.lower:g} to {u.upper:g}: {u.reason})"
+        new = f"{found.group(1)} {value:.6g}   # {source}"
         text = text[: found.start()] + new + text[found.end() :]
     names = [f"{k[1]} {k[0]} {q}" for k in PAPER_OPTIMA for q in ("energy", "cycle time")]
     lines = [f"#   {n:<34} {100 * r:+7.2f} %" for n, r in zip(names, residuals, strict=True)]
-    head = ("# The paper's cell with the values the paper does not report identified by `drake-cell calibrate`\n"
-            "# (least squares on the relative errors of the eight headline numbers). Residuals (model vs paper):\n"
-            + "\n".join(lines) + "\n")
+    head = (
+        "# The paper's cell with the values the paper does not report identified by `drake-cell calibrate`\n"
+        "# (least squares on the relative errors of the eight headline numbers). Residuals (model vs paper):\n"
+        + "\n".join(lines)
+        + "\n"
+    )
     return head + text
 
 

@@ -151,6 +151,7 @@ class Evaluator:
             nodes_per_piece or cfg.numerics.quadrature_nodes_per_piece
         )
         self.num_vars = self.num_via - 1 + (0 if case.robot_only else 1)
+        self._last_spline: tuple[tuple, Spline434] | None = None  # every sample of one timing shares it
         self.fixed_via_q = None
         if case.robot_only or case.via_timing == "paper":  # the via-points do not move with the timing
             self.fixed_via_q = self.via_joint_positions(np.ones(self.num_vars))[0]
@@ -221,7 +222,16 @@ class Evaluator:
         return q, np.einsum("nij,vnj->vni", dq_dp, d_p_W)
 
     def spline(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True) -> Spline434:
-        """The 434 spline of timing x (and the gradient of its coefficients)."""
+        """The 434 spline of timing x (and the gradient of its coefficients); the last one is kept."""
+        key = (np.asarray(x, dtype=float).tobytes(), strict)
+        last = self._last_spline
+        if last is not None and last[0] == key and (last[1].d_coeffs is not None or not with_gradient):
+            return last[1]
+        sp = self._fit_spline(x, with_gradient, strict)
+        self._last_spline = (key, sp)
+        return sp
+
+    def _fit_spline(self, x: np.ndarray, with_gradient: bool, strict: bool) -> Spline434:
         q_via, d_q_via = self.via_joint_positions(x, with_gradient, strict)
         T = x[: self.num_via - 1]
         return fit_434(q_via, T, d_q_via if with_gradient else None, with_gradient=with_gradient)

@@ -29,6 +29,7 @@ from drake_cell.peaks import QUANTITIES, segment_peaks
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
 SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
+SNOPT_RESTARTS = 4  # from a lower point next to where SNOPT stalled
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
 # Exactly re-evaluated violations up to this (relative to each bound) count as feasible.
 FEASIBILITY_TOLERANCE = 1e-6
@@ -66,6 +67,8 @@ class SolveRecord:
         }
         if self.evaluation is not None:
             out.update(self.evaluation.to_json_dict())
+        else:  # where the solver stopped, for the record (its energy is not a result)
+            out["last_iterate"] = self.x.tolist()
         return out
 
 
@@ -174,22 +177,30 @@ class TimingProblem:
             options.SetOption(s.solver_id(), "print_level", 0)
         self.num_evaluations = 0
         t0 = time.perf_counter()
-        result = s.Solve(self.prog, np.asarray(x0, dtype=float), options)
-        elapsed = time.perf_counter() - t0
-        x = np.asarray(result.GetSolution(self.vars), dtype=float)
-        violation, binding = self.exact_violation(x)
-        outcome = result.get_solution_result().name
-        feasible = violation <= FEASIBILITY_TOLERANCE
-        if solver == "snopt" and result.get_solver_details().info in SNOPT_STALLED and feasible:
+        x = np.asarray(x0, dtype=float)
+        for restart in range(SNOPT_RESTARTS + 1):
+            result = s.Solve(self.prog, x, options)
+            x = np.asarray(result.GetSolution(self.vars), dtype=float)
+            violation, binding = self.exact_violation(x)
+            outcome = result.get_solution_result().name
+            feasible = violation <= FEASIBILITY_TOLERANCE
+            stalled_at_minimum = False
+            if solver != "snopt" or result.get_solver_details().info not in SNOPT_STALLED or not feasible:
+                break
             # The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's power
             # touches zero); SNOPT stalls on a minimum at a kink, or runs out of major iterations
-            # crawling along one. Such a point is accepted only if no small feasible step lowers E.
+            # crawling along one. Such a point is accepted only if no small feasible step lowers E;
+            # if one does, SNOPT starts again from there.
             step = self.lowering_step(x)
             info = result.get_solver_details().info
-            outcome = f"SNOPT info {info}, {'no lower point nearby' if step is None else 'a lower point nearby'}"
+            outcome = f"SNOPT info {info}, " + ("no lower point nearby" if step is None else "a lower point nearby")
+            if restart:
+                outcome += f" (after {restart} restarts)"
             stalled_at_minimum = step is None
-        else:
-            stalled_at_minimum = False
+            if stalled_at_minimum:
+                break
+            x = x + step
+        elapsed = time.perf_counter() - t0
         if (result.is_success() or stalled_at_minimum) and feasible:
             status = "optimal"
         elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and not feasible:

@@ -75,8 +75,10 @@ def headline_rows(summary: dict, preset: str, printed: bool = False) -> list[str
             continue
         s = (summary["printed_eq21"][preset] if printed else summary[preset])[case][config]
         label = f"{preset}{' (printed Eq. 21)' if printed else ''}"
-        rows.append(f"| {label} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
-                    f"{_pct(s['energy_J'], E)} | {T:g} | {_num(s['cycle_time_s'], 3)} | {_pct(s['cycle_time_s'], T)} |")
+        rows.append(
+            f"| {label} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
+            f"{_pct(s['energy_J'], E)} | {T:g} | {_num(s['cycle_time_s'], 3)} | {_pct(s['cycle_time_s'], T)} |"
+        )
     return rows
 
 
@@ -96,7 +98,9 @@ def write_outputs(out: Path, results: dict[tuple[str, str], CaseResult], printed
             {"key": k.key, "claim": k.text, "holds": bool(k.holds), "numbers": k.numbers} for k in claims[p]
         ]
     if printed:
-        summary["printed_eq21"] = {"paper_literal": {c: {"redundant": _entry(v["redundant"])} for c, v in printed.items()}}
+        summary["printed_eq21"] = {
+            "paper_literal": {c: {"redundant": _entry(v["redundant"])} for c, v in printed.items()}
+        }
     summary["reproduce_wall_s"] = wall_s
     write_json(out / "summary.json", summary)
     write_atomic(out / "REPORT.md", report_markdown(summary, results, claims, presets))
@@ -131,24 +135,46 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
     cal = next((results[k].preset for k in results if k[0] == "paper_calibrated"), None)
     if cal:
         cfg = load_config(cal)
-        lines += ["", "## The calibrated values", "",
-                  "`models/paper_calibrated.yaml`, written by `drake-cell calibrate` (least squares on the relative "
-                  "errors of the eight numbers above), differs from the literal preset in:", ""]
-        lines += [f"- `{u.field}` = {_get(cfg, u.field):.4g} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
-                  for u in UNKNOWNS]
-        worst = max(abs(summary["paper_calibrated"][c][g]["energy_J"] / E - 1) if summary["paper_calibrated"][c][g][
-            "energy_J"] else 1.0 for (c, g), (E, _) in PAPER_OPTIMA.items())
-        worst_t = max(abs(summary["paper_calibrated"][c][g]["cycle_time_s"] / T - 1) if summary["paper_calibrated"][c][
-            g]["cycle_time_s"] else 1.0 for (c, g), (_, T) in PAPER_OPTIMA.items())
-        lines += ["", f"Largest relative difference from the paper after calibration: {100 * worst:.1f} % in energy, "
-                  f"{100 * worst_t:.1f} % in cycle time (target 10 %)."]
+        lines += [
+            "",
+            "## The calibrated values",
+            "",
+            "`models/paper_calibrated.yaml`, written by `drake-cell calibrate` (least squares on the relative "
+            "errors of the eight numbers above), differs from the literal preset in:",
+            "",
+        ]
+        lines += [
+            f"- `{u.field}` = {_get(cfg, u.field):.4g} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
+            for u in UNKNOWNS
+        ]
+        worst = max(
+            abs(summary["paper_calibrated"][c][g]["energy_J"] / E - 1)
+            if summary["paper_calibrated"][c][g]["energy_J"]
+            else 1.0
+            for (c, g), (E, _) in PAPER_OPTIMA.items()
+        )
+        worst_t = max(
+            abs(summary["paper_calibrated"][c][g]["cycle_time_s"] / T - 1)
+            if summary["paper_calibrated"][c][g]["cycle_time_s"]
+            else 1.0
+            for (c, g), (_, T) in PAPER_OPTIMA.items()
+        )
+        lines += [
+            "",
+            f"Largest relative difference from the paper after calibration: {100 * worst:.1f} % in energy, "
+            f"{100 * worst_t:.1f} % in cycle time (target 10 %).",
+        ]
     lines += ["", "## The claims of the text", ""]
     for p in presets:
         lines += [f"### {p}", "", "| claim | verdict | the numbers |", "| --- | --- | --- |"]
         lines += [f"| {k.text} | {'holds' if k.holds else '**does not hold**'} | {k.numbers} |" for k in claims[p]]
         lines.append("")
-    lines += ["## The paper's typos that the model corrects", "", "| where | printed | what the correction changes |",
-              "| --- | --- | --- |"]
+    lines += [
+        "## The paper's typos that the model corrects",
+        "",
+        "| where | printed | what the correction changes |",
+        "| --- | --- | --- |",
+    ]
     lines += [f"| {w} | {t} | {c} |" for w, t, c in TYPOS]
     lines += ["", "## Figures", ""]
     for p in presets:
@@ -165,7 +191,11 @@ def index_html(results: dict, presets: list[str]) -> str:
         for c in CASES:
             base = f"{p}/{c}"
             figs = " ".join(f'<a href="{base}/{f}">{html.escape(t.split(" (")[0])}</a>' for f, t in FIGURES)
-            items.append(f'<li>{p}, {CASE_NAMES[c]}: <a href="{base}/animation.html">animation</a>, '
-                         f'<a href="{base}/sweep.csv">sweep.csv</a>; figures: {figs}</li>')
-    return ("<!doctype html><html><head><meta charset='utf-8'><title>drake-cell results</title></head><body>"
-            "<h1>drake-cell results</h1><ul>" + "".join(items) + "</ul></body></html>\n")
+            items.append(
+                f'<li>{p}, {CASE_NAMES[c]}: <a href="{base}/animation.html">animation</a>, '
+                f'<a href="{base}/sweep.csv">sweep.csv</a>; figures: {figs}</li>'
+            )
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>drake-cell results</title></head><body>"
+        "<h1>drake-cell results</h1><ul>" + "".join(items) + "</ul></body></html>\n"
+    )

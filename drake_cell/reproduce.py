@@ -32,8 +32,11 @@ def reproduce(out: Path, presets: dict[str, Path], rng: SweepRange, workers: int
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         keys = [(p, c, g) for p in presets for c in CASES for g in CONFIGS]
         futures = {k: pool.submit(run_sweep, str(presets[k[0]]), k[2], CASES[k[1]], rng) for k in keys}
-        printed = {c: pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng) for c in CASES} if (
-            "paper_literal" in presets) else {}
+        printed = (
+            {c: pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng) for c in CASES}
+            if ("paper_literal" in presets)
+            else {}
+        )
         bar = tqdm(total=len(keys) + len(presets) * len(CASES), desc="reproduce", unit="step")
         sweeps = {}
         for k, f in futures.items():
@@ -57,11 +60,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     presets = {p: MODELS / f"{p}.yaml" for p in PRESETS}
     missing = [str(v) for v in presets.values() if not v.is_file()]
     if missing:
-        raise UserError(f"preset {missing[0]} is missing (models/paper_calibrated.yaml comes from `drake-cell calibrate`)")
+        raise UserError(
+            f"preset {missing[0]} is missing (models/paper_calibrated.yaml comes from `drake-cell calibrate`)"
+        )
     if args.workers < 1:
         raise UserError(f"--workers: expected at least 1, got {args.workers}")
-    summary = reproduce(Path(args.output), presets, SweepRange(args.t_from, args.t_to, args.step), args.workers,
-                        not args.no_animation)
+    summary = reproduce(
+        Path(args.output), presets, SweepRange(args.t_from, args.t_to, args.step), args.workers, not args.no_animation
+    )
     print(f"wrote {args.output}/REPORT.md, summary.json, index.html in {summary['reproduce_wall_s']:.1f} s")
     return 0
 

@@ -35,8 +35,9 @@ class SweepRange:
 
 def case_of(config: str, regenerative: bool, table_formula: str = "corrected") -> Case:
     """The evaluator's case of a configuration, with the paper's via timing."""
-    return Case(robot_only=config == "robot_only", regenerative=regenerative, via_timing="paper",
-                table_formula=table_formula)
+    return Case(
+        robot_only=config == "robot_only", regenerative=regenerative, via_timing="paper", table_formula=table_formula
+    )
 
 
 def run_sweep(preset: str, config: str, regenerative: bool, rng: SweepRange, solver: str = "snopt") -> SweepResult:
@@ -51,7 +52,9 @@ def free_optimum(ev: Evaluator, swept: SweepResult | None, rng: SweepRange, solv
         return optimize(ev, cycle_time_range=(rng.t_to, rng.t_from), solver=solver)
     feasible = swept.feasible
     k = int(np.argmin([r.evaluation.energy_total_J for _, r in feasible]))
-    starts = {f"sweep T = {feasible[i][0]:g} s": feasible[i][1].x for i in range(max(0, k - 1), min(len(feasible), k + 2))}
+    starts = {
+        f"sweep T = {feasible[i][0]:g} s": feasible[i][1].x for i in range(max(0, k - 1), min(len(feasible), k + 2))
+    }
     return optimize(ev, cycle_time_range=(rng.t_to, rng.t_from), solver=solver, starts=starts)
 
 
@@ -71,8 +74,9 @@ class CaseResult:
     out_dir: Path
 
 
-def finish_case(preset: str, case: str, sweeps: dict[str, SweepResult], out_dir: Path, rng: SweepRange,
-                animate: bool = True) -> CaseResult:
+def finish_case(
+    preset: str, case: str, sweeps: dict[str, SweepResult], out_dir: Path, rng: SweepRange, animate: bool = True
+) -> CaseResult:
     """Free-cycle-time optima from the sweeps, then every file of the case (a unit of work)."""
     from drake_cell import figures
 
@@ -88,19 +92,25 @@ def finish_case(preset: str, case: str, sweeps: dict[str, SweepResult], out_dir:
     label = f"{Path(preset).stem}, {'regenerative' if regenerative else 'non-regenerative'} drives"
     figures.plot_energy_vs_cycle_time(sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})")
     figures.plot_joint_profiles(pairs, "speed", out_dir / "joint_speed.png", f"Joint speed at the optima ({label})")
-    figures.plot_joint_profiles(pairs, "acceleration", out_dir / "joint_acceleration.png",
-                                f"Joint acceleration at the optima ({label})")
+    figures.plot_joint_profiles(
+        pairs, "acceleration", out_dir / "joint_acceleration.png", f"Joint acceleration at the optima ({label})"
+    )
     figures.plot_path(pairs, out_dir / "path.png", f"End-effector path, workpiece frame ({label})")
     figures.plot_motor_power(pairs, out_dir / "motor_power.png", f"Motor power at the optima ({label})", regenerative)
     if animate and len(pairs) == 2:
         from drake_cell.animate import export_animation
 
-        export_animation([optimum_json(optima[c], preset) for c in CONFIGS], out_dir / "animation.html",
-                         ["robot alone", "redundant cell"])
+        export_animation(
+            [optimum_json(optima[c], preset) for c in CONFIGS],
+            out_dir / "animation.html",
+            ["robot alone", "redundant cell"],
+        )
     return CaseResult(preset, case, sweeps, optima, out_dir)
 
 
-def run_case(preset: str, case: str, out_root: Path, rng: SweepRange = SweepRange(), animate: bool = True) -> CaseResult:
+def run_case(
+    preset: str, case: str, out_root: Path, rng: SweepRange = SweepRange(), animate: bool = True
+) -> CaseResult:
     """One case, sequentially: both sweeps, both optima, all files, in <out_root>/<preset>/<case>/."""
     regenerative = CASES[case]
     sweeps = {c: run_sweep(preset, c, regenerative, rng) for c in CONFIGS}

@@ -1,0 +1,196 @@
+"""The paper's study end to end (a coarse sweep): outputs, the report against summary.json, and the claims.
+
+Each claim of the text is checked here from the written files (sweep.csv, optimum JSON) on the
+calibrated preset, independently of drake_cell.claims, and must agree with the report's verdict.
+A claim that does not hold is an expected failure, with its numbers.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+from drake_cell.cell import Cell
+from drake_cell.config import load_config
+from drake_cell.evaluate import Evaluator
+from drake_cell.reproduce import PRESETS, reproduce
+from drake_cell.study import CASES, CONFIGS, SweepRange, case_of
+from drake_cell.table_motion import table_power
+
+MODELS = REPO / "models"
+COARSE = SweepRange(4.0, 2.0, 0.5)
+
+
+@pytest.fixture(scope="session")
+def reproduced(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("results")
+    summary = reproduce(out, {p: MODELS / f"{p}.yaml" for p in PRESETS}, COARSE, workers=2, animate=False)
+    return out, summary
+
+
+def _sweep(out: Path, preset: str, case: str) -> dict[str, dict[float, float]]:
+    rows = list(csv.DictReader((out / preset / case / "sweep.csv").open()))
+    energy: dict[str, dict[float, float]] = {c: {} for c in CONFIGS}
+    for r in rows:
+        if r["status"] == "optimal":
+            energy[r["configuration"]][float(r["cycle_time_s"])] = float(r["energy_total_J"])
+    return energy
+
+
+def _optimum(out: Path, preset: str, case: str, config: str) -> dict:
+    return json.loads((out / preset / case / f"optimum_{config}.json").read_text())
+
+
+def _verdict(summary: dict, key: str) -> dict:
+    return next(c for c in summary["claims"]["paper_calibrated"] if c["key"] == key)
+
+
+def _expect(holds: bool, summary: dict, key: str, numbers: str) -> None:
+    verdict = _verdict(summary, key)
+    assert verdict["holds"] == holds, (verdict, numbers)  # the report says what the files say
+    if not holds:
+        pytest.xfail(f"the paper's claim does not hold in this model: {verdict['claim']}: {numbers}")
+
+
+def test_every_case_writes_its_files(reproduced):
+    out, _ = reproduced
+    for p in PRESETS:
+        for c in CASES:
+            folder = out / p / c
+            names = {f.name for f in folder.iterdir()}
+            assert {
+                "sweep.csv",
+                "optimum_robot_only.json",
+                "optimum_redundant.json",
+                "energy_vs_cycle_time.png",
+                "joint_speed.png",
+                "joint_acceleration.png",
+                "path.png",
+                "motor_power.png",
+            } <= names
+            assert not [n for n in names if n.endswith(".tmp")]
+    assert (out / "REPORT.md").is_file() and (out / "index.html").is_file()
+
+
+def test_optimum_json_is_the_exact_energy_of_its_timing(reproduced):
+    out, _ = reproduced
+    for c, regen in CASES.items():
+        for g in CONFIGS:
+            opt = _optimum(out, "paper_calibrated", c, g)
+            ev = Evaluator(Cell(load_config(opt["preset"])), case_of(g, regen))
+            again = ev.evaluate(opt["segment_times_s"], opt["accel_time_s"])
+            assert again.energy_total_J == pytest.approx(opt["energy_J"]["total"], rel=1e-12)
+
+
+def test_summary_holds_every_optimum(reproduced):
+    _, summary = reproduced
+    assert summary["reproduce_wall_s"] > 0
+    for p in PRESETS:
+        for c in CASES:
+            for g in CONFIGS:
+                entry = summary[p][c][g]
+                assert entry["energy_J"] > 0 and COARSE.t_to <= entry["cycle_time_s"] <= COARSE.t_from
+
+
+def test_report_numbers_are_the_summary_numbers(reproduced):
+    out, summary = reproduced
+    text = (out / "REPORT.md").read_text()
+    configs = {"robot alone": "robot_only", "redundant cell": "redundant"}
+    cases = {"regenerative": "regen", "non-regenerative": "non_regen"}
+    rows = re.findall(
+        r"^\| (paper_\w+)( \(printed Eq. 21\))? \| ([\w-]+) \| ([\w ]+) \| ([\d.]+) \| ([\d.]+) \| "
+        r"([+-][\d.]+) % \| ([\d.]+) \| ([\d.]+) \| ([+-][\d.]+) % \|$",
+        text,
+        flags=re.M,
+    )
+    assert len(rows) == 2 * 4 + 2
+    for preset, printed, case, config, E_paper, E, dE, T_paper, T, dT in rows:
+        s = (summary["printed_eq21"][preset] if printed else summary[preset])[cases[case]][configs[config]]
+        assert float(E) == pytest.approx(round(s["energy_J"], 2), abs=1e-9)
+        assert float(T) == pytest.approx(round(s["cycle_time_s"], 3), abs=1e-9)
+        assert float(dE) == pytest.approx(round(100 * (s["energy_J"] / float(E_paper) - 1), 1), abs=1e-9)
+        assert float(dT) == pytest.approx(round(100 * (s["cycle_time_s"] / float(T_paper) - 1), 1), abs=1e-9)
+
+
+# ---- the claims of the text, on the calibrated preset ----------------------------------------------
+
+
+def test_claim_redundant_cell_needs_less_energy_at_every_T(reproduced):
+    out, summary = reproduced
+    worse = []
+    for c in CASES:
+        e = _sweep(out, "paper_calibrated", c)
+        worse += [
+            (c, T)
+            for T in sorted(set(e["robot_only"]) & set(e["redundant"]))
+            if e["redundant"][T] >= e["robot_only"][T]
+        ]
+    _expect(not worse, summary, "redundant_less_energy", f"not at {worse}")
+
+
+def test_claim_saving_grows_as_T_shrinks(reproduced):
+    out, summary = reproduced
+    shrinking = []
+    for c in CASES:
+        e = _sweep(out, "paper_calibrated", c)
+        Ts = sorted(set(e["robot_only"]) & set(e["redundant"]))
+        saving = np.array([e["robot_only"][T] - e["redundant"][T] for T in Ts])
+        shrinking += [(c, Ts[i], Ts[i + 1]) for i in range(len(Ts) - 1) if saving[i] <= saving[i + 1]]
+    _expect(not shrinking, summary, "saving_grows", f"the saving does not grow from T to the shorter T at {shrinking}")
+
+
+def test_claim_optimal_accel_time_is_a_third_of_T(reproduced):
+    out, summary = reproduced
+    ratios = [_optimum(out, "paper_calibrated", c, "redundant") for c in CASES]
+    ratios = [o["accel_time_s"] / o["cycle_time_s"] for o in ratios]
+    _expect(all(abs(r - 1 / 3) <= 0.01 for r in ratios), summary, "ta_is_T_over_3", f"t_a / T = {ratios}")
+
+
+def test_claim_without_regeneration_more_energy_and_longer_T(reproduced):
+    out, summary = reproduced
+    pairs = [
+        (_optimum(out, "paper_calibrated", "regen", g), _optimum(out, "paper_calibrated", "non_regen", g))
+        for g in CONFIGS
+    ]
+    ok = all(
+        n["energy_J"]["total"] > r["energy_J"]["total"] and n["cycle_time_s"] > r["cycle_time_s"] for r, n in pairs
+    )
+    _expect(
+        ok,
+        summary,
+        "non_regen_more_longer",
+        "; ".join(
+            f"{r['energy_J']['total']:.2f} J / {r['cycle_time_s']:.3f} s vs "
+            f"{n['energy_J']['total']:.2f} J / {n['cycle_time_s']:.3f} s"
+            for r, n in pairs
+        ),
+    )
+
+
+def test_claim_table_regenerates_negligible_energy(reproduced):
+    out, summary = reproduced
+    fractions = []
+    for c, regen in CASES.items():
+        opt = _optimum(out, "paper_calibrated", c, "redundant")
+        ev = Evaluator(Cell(load_config(opt["preset"])), case_of("redundant", regen))
+        x = ev.check_timing(opt["segment_times_s"], opt["accel_time_s"])
+        t = np.linspace(0, opt["cycle_time_s"], 40001)
+        prof = ev.profiles(x, t)
+        # the table's power from first principles: F = m a + f_v v + F_c sign(v), P = (R F / k_t + k_b v) F / k_t
+        lu = ev.linear_unit
+        F = lu.mass * prof["q4dd"] + lu.viscous * prof["q4d"] + lu.coulomb * np.sign(prof["q4d"])
+        P = (lu.resistance * F / lu.force_constant + lu.back_emf * prof["q4d"]) * F / lu.force_constant
+        np.testing.assert_allclose(P, table_power(lu, prof["q4d"], prof["q4dd"]), atol=1e-12)
+        fractions.append(-np.trapezoid(np.minimum(P, 0), t) / opt["energy_J"]["total"])
+    _expect(
+        all(f <= 0.01 for f in fractions),
+        summary,
+        "table_regeneration_negligible",
+        f"regenerated / cell energy = {fractions}",
+    )
