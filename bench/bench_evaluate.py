@@ -1,4 +1,5 @@
-"""Evaluations per second of one full evaluation (robot and table energy of one timing, paper task).
+"""Evaluations per second of one full evaluation (robot and table energy of one timing, paper task,
+redundant cell, regenerative drives, at the default quadrature).
 
 Baseline, in the same run: a plain loop of the plant's CalcInverseDynamics over the
 same samples (what the energy integral would cost without the compiled dynamics).
@@ -32,7 +33,8 @@ def run() -> dict:
     ev = Evaluator(cell, Case())
     x = ev.check_timing(np.full(5, 0.6))
     ev.energy(x)  # warm up (compiles the dynamics)
-    sm = ev.samples(x, ev.nodes)
+    _, (seg, s, _) = ev.velocity_pieces(ev.spline(x))  # the points the energy integral samples
+    sm = ev.samples_at(x, seg, s)
     plant, context = cell.plant, cell.plant.CreateDefaultContext()
     forces = MultibodyForces(plant)
     nq = plant.num_positions()

@@ -282,6 +282,14 @@ class Evaluator:
         return Samples(seg, s, flat, motor, d_flat)
 
     # ---- energy -------------------------------------------------------------------
+    def velocity_pieces(self, sp: Spline434):
+        """The instants (segment, s, joint) where a velocity changes sign, and the quadrature points
+        (segment, s, weight) of the pieces they cut the segments into."""
+        nseg = self.num_via - 1
+        rest = self.drive.rest_speed * np.broadcast_to(sp.durations[:, None], (nseg, 3))  # d q / ds = T qd
+        roots = velocity_roots(sp.coeffs, rest)
+        return roots, nodes_on_pieces(*pieces(nseg, roots[0], roots[1]), self.piece_nodes, self.piece_weights)
+
     def robot_energy(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
         """Per-motor energy (3,) by Eq. 5, regenerative or not; and its exact gradient (nvar, 3).
 
@@ -292,10 +300,8 @@ class Evaluator:
         """
         sp = self.spline(x, with_gradient, strict)
         nseg = self.num_via - 1
-        rest = self.drive.rest_speed * np.broadcast_to(sp.durations[:, None], (nseg, 3))  # d q / ds = T qd
-        root_seg, root_s, root_joint = velocity_roots(sp.coeffs, rest)
+        (root_seg, root_s, root_joint), (seg, s, w) = self.velocity_pieces(sp)
         cut_seg, cut_s = root_seg, root_s
-        seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
         sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
         burns = not self.case.regenerative
         if burns:  # cut where a motor's power changes sign too
