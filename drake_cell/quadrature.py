@@ -134,11 +134,12 @@ def sign_change_roots(
     f: np.ndarray,
     evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
     iterations: int = 8,
+    tolerance: float = 1e-9,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Roots (segment, s, row) where a row of f (nj, n), sampled at (seg, s), changes sign.
 
     ``evaluate(seg, s)`` returns f (nj, m) at new points; the brackets are narrowed
-    by the Illinois variant of regula falsi, all at once.
+    by the Illinois variant of regula falsi, all at once, until every |f| <= ``tolerance``.
     """
     row, rs, a, b, fa, fb = _brackets(seg, s, f, evaluate)
     if rs.size == 0:
@@ -154,6 +155,6 @@ def sign_change_roots(
         fb = np.where(~keep_a & (last < 0), 0.5 * fb, np.where(keep_a, fc, fb))
         a, b = np.where(keep_a, a, c), np.where(keep_a, c, b)
         last = np.where(keep_a, 1.0, -1.0)
-        done = fc == 0
-        a, b = np.where(done, c, a), np.where(done, c, b)
+        if np.all(np.abs(fc) <= tolerance):
+            break
     return rs, c, row
