@@ -22,7 +22,7 @@ from drake_cell.errors import UserError
 from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics
 from drake_cell.peaks import segment_peaks
 from drake_cell.quadrature import gauss_legendre, nodes_on_pieces, pieces, sign_change_roots, velocity_roots
-from drake_cell.spline434 import Spline434, derivative_basis, evaluate_at, fit_434
+from drake_cell.spline434 import Spline434, derivative_bases, evaluate_at, fit_434
 from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
 
 VIA_TIMINGS = ("paper", "synchronized")
@@ -263,7 +263,7 @@ class Evaluator:
         nc = sp.coeffs.shape[1]
         T = sp.durations[seg]
         coeffs = sp.coeffs[seg]  # (n, nc, nj)
-        basis = np.stack([derivative_basis(s, d, nc) for d in range(4)])  # (4, nc, n)
+        basis = derivative_bases(s, nc)  # (4, nc, n)
         scale = T[None, :] ** -np.arange(4.0)[:, None]  # (4, n): d/dt = (1/T) d/ds
         flat = np.einsum("nkj,dkn->djn", coeffs, basis) * scale[:, None, :]  # (4, nj, n)
         dyn = self.cell.dynamics

@@ -41,6 +41,18 @@ def derivative_basis(s: np.ndarray, order: int, num_coeffs: int) -> np.ndarray:
     return coef[:, None] * s[None, :] ** power[:, None]
 
 
+def derivative_bases(s: np.ndarray, num_coeffs: int, orders: int = 4) -> np.ndarray:
+    """derivative_basis for the orders 0 .. orders - 1 at once: (orders, num_coeffs, len(s))."""
+    coef, power = _all_falling_factorials(orders, num_coeffs)
+    return coef[:, :, None] * np.asarray(s, dtype=float)[None, None, :] ** power[:, :, None]
+
+
+@lru_cache(maxsize=16)
+def _all_falling_factorials(orders: int, num_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
+    tables = [_falling_factorials(d, num_coeffs) for d in range(orders)]
+    return np.stack([c for c, _ in tables]), np.stack([p for _, p in tables])
+
+
 @lru_cache(maxsize=64)
 def _falling_factorials(order: int, num_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
     """k! / (k - order)! (0 for k < order) and the power k - order (clamped at 0), for k < num_coeffs."""
