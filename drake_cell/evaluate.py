@@ -19,7 +19,7 @@ import numpy as np
 from drake_cell.cell import Cell
 from drake_cell.drives import DriveModel, MotorSamples, motor_samples
 from drake_cell.errors import UserError
-from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics
+from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics, reach_excess
 from drake_cell.peaks import segment_peaks
 from drake_cell.quadrature import gauss_legendre, nodes_on_pieces, pieces, sign_change_roots, velocity_roots
 from drake_cell.spline434 import Spline434, derivative_bases, evaluate_at, fit_434
@@ -343,14 +343,13 @@ class Evaluator:
     def reach_excess(self, x: np.ndarray, with_gradient: bool = False):
         """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable)."""
         p_W, d_p = self.via_world_positions(x, with_gradient)
-        L1, L2 = self.cell.link_lengths
-        r = np.hypot(p_W[:, 0], p_W[:, 1])
-        outer, inner = r - (L1 + L2), abs(L1 - L2) - r
-        excess = np.maximum(outer, inner)
+        excess = reach_excess(p_W, self.cell.link_lengths)
         if not with_gradient:
             return excess, None
+        r = np.hypot(p_W[:, 0], p_W[:, 1])
         dr = (p_W[:, 0] * d_p[:, :, 0] + p_W[:, 1] * d_p[:, :, 1]) / np.maximum(r, 1e-12)
-        return excess, np.where(outer >= inner, dr, -dr)
+        beyond = r >= np.max(self.cell.link_lengths)  # the outer bound is the nearer one, else the inner
+        return excess, np.where(beyond, dr, -dr)
 
     def table_energy(self, x: np.ndarray) -> np.ndarray:
         """[E, dE/dT, dE/dt_a] of the table by the corrected (or printed) Eq. 21; zeros for the robot alone."""
