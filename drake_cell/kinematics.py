@@ -54,7 +54,11 @@ def inverse_kinematics(
 
 
 def ik_jacobian_inverse(q: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
-    """dq/dp_WE (n, 3, 3) at joint positions q (n, 3): the inverse of the FK Jacobian."""
+    """dq/dp_WE (n, 3, 3) at joint positions q (n, 3): the inverse of the FK Jacobian.
+
+    At the edge of the reach (q2 = 0 or pi) the Jacobian is singular: there, where the solver's
+    clamped IK puts a point it has not yet brought back into reach, this is the pseudo-inverse.
+    """
     L1, L2 = link_lengths
     q1, q12 = q[:, 0], q[:, 0] + q[:, 1]
     J = np.zeros((len(q), 3, 3))
@@ -63,4 +67,4 @@ def ik_jacobian_inverse(q: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
     J[:, 1, 0] = L1 * np.cos(q1) + L2 * np.cos(q12)
     J[:, 1, 1] = L2 * np.cos(q12)
     J[:, 2, 2] = 1.0
-    return np.linalg.inv(J)
+    return np.linalg.pinv(J)

@@ -193,3 +193,23 @@ def test_optimize_json_evaluates_to_the_same_energy():
     )
     again = json.loads(ev.stdout)
     assert again["energy_J"]["total"] == pytest.approx(opt["energy_J"]["total"], rel=1e-9)
+
+
+def test_synchronized_optimum_touches_every_via_point_in_the_workpiece_frame(cell):
+    """With synchronized via timing the table may not run ahead of the robot: every via-point is reached
+    in the table frame, within the reach, and the reach constraint's gradient is exact."""
+    from drake_cell.kinematics import forward_kinematics
+
+    ev = Evaluator(cell, Case(via_timing="synchronized"))
+    rec = optimize(ev, cycle_time=3.0)
+    assert rec.success, rec.detail
+    x = rec.x
+    r, dr = ev.reach_excess(x, with_gradient=True)
+    assert np.all(r <= 1e-9)
+    h = 1e-6
+    fd = np.array([(ev.reach_excess(x + h * e)[0] - ev.reach_excess(x - h * e)[0]) / (2 * h) for e in np.eye(x.size)])
+    np.testing.assert_allclose(dr, fd, atol=1e-6)
+    t_via = np.concatenate([[0.0], np.cumsum(x[:-1])])
+    prof = ev.profiles(x, t_via)
+    p_TE = forward_kinematics(prof["q"], cell.link_lengths) - prof["q4"][:, None] * ev.axis_W
+    np.testing.assert_allclose(p_TE, ev.p_T, atol=1e-9)
