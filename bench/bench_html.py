@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from drake_cell import animate
+from drake_cell import animate, chromium
 
 PRESET = Path(__file__).resolve().parent.parent / "models" / "paper_literal.yaml"
 PAPER_OPTIMA = {True: 3.23, False: 2.25}  # robot_only -> the paper's optimal cycle time (s), Fig. 2
@@ -61,7 +61,7 @@ def paper_optimum(robot_only: bool) -> dict:
     }
 
 
-def first_frame_s(browser: animate.HeadlessChromium, url: str, t0: float, timeout_s: float = 30.0) -> float:
+def first_frame_s(browser: chromium.HeadlessChromium, url: str, t0: float, timeout_s: float = 30.0) -> float:
     """Wall time from t0 (epoch s) to the first frame that drew the robot, navigating to url now."""
     browser.call("Page.addScriptToEvaluateOnNewDocument", source=FIRST_FRAME_HOOK)
     since = len(browser.events)
@@ -73,7 +73,7 @@ def first_frame_s(browser: animate.HeadlessChromium, url: str, t0: float, timeou
             raise TimeoutError("the page drew no frame with the robot")
         time.sleep(0.01)
     origin_ms = browser.evaluate("performance.timeOrigin")
-    if not animate.robot_pixels(browser.screenshot()).sum() > 100:
+    if not chromium.robot_pixels(browser.screenshot()).sum() > 100:
         raise RuntimeError("the page's first frame was marked, but the robot is not on screen")
     return (origin_ms + drawn_ms) / 1e3 - t0
 
@@ -83,7 +83,7 @@ def run() -> dict:
         page = Path(tmp) / "animation.html"
         animate.export_animation([paper_optimum(True), paper_optimum(False)], page, ["robot alone", "redundant cell"])
         figures = {"html_bytes": page.stat().st_size, "html_first_frame_s": None}
-        if animate.find_chromium() is None:
+        if chromium.find_chromium() is None:
             print("chromium not installed (apt-get install chromium): html_first_frame_s not measured")
             return figures
         figures["html_first_frame_s"] = statistics.median(cold_first_frame_s(page) for _ in range(LAUNCHES))
@@ -93,7 +93,7 @@ def run() -> dict:
 def cold_first_frame_s(page: Path) -> float:
     """Wall time from launching a fresh headless Chromium to its first frame of the page with the robot."""
     t0 = time.time()
-    with animate.HeadlessChromium(960, 640) as browser:
+    with chromium.HeadlessChromium(960, 640) as browser:
         return first_frame_s(browser, page.as_uri(), t0)
 
 

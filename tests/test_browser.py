@@ -1,6 +1,6 @@
 """The exported page in a real browser: headless Chromium shows the robots, animates them, loops, fetches nothing.
 
-Chromium is driven over the DevTools protocol (drake_cell.animate.HeadlessChromium,
+Chromium is driven over the DevTools protocol (drake_cell.chromium.HeadlessChromium,
 stdlib only). Where the robots stand on screen comes from the page itself: the
 bounding boxes of their orange links, projected with the viewer's camera. The
 pixels there must be the robot's orange, and they must change as the animation
@@ -17,7 +17,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_cell import animate
+from drake_cell import animate, chromium
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "models" / "paper_literal.yaml"
@@ -25,7 +25,7 @@ CELLS = ("cell0", "cell1")
 ORANGE_LINKS = ("link1", "link2")  # the robot's orange links (URDF material robot_orange)
 WIDTH, HEIGHT = 800, 500
 
-if animate.find_chromium() is None:
+if chromium.find_chromium() is None:
     pytest.skip("chromium not installed: apt-get install chromium", allow_module_level=True)
 
 
@@ -73,7 +73,7 @@ DRAWN_JS = """(() => {
 })()"""
 
 
-def animation_time(browser: animate.HeadlessChromium) -> float:
+def animation_time(browser: chromium.HeadlessChromium) -> float:
     return browser.evaluate("viewer.animator.actions[0].time")
 
 
@@ -87,7 +87,7 @@ def region_mask(boxes: list[list[float]], margin: int = 3) -> np.ndarray:
     return mask
 
 
-def frozen_view(browser: animate.HeadlessChromium) -> tuple[np.ndarray, list[list[float]], float]:
+def frozen_view(browser: chromium.HeadlessChromium) -> tuple[np.ndarray, list[list[float]], float]:
     """Pauses the animation: a screenshot, the robots' screen boxes and the animation time, all of one pose."""
     browser.evaluate("viewer.animator.pause()")
     image = browser.screenshot()
@@ -102,7 +102,7 @@ def page(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def browser(page):
-    with animate.HeadlessChromium(WIDTH, HEIGHT) as b:
+    with chromium.HeadlessChromium(WIDTH, HEIGHT) as b:
         b.open(page.as_uri())
         deadline = time.monotonic() + 30
         while not b.evaluate(DRAWN_JS):
@@ -129,7 +129,7 @@ def test_page_shows_the_robots_and_animates_them(browser, tmp_path):
 
     # (a) Not a blank canvas; the robot's orange is where each robot stands, and only there.
     assert first.std(axis=(0, 1)).max() > 0.05
-    orange = animate.robot_pixels(first)
+    orange = chromium.robot_pixels(first)
     for box in boxes1:
         inside = orange & region_mask([box])
         assert inside.sum() >= 150, f"too few orange pixels where a robot stands {box}: {inside.sum()}"
