@@ -153,7 +153,7 @@ def _require(optimum: dict, key: str, kind: type | tuple[type, ...]):
     return value
 
 
-def case_of(optimum: dict) -> Case:
+def case_of_optimum(optimum: dict) -> Case:
     """The study case of an optimum's "case" object."""
     case = _require(optimum, "case", dict)
     names = {f.name for f in dc.fields(Case)}
@@ -190,7 +190,7 @@ def evaluator_of(optimum: dict, cells: dict[Path, Cell] | None = None) -> tuple[
     t_a = optimum.get("accel_time_s")
     if t_a is not None and (isinstance(t_a, bool) or not isinstance(t_a, (int, float))):
         raise UserError(f"optimum: expected 'accel_time_s' as a number or null, got {t_a!r}")
-    ev = Evaluator(cells[key], case_of(optimum))
+    ev = Evaluator(cells[key], case_of_optimum(optimum))
     return ev, ev.check_timing(T, t_a)
 
 
