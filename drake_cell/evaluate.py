@@ -302,9 +302,9 @@ class Evaluator:
         nseg = self.num_via - 1
         (root_seg, root_s, root_joint), (seg, s, w) = self.velocity_pieces(sp)
         cut_seg, cut_s = root_seg, root_s
-        sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
         burns = not self.case.regenerative
-        if burns:  # cut where a motor's power changes sign too
+        sm = self.samples_at(x, seg, s, with_gradient and not burns, strict, spline=sp)
+        if burns:  # cut where a motor's power changes sign too, then sample the final pieces
 
             def power_at(rs, ms):
                 return self.samples_at(x, rs, ms, strict=strict, spline=sp).motor.power
@@ -313,6 +313,7 @@ class Evaluator:
             if more_seg.size:
                 cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
                 seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
+            if more_seg.size or with_gradient:
                 sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
 
         def drawn(p):  # the power a drive draws from the supply, and its slope in p
