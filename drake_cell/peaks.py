@@ -5,7 +5,7 @@ joint and |motor torque|, |motor power| of every motor. The largest grid value o
 each quantity, joint and segment is refined twice to the vertex of the parabola
 through its neighbours and evaluated there exactly; where a grid node is higher
 (a peak at a segment end) the node is kept. The gradient is taken at the chosen
-node, which is held fixed (on a fine lattice) as x varies; the grid needs no gradient.
+node, which is held fixed (on a fine lattice) as x varies.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def segment_peaks(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient."""
     nseg = ev.num_via - 1
-    g_grid, _ = quantities(grid_samples)
+    g_grid, dg_grid = quantities(grid_samples)
     a_grid = np.abs(g_grid).reshape(NQ, 3, nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
     k = np.clip(k_max, 1, len(grid) - 2)
@@ -66,25 +66,14 @@ def segment_peaks(
     # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is
     # then the exact gradient of the function the solver sees, at a cost below 1e-7 of the peak.
     s_ref = np.round(parabola_vertex(*np.moveaxis(s3, -1, 0), *np.moveaxis(f3, -1, 0)) * LATTICE) / LATTICE
-    # Where the grid's own largest node is at least the refined parabola's top (a peak at a segment
-    # end), that node is kept; the chosen nodes are then sampled once, with the gradient if asked.
-    top = _parabola_value(np.moveaxis(s3, -1, 0), np.moveaxis(f3, -1, 0), s_ref)
-    use_grid = np.take_along_axis(a_grid, k_max[..., None], -1)[..., 0] >= top
-    s_final = np.where(use_grid, grid[k_max], s_ref)
-    sm = ev.samples(x, s_final.reshape(NQ * 3, nseg).T, with_gradient=with_gradient, strict=strict)
+    sm = ev.samples(x, s_ref.reshape(NQ * 3, nseg).T, with_gradient=with_gradient, strict=strict)
     f, df = quantities(sm)
     peak = _own(f, nseg, 1)[..., 0]
+    at_grid = np.take_along_axis(g_grid.reshape(NQ, 3, nseg, -1), k_max[..., None], -1)[..., 0]
+    use_grid = np.abs(at_grid) > np.abs(peak)
+    peak = np.where(use_grid, at_grid, peak)
     if not with_gradient:
         return peak, None
-    return peak, np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 1)[..., 0, :], -1, 0)  # (nvar, 5, 3, nseg)
-
-
-def _parabola_value(s: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """The parabola through the three points (s[i], y[i]) at ``at`` (Lagrange form)."""
-    s0, s1, s2 = s
-    with np.errstate(divide="ignore", invalid="ignore"):
-        L0 = (at - s1) * (at - s2) / ((s0 - s1) * (s0 - s2))
-        L1 = (at - s0) * (at - s2) / ((s1 - s0) * (s1 - s2))
-        L2 = (at - s0) * (at - s1) / ((s2 - s0) * (s2 - s1))
-        value = y[0] * L0 + y[1] * L1 + y[2] * L2
-    return np.where(np.isfinite(value), value, np.max(y, axis=0))
+    d_peak = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 1)[..., 0, :], -1, 0)  # (nvar, 5, 3, nseg)
+    d_grid = np.take_along_axis(dg_grid.reshape(-1, NQ, 3, nseg, len(grid)), k_max[None, ..., None], -1)[..., 0]
+    return peak, np.where(use_grid[None], d_grid, d_peak)
