@@ -8,10 +8,12 @@ every motor within their bounds; with synchronized via timing, every via-point
 within the robot's reach. Cost and constraints carry exact gradients (the
 evaluator's forward-mode derivatives), handed to the solver through AutoDiffXd.
 
-The peak of each quantity in each segment is located on the quadrature nodes
-(plus the segment ends), refined to the vertex of the parabola through its
-neighbours and evaluated there exactly; its gradient is taken at that fixed
-node (the envelope theorem).
+The cost is exactly the reported energy (drake_cell.evaluate); the peaks are
+those of drake_cell.peaks on a grid of Gauss-Legendre nodes and the segment ends.
+The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's
+power touches zero): where SNOPT stalls on one, the point is accepted only if no
+small feasible step lowers the energy, and SNOPT restarts from a lower point if
+one does. Every answer is re-checked with the exact model before it is accepted.
 """
 
 from __future__ import annotations
