@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from drake_cell.quadrature import parabola_vertex
+
 if TYPE_CHECKING:
     from drake_cell.evaluate import Evaluator, Samples
 
@@ -28,16 +30,6 @@ def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     if sm.d_q is None:
         return f, None
     return f, np.stack([sm.d_q[1], sm.d_q[2], sm.d_q[3], sm.motor.d_torque, sm.motor.d_power], axis=1)
-
-
-def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
-    """Abscissa of the maximum of the parabola through three points, clamped to them (s1 if convex)."""
-    num = (s1 - s0) ** 2 * (y1 - y2) - (s1 - s2) ** 2 * (y1 - y0)
-    den = (s1 - s0) * (y1 - y2) - (s1 - s2) * (y1 - y0)
-    ok = np.abs(den) > 1e-300
-    vertex = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
-    concave = (y0 - y1) * (s2 - s1) + (y2 - y1) * (s1 - s0) < 0
-    return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
 
 
 def _own(f: np.ndarray, nseg: int, per: int) -> np.ndarray:

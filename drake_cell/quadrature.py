@@ -25,6 +25,25 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     return (x + 1) / 2, w / 2
 
 
+def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
+    """Abscissa of the maximum of the parabola through three points, clamped to them (s1 if convex)."""
+    num = (s1 - s0) ** 2 * (y1 - y2) - (s1 - s2) ** 2 * (y1 - y0)
+    den = (s1 - s0) * (y1 - y2) - (s1 - s2) * (y1 - y0)
+    ok = np.abs(den) > 1e-300
+    vertex = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
+    concave = (y0 - y1) * (s2 - s1) + (y2 - y1) * (s1 - s0) < 0
+    return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
+
+
+def parabola_value(s: tuple, y: tuple, at: np.ndarray) -> np.ndarray:
+    """The parabola through the three points (s[i], y[i]) (distinct abscissae) at ``at``, Lagrange form."""
+    s0, s1, s2 = s
+    L0 = (at - s1) * (at - s2) / ((s0 - s1) * (s0 - s2))
+    L1 = (at - s0) * (at - s2) / ((s1 - s0) * (s1 - s2))
+    L2 = (at - s0) * (at - s1) / ((s2 - s0) * (s2 - s1))
+    return y[0] * L0 + y[1] * L1 + y[2] * L2
+
+
 def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
@@ -106,16 +125,10 @@ def _brackets(seg: np.ndarray, s: np.ndarray, f: np.ndarray, evaluate) -> tuple[
     turn = inner & (y1 <= y0) & (y1 <= y2) & (side * np.sign(f[:, :-2]) > 0) & (side * np.sign(f[:, 2:]) > 0)
     r, k = np.nonzero(turn)
     if k.size:
-        s0, s1, s2 = s[k], s[k + 1], s[k + 2]
-        a0, a1, a2 = y0[r, k], y1[r, k], y2[r, k]
-        den = (s1 - s0) * (a1 - a2) - (s1 - s2) * (a1 - a0)
-        num = (s1 - s0) ** 2 * (a1 - a2) - (s1 - s2) ** 2 * (a1 - a0)
-        vertex = np.clip(s1 - 0.5 * num / np.where(den == 0, np.inf, den), s0, s2)
-        # the parabola's value at its vertex, by Lagrange interpolation
-        L0 = (vertex - s1) * (vertex - s2) / ((s0 - s1) * (s0 - s2))
-        L1 = (vertex - s0) * (vertex - s2) / ((s1 - s0) * (s1 - s2))
-        L2 = (vertex - s0) * (vertex - s1) / ((s2 - s0) * (s2 - s1))
-        dips = a0 * L0 + a1 * L1 + a2 * L2 < 0
+        pts = (s[k], s[k + 1], s[k + 2])
+        vals = (y0[r, k], y1[r, k], y2[r, k])
+        vertex = parabola_vertex(*pts, *(-v for v in vals))  # the minimum of |f|'s parabola
+        dips = parabola_value(pts, vals, vertex) < 0
         r, k, vertex = r[dips], k[dips], vertex[dips]
         if k.size:
             fv = evaluate(seg[k + 1], vertex)[r, np.arange(k.size)]
