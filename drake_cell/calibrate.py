@@ -55,7 +55,8 @@ UNKNOWNS = (
 )  # fmt: skip
 
 
-def _set(cfg: CellConfig, field: str, value: float) -> None:
+def set_field(cfg: CellConfig, field: str, value: float) -> None:
+    """Sets the preset field at a dotted path, e.g. \"linear_unit.resistance_ohm\"."""
     *path, name = field.split(".")
     obj = cfg
     for p in path:
@@ -98,14 +99,14 @@ def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple
     def residuals(v: np.ndarray) -> np.ndarray:
         cfg = copy.deepcopy(base)
         for u, value in zip(UNKNOWNS, v, strict=True):
-            _set(cfg, u.field, value)
+            set_field(cfg, u.field, value)
         optima = headline_optima(cfg, warm)
         warm.update({k: r.x for k, r in optima.items() if r.success})
         e = relative_errors(optima)
         progress(f"calibrate: {np.round(v, 4).tolist()} -> rms relative error {np.sqrt(np.mean(e**2)):.4f}")
         return e
 
-    x0 = np.array([_get(base, u.field) for u in UNKNOWNS])
+    x0 = np.array([field_value(base, u.field) for u in UNKNOWNS])
     x0 = np.clip(x0, [u.lower for u in UNKNOWNS], [u.upper for u in UNKNOWNS])
     res = least_squares(
         residuals,
@@ -117,11 +118,12 @@ def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple
     )
     cfg = copy.deepcopy(base)
     for u, value in zip(UNKNOWNS, res.x, strict=True):
-        _set(cfg, u.field, value)
+        set_field(cfg, u.field, value)
     return cfg, res.x, residuals(res.x)
 
 
-def _get(cfg: CellConfig, field: str) -> float:
+def field_value(cfg: CellConfig, field: str) -> float:
+    """The preset field at a dotted path."""
     obj = cfg
     for p in field.split("."):
         obj = getattr(obj, p)

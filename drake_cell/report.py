@@ -9,7 +9,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from drake_cell.calibrate import PAPER_OPTIMA, UNKNOWNS, _get
+from drake_cell.calibrate import PAPER_OPTIMA, UNKNOWNS, field_value
 from drake_cell.cell import Cell
 from drake_cell.claims import all_claims
 from drake_cell.config import load_config
@@ -144,7 +144,7 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
             "",
         ]
         lines += [
-            f"- `{u.field}` = {_get(cfg, u.field):.4g} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
+            f"- `{u.field}` = {field_value(cfg, u.field):.4g} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
             for u in UNKNOWNS
         ]
         worst = max(

@@ -61,15 +61,6 @@ def _falling_factorials(order: int, num_coeffs: int) -> tuple[np.ndarray, np.nda
     return coef, np.maximum(k - order, 0).astype(float)
 
 
-def sample_coeffs(coeffs: np.ndarray, s: np.ndarray, order: int) -> np.ndarray:
-    """sum_k coeffs[..., i, k, j] D_order(k, s) at nodes s ((K,) or (nseg, K)), in normalised time."""
-    nc = coeffs.shape[-2]
-    if s.ndim == 1:
-        return np.einsum("...ikj,kn->...inj", coeffs, derivative_basis(s, order, nc))
-    D = derivative_basis(s.ravel(), order, nc).reshape(nc, *s.shape)
-    return np.einsum("...ikj,kin->...inj", coeffs, D)
-
-
 @dc.dataclass(frozen=True)
 class _Pattern:
     """The fixed sparsity of A for N via-points: A[row, col] = base * T[seg]^(-order)."""
@@ -146,11 +137,9 @@ class Spline434:
         return np.concatenate([[0.0], np.cumsum(self.durations)])
 
     def sample(self, s: np.ndarray, order: int) -> np.ndarray:
-        """d^order q / dt^order at normalised times s: (nseg, K, nj).
-
-        ``s`` is (K,), the same nodes in every segment, or (nseg, K), nodes per segment.
-        """
-        return sample_coeffs(self.coeffs, s, order) / self.durations[:, None, None] ** order
+        """d^order q / dt^order at the normalised times s (K,) of every segment: (nseg, K, nj)."""
+        D = derivative_basis(s, order, self.coeffs.shape[1])
+        return np.einsum("ikj,kn->inj", self.coeffs, D) / self.durations[:, None, None] ** order
 
     def to_piecewise_polynomial(self) -> PiecewisePolynomial:
         """The spline as a Drake PiecewisePolynomial in absolute time (local time t - t_i)."""
@@ -217,8 +206,5 @@ def locate(breaks: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def evaluate_at(spline: Spline434, t: np.ndarray, order: int) -> np.ndarray:
     """d^order q / dt^order at absolute times t: (len(t), nj)."""
     seg, s = locate(spline.breaks, t)
-    nc = spline.coeffs.shape[1]
-    powers = np.arange(nc)
-    fall = np.array([factorial(k) / factorial(k - order) if k >= order else 0.0 for k in powers])
-    basis = fall[None, :] * np.where(powers >= order, s[:, None] ** np.maximum(powers - order, 0), 0.0)
-    return np.einsum("nk,nkj->nj", basis, spline.coeffs[seg]) / spline.durations[seg, None] ** order
+    basis = derivative_basis(s, order, spline.coeffs.shape[1])  # (nc, n)
+    return np.einsum("kn,nkj->nj", basis, spline.coeffs[seg]) / spline.durations[seg, None] ** order
