@@ -21,7 +21,14 @@ from drake_cell.drives import DriveModel, MotorSamples, motor_samples
 from drake_cell.errors import UserError
 from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics, reach_excess
 from drake_cell.peaks import segment_peaks
-from drake_cell.quadrature import gauss_legendre, nodes_on_pieces, pieces, sign_change_roots, velocity_roots
+from drake_cell.quadrature import (
+    gauss_legendre,
+    nodes_on_pieces,
+    piece_ends,
+    pieces,
+    sign_change_roots,
+    velocity_roots,
+)
 from drake_cell.spline434 import Spline434, derivative_bases, evaluate_at, fit_434
 from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
 
@@ -303,18 +310,18 @@ class Evaluator:
         (root_seg, root_s, root_joint), (seg, s, w) = self.velocity_pieces(sp)
         cut_seg, cut_s = root_seg, root_s
         burns = not self.case.regenerative
-        sm = self.samples_at(x, seg, s, with_gradient and not burns, strict, spline=sp)
         if burns:  # cut where a motor's power changes sign too, then sample the final pieces
 
             def power_at(rs, ms):
                 return self.samples_at(x, rs, ms, strict=strict, spline=sp).motor.power
 
-            more_seg, more_s, _ = sign_change_roots(seg, s, sm.motor.power, power_at)
-            if more_seg.size:
-                cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
-                seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
-            if more_seg.size or with_gradient:
-                sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
+            # The search sees the nodes and the pieces' ends (segment ends, velocity roots): a sign
+            # change between a segment's last node and its end is a root too.
+            probe_seg, probe_s = piece_ends(nseg, np.concatenate([seg, root_seg]), np.concatenate([s, root_s]))
+            more_seg, more_s, _ = sign_change_roots(probe_seg, probe_s, power_at(probe_seg, probe_s), power_at)
+            cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
+            seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
+        sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
 
         def drawn(p):  # the power a drive draws from the supply, and its slope in p
             if not burns:

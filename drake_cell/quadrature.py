@@ -88,12 +88,17 @@ def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
     return out
 
 
+def piece_ends(nseg: int, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points (seg, s) with both ends of every segment added, ordered segment by segment."""
+    all_seg = np.concatenate([np.arange(nseg), np.arange(nseg), seg])
+    all_s = np.concatenate([np.zeros(nseg), np.ones(nseg), s])
+    order = np.lexsort((all_s, all_seg))
+    return all_seg[order], all_s[order]
+
+
 def pieces(nseg: int, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pieces (segment, start, end) of [0, 1] in every segment, cut at the points (seg, s)."""
-    cut_seg = np.concatenate([np.arange(nseg), np.arange(nseg), seg])
-    cut_s = np.concatenate([np.zeros(nseg), np.ones(nseg), s])
-    order = np.lexsort((cut_s, cut_seg))
-    cut_seg, cut_s = cut_seg[order], cut_s[order]
+    cut_seg, cut_s = piece_ends(nseg, seg, s)
     keep = cut_seg[:-1] == cut_seg[1:]
     return cut_seg[:-1][keep], cut_s[:-1][keep], cut_s[1:][keep]
 
@@ -146,28 +151,30 @@ def sign_change_roots(
     s: np.ndarray,
     f: np.ndarray,
     evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
-    iterations: int = 8,
+    iterations: int = 32,
     tolerance: float = 1e-9,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Roots (segment, s, row) where a row of f (nj, n), sampled at (seg, s), changes sign.
 
-    ``evaluate(seg, s)`` returns f (nj, m) at new points; the brackets are narrowed
-    by the Illinois variant of regula falsi, all at once, until every |f| <= ``tolerance``.
+    ``evaluate(seg, s)`` returns f (nj, m) at new points; the brackets are narrowed by the
+    Illinois variant of regula falsi, all at once, each until its |f| <= ``tolerance`` (a
+    root next to a tangency, where f dips just below zero, takes up to about 16 steps).
     """
     row, rs, a, b, fa, fb = _brackets(seg, s, f, evaluate)
-    if rs.size == 0:
-        return rs, a, row
-    m = np.arange(rs.size)
-    c = a
+    c = a.copy()
     last = np.zeros(rs.size)  # which end the previous step replaced: +1 b, -1 a
+    todo = np.arange(rs.size)
     for _ in range(iterations):  # Illinois: regula falsi, halving the end kept twice in a row
-        c = (a * fb - b * fa) / (fb - fa)
-        fc = evaluate(rs, c)[row, m]
-        keep_a = np.sign(fc) == np.sign(fb)  # the root is in [a, c]: c replaces b
-        fa = np.where(keep_a & (last > 0), 0.5 * fa, np.where(keep_a, fa, fc))
-        fb = np.where(~keep_a & (last < 0), 0.5 * fb, np.where(keep_a, fc, fb))
-        a, b = np.where(keep_a, a, c), np.where(keep_a, c, b)
-        last = np.where(keep_a, 1.0, -1.0)
-        if np.all(np.abs(fc) <= tolerance):
+        if todo.size == 0:
             break
+        A, B, FA, FB, L = a[todo], b[todo], fa[todo], fb[todo], last[todo]
+        C = (A * FB - B * FA) / (FB - FA)
+        FC = evaluate(rs[todo], C)[row[todo], np.arange(todo.size)]
+        keep_a = np.sign(FC) == np.sign(FB)  # the root is in [a, c]: c replaces b
+        fa[todo] = np.where(keep_a & (L > 0), 0.5 * FA, np.where(keep_a, FA, FC))
+        fb[todo] = np.where(~keep_a & (L < 0), 0.5 * FB, np.where(keep_a, FC, FB))
+        a[todo], b[todo] = np.where(keep_a, A, C), np.where(keep_a, C, B)
+        last[todo] = np.where(keep_a, 1.0, -1.0)
+        c[todo] = C
+        todo = todo[np.abs(FC) > tolerance]
     return rs, c, row

@@ -3,6 +3,8 @@ drives, convergence of the quadrature of Eq. 5, and the exact gradient used by t
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -219,3 +221,29 @@ def test_peaks_equal_dense_grid_maxima(cell, cname, times):
         np.testing.assert_allclose(got, dense, rtol=1e-6, err_msg=name)
         # a peak over the continuum is not below a sample (measured: at most 4e-8 below, the refinement's tolerance)
         assert np.all(got >= dense * (1 - 1e-6)), name
+
+
+# ---- power sign changes that the nodes alone do not bracket -----------------------------------------
+
+# Timings of the calibrated preset, robot alone, non-regenerative drives, where SNOPT went:
+# at END j1's power turns positive between the last node of segment 3 and the segment's end;
+# at DIP j3's power dips just below zero in segment 3 (two roots next to a tangency).
+END = [0.269398, 0.130013, 1.696747, 0.179758, 0.224084]
+DIP = [0.32535157, 0.14792559, 2.69658435, 0.32018923, 0.50994926]
+
+
+@pytest.mark.parametrize("times", [END, DIP], ids=["root-before-segment-end", "near-tangent-dip"])
+def test_power_roots_next_to_segment_ends_and_tangencies(times):
+    """The default quadrature equals 64 nodes a piece, and its gradient equals central differences, where
+    the power changes sign between a segment's last node and its end or dips just through zero."""
+    cell = Cell(load_config(Path(__file__).resolve().parent.parent / "models" / "paper_calibrated.yaml"))
+    case = Case(robot_only=True, regenerative=False)
+    ev = Evaluator(cell, case)
+    x = ev.check_timing(times)
+    E, g = ev.robot_energy(x, with_gradient=True)
+    ref = Evaluator(cell, case, nodes_per_piece=64).robot_energy(x)[0]
+    h = 1e-6
+    fd = np.array([(ev.robot_energy(x + h * e)[0] - ev.robot_energy(x - h * e)[0]) / (2 * h) for e in np.eye(5)])
+    print(f"E = {E.sum():.9f} J (64 nodes {ref.sum():.9f} J), |g - fd| = {np.abs(g - fd).max():.1e}")
+    np.testing.assert_allclose(E, ref, rtol=1e-7)  # measured: 3e-9 and 1e-8 (1.3e-4 with the root missed)
+    np.testing.assert_allclose(g, fd, atol=1e-5 * np.abs(g).max())  # measured 3e-6 (1e-2 with it missed)
