@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from tqdm import tqdm
@@ -24,35 +24,42 @@ PRESETS = ("paper_literal", "paper_calibrated")
 
 
 def reproduce(out: Path, presets: dict[str, Path], rng: SweepRange, workers: int = 2, animate: bool = True) -> dict:
-    """Runs the study into ``out``; returns the summary (also written as summary.json)."""
+    """Runs the study into ``out``; returns the summary (also written as summary.json).
+
+    The sweeps go to the pool longest first (non-regenerative, about three times the
+    regenerative ones); each case is finished as soon as both of its sweeps are in.
+    """
     from drake_cell.report import printed_eq21_optima, write_outputs
 
     t0 = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")
+    cases = sorted(CASES, key=lambda c: CASES[c])  # non-regenerative first
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        keys = [(p, c, g) for p in presets for c in CASES for g in CONFIGS]
-        futures = {k: pool.submit(run_sweep, str(presets[k[0]]), k[2], CASES[k[1]], rng) for k in keys}
+        swept = {
+            pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng): (p, c, g)
+            for c in cases for p in presets for g in CONFIGS
+        }  # fmt: skip
         printed = (
-            {c: pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng) for c in CASES}
+            {c: pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng) for c in cases}
             if ("paper_literal" in presets)
             else {}
         )
-        bar = tqdm(total=len(keys) + len(presets) * len(CASES), desc="reproduce", unit="step")
-        sweeps = {}
-        for k, f in futures.items():
-            sweeps[k] = f.result()
+        bar = tqdm(total=len(swept) + len(presets) * len(CASES), desc="reproduce", unit="step")
+        sweeps, finishing = {}, {}
+        for f in as_completed(swept):
+            p, c, g = swept[f]
+            sweeps[(p, c, g)] = f.result()
             bar.update()
-        finished = {
-            (p, c): pool.submit(finish_case, str(presets[p]), c, {g: sweeps[(p, c, g)] for g in CONFIGS},
-                                out / p / c, rng, animate)
-            for p in presets for c in CASES
-        }  # fmt: skip
+            if all((p, c, h) in sweeps for h in CONFIGS):
+                by_config = {h: sweeps[(p, c, h)] for h in CONFIGS}
+                finishing[pool.submit(finish_case, str(presets[p]), c, by_config, out / p / c, rng, animate)] = (p, c)
         results = {}
-        for k, f in finished.items():
-            results[k] = f.result()
+        for f in as_completed(finishing):
+            results[finishing[f]] = f.result()
             bar.update()
         bar.close()
-        printed = {c: f.result() for c, f in printed.items()}
+        printed = {c: printed[c].result() for c in CASES if c in printed}
+    results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
     return write_outputs(out, results, printed, time.perf_counter() - t0)
 
 
