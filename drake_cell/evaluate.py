@@ -129,6 +129,19 @@ class Samples:
     motor: MotorSamples
     d_q: np.ndarray | None = None  # (4, nvar, 3, n)
 
+    def take(self, idx) -> Samples:
+        """The samples at positions ``idx`` (a slice or an index array) of the n points."""
+
+        def cut(obj):
+            return dc.replace(obj, **{f.name: _last(getattr(obj, f.name), idx) for f in dc.fields(obj)})
+
+        return dc.replace(cut(self), motor=cut(self.motor))
+
+
+def _last(a, idx):
+    """``a`` indexed by ``idx`` along its last axis (None and other fields pass through)."""
+    return a[..., idx] if isinstance(a, np.ndarray) else a
+
 
 class Evaluator:
     """Evaluates timings of one cell and case; the hot path of the optimiser."""
@@ -269,22 +282,20 @@ class Evaluator:
         sp = spline or self.spline(x, with_gradient, strict)
         nc = sp.coeffs.shape[1]
         T = sp.durations[seg]
-        coeffs = sp.coeffs[seg]  # (n, nc, nj)
         basis = derivative_bases(s, nc)  # (4, nc, n)
         scale = T[None, :] ** -np.arange(4.0)[:, None]  # (4, n): d/dt = (1/T) d/ds
-        flat = np.einsum("nkj,dkn->djn", coeffs, basis) * scale[:, None, :]  # (4, nj, n)
+        flat = np.einsum("nkj,dkn->djn", sp.coeffs[seg], basis) * scale[:, None, :]  # (4, nj, n)
         dyn = self.cell.dynamics
         tau = dyn.tau(flat[0], flat[1], flat[2])
         if not with_gradient:
             return Samples(seg, s, flat, motor_samples(self.drive, tau, flat[1]))
-        d_coeffs = sp.d_coeffs[:, seg]  # (nvar, n, nc, nj)
         own = (np.arange(self.num_vars)[:, None] == seg[None, :]) / T  # d/dT_seg of T_seg^-d is -d/T_seg
         d_flat = (
-            np.einsum("vnkj,dkn->dvjn", d_coeffs, basis) * scale[:, None, None, :]
+            np.einsum("vnkj,dkn->dvjn", sp.d_coeffs[:, seg], basis) * scale[:, None, None, :]
             - np.arange(4.0)[:, None, None, None] * own[None, :, None, :] * flat[:, None]
         )  # (4, nvar, nj, n)
         J = dyn.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
-        d_tau = sum(np.einsum("tjn,vjn->vtn", J[w], d_flat[w]) for w in range(3))
+        d_tau = np.einsum("wtjn,wvjn->vtn", J, d_flat[:3])
         motor = motor_samples(self.drive, tau, flat[1], d_tau, d_flat[1])
         return Samples(seg, s, flat, motor, d_flat)
 
@@ -305,6 +316,11 @@ class Evaluator:
         The gradient holds the moving cuts (Leibniz): where qd_j = 0, P_j jumps by the
         Coulomb term, and the cut moves with x.
         """
+        E, dE, _ = self._robot_energy(x, with_gradient, strict, np.zeros(0))
+        return E, dE
+
+    def _robot_energy(self, x: np.ndarray, with_gradient: bool, strict: bool, grid: np.ndarray):
+        """robot_energy, and the samples on ``grid`` (normalised times of every segment) from the same pass."""
         sp = self.spline(x, with_gradient, strict)
         nseg = self.num_via - 1
         (root_seg, root_s, root_joint), (seg, s, w) = self.velocity_pieces(sp)
@@ -321,7 +337,13 @@ class Evaluator:
             more_seg, more_s, _ = sign_change_roots(probe_seg, probe_s, power_at(probe_seg, probe_s), power_at)
             cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
             seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
-        sm = self.samples_at(x, seg, s, with_gradient, strict, spline=sp)
+        # One pass over the dynamics: the quadrature nodes, the velocity roots, the grid.
+        grid_seg, grid_s = np.repeat(np.arange(nseg), grid.size), np.tile(grid, nseg)
+        n, m = seg.size, root_seg.size
+        every = self.samples_at(
+            x, np.concatenate([seg, root_seg, grid_seg]), np.concatenate([s, root_s, grid_s]), with_gradient, strict, sp
+        )
+        sm, at = every.take(slice(0, n)), every.take(slice(n, n + m))
 
         def drawn(p):  # the power a drive draws from the supply, and its slope in p
             if not burns:
@@ -332,21 +354,20 @@ class Evaluator:
         wT = w * sp.durations[seg]
         E = P @ wT
         if not with_gradient:
-            return E, None
+            return E, None, every.take(slice(n + m, None))
         dE = (sm.motor.d_power * slope_P) @ wT  # (nvar, 3)
         np.add.at(dE, (seg,), (P * w).T)  # d/dT_i of the factor T_i
-        if root_seg.size:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
-            at = self.samples_at(x, root_seg, root_s, True, strict, spline=sp)
-            m = np.arange(root_seg.size)
-            slope = at.q[2][root_joint, m] * sp.durations[root_seg]  # d qd / ds at the root
-            ds_dx = -at.d_q[1][:, root_joint, m] / slope  # (nvar, m)
-            tau_c = at.motor.torque[root_joint, m]  # sign(0) = 0: the torque without the Coulomb term
+        if m:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
+            k = np.arange(m)
+            slope = at.q[2][root_joint, k] * sp.durations[root_seg]  # d qd / ds at the root
+            ds_dx = -at.d_q[1][:, root_joint, k] / slope  # (nvar, m)
+            tau_c = at.motor.torque[root_joint, k]  # sign(0) = 0: the torque without the Coulomb term
             d = self.drive
             R, kt, Fc = (v[root_joint, 0] for v in (d.resistance, d.torque_constant, d.coulomb))
             before = -np.sign(slope)  # sign(qd) just before the root; qd = 0 there, so P = R I^2
             jump = drawn(R * ((tau_c + Fc * before) / kt) ** 2)[0] - drawn(R * ((tau_c - Fc * before) / kt) ** 2)[0]
             np.add.at(dE.T, (root_joint,), (sp.durations[root_seg] * jump * ds_dx).T)
-        return E, dE
+        return E, dE, every.take(slice(n + m, None))
 
     def reach_excess(self, x: np.ndarray, with_gradient: bool = False):
         """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable)."""
@@ -368,16 +389,21 @@ class Evaluator:
 
     def energy(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
         """Total energy E_robot + E_table (J) of the cost of Eq. 22, and its gradient (nvar,)."""
-        E_m, dE_m = self.robot_energy(x, with_gradient, strict)
+        E, g, _ = self.energy_and_grid(x, np.zeros(0), with_gradient, strict)
+        return E, g
+
+    def energy_and_grid(self, x: np.ndarray, grid: np.ndarray, with_gradient: bool = True, strict: bool = True):
+        """energy(), and samples(x, grid) with the same gradients, from one pass over the dynamics."""
+        E_m, dE_m, sm = self._robot_energy(x, with_gradient, strict, np.asarray(grid, dtype=float))
         tab = self.table_energy(x)
         E = float(E_m.sum() + tab[0])
         if not with_gradient:
-            return E, None
+            return E, None, sm
         g = dE_m.sum(axis=1)
         if not self.case.robot_only:
             g[: self.num_via - 1] += tab[1]
             g[-1] += tab[2]
-        return E, g
+        return E, g, sm
 
     # ---- reporting ----------------------------------------------------------------
     @cached_property

@@ -113,8 +113,7 @@ class TimingProblem:
             return self._cache
         self.num_evaluations += 1
         ev = self.ev
-        cost, d_cost = ev.energy(x, with_gradient=True, strict=False)
-        grid = ev.samples(x, self.grid, with_gradient=True, strict=False)
+        cost, d_cost, grid = ev.energy_and_grid(x, self.grid, strict=False)
         peak, d_peak = segment_peaks(ev, x, self.grid, grid, with_gradient=True, strict=False)
         g = np.abs(peak) / self.bounds[:, :, None]
         dg = np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]
