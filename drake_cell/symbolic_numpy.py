@@ -45,7 +45,7 @@ class _Writer:
         if key in self.memo:
             return self.memo[key]
         if kind == ExpressionKind.Add:
-            code = " + ".join(parts)
+            code = " + ".join(p for p in parts if p != "0.0") or "0.0"
         elif kind == ExpressionKind.Mul:
             code = " * ".join(p for p in parts if p != "1.0") or "1.0"
         elif kind == ExpressionKind.Div:
