@@ -17,6 +17,7 @@ import numpy as np
 from drake_cell.spline434 import derivative_basis
 
 ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
+GUARD = 0.1  # fraction of a bracket between the secant's root and each guard point (sign_change_roots)
 
 
 def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -151,30 +152,38 @@ def sign_change_roots(
     s: np.ndarray,
     f: np.ndarray,
     evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
-    iterations: int = 32,
+    iterations: int = 40,
     tolerance: float = 1e-9,
+    width: float = 1e-12,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Roots (segment, s, row) where a row of f (nj, n), sampled at (seg, s), changes sign.
 
-    ``evaluate(seg, s)`` returns f (nj, m) at new points; the brackets are narrowed by the
-    Illinois variant of regula falsi, all at once, each until its |f| <= ``tolerance`` (a
-    root next to a tangency, where f dips just below zero, takes up to about 16 steps).
+    ``evaluate(seg, s)`` returns f (nj, m) at new points. Every bracket is narrowed at once,
+    each until |f| <= ``tolerance`` at a point or the bracket is ``width`` wide, by regula
+    falsi with guards: f is evaluated in one call at the secant's root c, at c -+ GUARD of
+    the bracket and at its midpoint, and the bracket becomes the interval between them
+    that holds the sign change. Near a simple root the secant's error is far below the
+    guards' distance: the bracket shrinks by about 1 / (2 GUARD) and the next secant is
+    exact to rounding (two or three calls); elsewhere it at least halves.
     """
     row, rs, a, b, fa, fb = _brackets(seg, s, f, evaluate)
-    c = a.copy()
-    last = np.zeros(rs.size)  # which end the previous step replaced: +1 b, -1 a
+    root = 0.5 * (a + b)
     todo = np.arange(rs.size)
-    for _ in range(iterations):  # Illinois: regula falsi, halving the end kept twice in a row
+    for _ in range(iterations):
         if todo.size == 0:
             break
-        A, B, FA, FB, L = a[todo], b[todo], fa[todo], fb[todo], last[todo]
+        m = todo.size
+        k = np.arange(m)
+        A, B, FA, FB = a[todo], b[todo], fa[todo], fb[todo]
         C = (A * FB - B * FA) / (FB - FA)
-        FC = evaluate(rs[todo], C)[row[todo], np.arange(todo.size)]
-        keep_a = np.sign(FC) == np.sign(FB)  # the root is in [a, c]: c replaces b
-        fa[todo] = np.where(keep_a & (L > 0), 0.5 * FA, np.where(keep_a, FA, FC))
-        fb[todo] = np.where(~keep_a & (L < 0), 0.5 * FB, np.where(keep_a, FC, FB))
-        a[todo], b[todo] = np.where(keep_a, A, C), np.where(keep_a, C, B)
-        last[todo] = np.where(keep_a, 1.0, -1.0)
-        c[todo] = C
-        todo = todo[np.abs(FC) > tolerance]
-    return rs, c, row
+        eps = GUARD * (B - A)
+        pts = np.sort(np.stack([0.5 * (A + B), np.maximum(C - eps, A), C, np.minimum(C + eps, B)]), axis=0)
+        F = evaluate(np.tile(rs[todo], 4), pts.ravel())[np.tile(row[todo], 4), np.arange(4 * m)].reshape(4, m)
+        best = np.argmin(np.abs(F), axis=0)
+        root[todo] = pts[best, k]
+        xs, fs = np.concatenate([A[None], pts, B[None]]), np.concatenate([FA[None], F, FB[None]])
+        i = np.argmax(fs[:-1] * fs[1:] < 0, axis=0)  # the first interval with the sign change
+        a[todo], b[todo], fa[todo], fb[todo] = xs[i, k], xs[i + 1, k], fs[i, k], fs[i + 1, k]
+        done = (np.abs(F[best, k]) <= tolerance) | (b[todo] - a[todo] <= width)
+        todo = todo[~done]
+    return rs, root, row
