@@ -263,11 +263,14 @@ class Evaluator:
         ``strict=False`` is the optimiser's mode: IK clamped at the edge of the reach instead of raising.
         The samples are ordered segment by segment.
         """
+        return self.samples_at(x, *self.every_segment(s), with_gradient, strict)
+
+    def every_segment(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points (segment, s) of normalised times s ((K,) shared, or (nseg, K)), segment by segment."""
         nseg = self.num_via - 1
         s = np.asarray(s, dtype=float)
         per = s.shape[-1]
-        flat_s = np.broadcast_to(s, (nseg, per)).ravel()
-        return self.samples_at(x, np.repeat(np.arange(nseg), per), flat_s, with_gradient, strict)
+        return np.repeat(np.arange(nseg), per), np.broadcast_to(s, (nseg, per)).ravel()
 
     def samples_at(
         self,
@@ -280,22 +283,26 @@ class Evaluator:
     ) -> Samples:
         """Joint motion and motor quantities at points (seg[n], s[n]): segment index and normalised time."""
         sp = spline or self.spline(x, with_gradient, strict)
-        nc = sp.coeffs.shape[1]
+        n, (nc, nj) = s.size, sp.coeffs.shape[1:]
         T = sp.durations[seg]
-        basis = derivative_bases(s, nc)  # (4, nc, n)
+        basis = derivative_bases(s, nc).transpose(2, 0, 1)  # (n, 4, nc); batched matmuls beat einsum here
         scale = T[None, :] ** -np.arange(4.0)[:, None]  # (4, n): d/dt = (1/T) d/ds
-        flat = np.einsum("nkj,dkn->djn", sp.coeffs[seg], basis) * scale[:, None, :]  # (4, nj, n)
+        flat = (basis @ sp.coeffs[seg]).transpose(1, 2, 0) * scale[:, None, :]  # (4, nj, n)
         dyn = self.cell.dynamics
         tau = dyn.tau(flat[0], flat[1], flat[2])
         if not with_gradient:
             return Samples(seg, s, flat, motor_samples(self.drive, tau, flat[1]))
-        own = (np.arange(self.num_vars)[:, None] == seg[None, :]) / T  # d/dT_seg of T_seg^-d is -d/T_seg
-        d_flat = (
-            np.einsum("vnkj,dkn->dvjn", sp.d_coeffs[:, seg], basis) * scale[:, None, None, :]
-            - np.arange(4.0)[:, None, None, None] * own[None, :, None, :] * flat[:, None]
+        nvar = self.num_vars
+        own = (np.arange(nvar)[:, None] == seg[None, :]) / T  # d/dT_seg of T_seg^-d is -d/T_seg
+        d_coeffs = sp.d_coeffs[:, seg].transpose(1, 2, 0, 3).reshape(n, nc, nvar * nj)
+        d_flat = (basis @ d_coeffs).reshape(n, 4, nvar, nj).transpose(1, 2, 3, 0) * scale[:, None, None, :] - (
+            np.arange(4.0)[:, None, None, None] * own[None, :, None, :] * flat[:, None]
         )  # (4, nvar, nj, n)
         J = dyn.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
-        d_tau = np.einsum("wtjn,wvjn->vtn", J, d_flat[:3])
+        # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
+        d_tau = (
+            J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar)
+        ).transpose(2, 1, 0)
         motor = motor_samples(self.drive, tau, flat[1], d_tau, d_flat[1])
         return Samples(seg, s, flat, motor, d_flat)
 
@@ -320,7 +327,7 @@ class Evaluator:
         return E, dE
 
     def _robot_energy(self, x: np.ndarray, with_gradient: bool, strict: bool, grid: np.ndarray):
-        """robot_energy, and the samples on ``grid`` (normalised times of every segment) from the same pass."""
+        """robot_energy, and the samples at ``grid`` ((K,) or (nseg, K), as samples()) from the same pass."""
         sp = self.spline(x, with_gradient, strict)
         nseg = self.num_via - 1
         (root_seg, root_s, root_joint), (seg, s, w) = self.velocity_pieces(sp)
@@ -338,7 +345,7 @@ class Evaluator:
             cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
             seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), self.piece_nodes, self.piece_weights)
         # One pass over the dynamics: the quadrature nodes, the velocity roots, the grid.
-        grid_seg, grid_s = np.repeat(np.arange(nseg), grid.size), np.tile(grid, nseg)
+        grid_seg, grid_s = self.every_segment(grid)
         n, m = seg.size, root_seg.size
         every = self.samples_at(
             x, np.concatenate([seg, root_seg, grid_seg]), np.concatenate([s, root_s, grid_s]), with_gradient, strict, sp
@@ -389,12 +396,12 @@ class Evaluator:
 
     def energy(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
         """Total energy E_robot + E_table (J) of the cost of Eq. 22, and its gradient (nvar,)."""
-        E, g, _ = self.energy_and_grid(x, np.zeros(0), with_gradient, strict)
+        E, g, _ = self.energy_and_samples(x, np.zeros(0), with_gradient, strict)
         return E, g
 
-    def energy_and_grid(self, x: np.ndarray, grid: np.ndarray, with_gradient: bool = True, strict: bool = True):
-        """energy(), and samples(x, grid) with the same gradients, from one pass over the dynamics."""
-        E_m, dE_m, sm = self._robot_energy(x, with_gradient, strict, np.asarray(grid, dtype=float))
+    def energy_and_samples(self, x: np.ndarray, s: np.ndarray, with_gradient: bool = True, strict: bool = True):
+        """energy(), and samples(x, s) with the same gradients, from one pass over the dynamics."""
+        E_m, dE_m, sm = self._robot_energy(x, with_gradient, strict, s)
         tab = self.table_energy(x)
         E = float(E_m.sum() + tab[0])
         if not with_gradient:

@@ -27,7 +27,7 @@ from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, Solve
 
 from drake_cell.errors import UserError
 from drake_cell.evaluate import Evaluation, Evaluator
-from drake_cell.peaks import QUANTITIES, segment_peaks
+from drake_cell.peaks import QUANTITIES, peak_nodes
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
 SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
@@ -113,8 +113,10 @@ class TimingProblem:
             return self._cache
         self.num_evaluations += 1
         ev = self.ev
-        cost, d_cost, grid = ev.energy_and_grid(x, self.grid, strict=False)
-        peak, d_peak = segment_peaks(ev, x, self.grid, grid, with_gradient=True, strict=False)
+        ev.spline(x, with_gradient=True, strict=False)  # fitted once, with its gradient, for every sample below
+        where = peak_nodes(ev, x, self.grid, ev.samples(x, self.grid, strict=False), strict=False)
+        cost, d_cost, at = ev.energy_and_samples(x, where.nodes(), strict=False)
+        peak, d_peak = where.peaks(at)
         g = np.abs(peak) / self.bounds[:, :, None]
         dg = np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]
         g, dg = g.reshape(-1), dg.reshape(len(x), -1)

@@ -3,13 +3,15 @@
 The bounded quantities (Eq. 22) are |speed|, |acceleration|, |jerk| of every
 joint and |motor torque|, |motor power| of every motor. The largest grid value of
 each quantity, joint and segment is refined twice to the vertex of the parabola
-through its neighbours and evaluated there exactly; where a grid node is higher
-(a peak at a segment end) the node is kept. The gradient is taken at the chosen
-node, which is held fixed (on a fine lattice) as x varies.
+through its neighbours (peak_nodes) and evaluated there exactly; where the grid
+node is higher (a peak at a segment end) the node is kept (PeakNodes.peaks). The
+gradient is taken at the chosen node, which is held fixed (on a fine lattice) as
+x varies. The optimiser samples the nodes in the same pass as the energy.
 """
 
 from __future__ import annotations
 
+import dataclasses as dc
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,12 +41,39 @@ def _own(f: np.ndarray, nseg: int, per: int) -> np.ndarray:
     return f[np.arange(NQ)[:, None, None], np.arange(3)[None, :, None], np.arange(nseg)[None, None, :], m]
 
 
-def segment_peaks(
-    ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, with_gradient: bool, strict: bool = True
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient."""
+@dc.dataclass(frozen=True)
+class PeakNodes:
+    """Where each peak (quantity, joint, segment) is read: its refined node and its largest grid node."""
+
+    refined: np.ndarray  # (5, 3, nseg) normalised times, on the lattice
+    on_grid: np.ndarray  # (5, 3, nseg) normalised times of the largest grid value
+
+    def nodes(self) -> np.ndarray:
+        """Both nodes of every (quantity, joint) in each segment, (nseg, 5 * 3 * 2): sample these."""
+        nseg = self.refined.shape[-1]
+        both = np.stack([self.refined, self.on_grid], -1)  # (5, 3, nseg, 2)
+        return both.reshape(NQ * 3, nseg, 2).transpose(1, 0, 2).reshape(nseg, -1)
+
+    def peaks(self, sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
+        """Signed value at the peak of |f| (5, 3, nseg), and its gradient if sampled so, from samples at nodes().
+
+        Where the grid node is higher than the refined one (a peak at a segment end), it is kept.
+        """
+        nseg = self.refined.shape[-1]
+        f, df = quantities(sm)
+        own = _own(f, nseg, 2)  # (5, 3, nseg, 2): refined, grid
+        use_grid = np.abs(own[..., 1]) > np.abs(own[..., 0])
+        peak = np.where(use_grid, own[..., 1], own[..., 0])
+        if df is None:
+            return peak, None
+        d_own = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 2), -1, 0)  # (nvar, 5, 3, nseg, 2)
+        return peak, np.where(use_grid[None], d_own[..., 1], d_own[..., 0])
+
+
+def peak_nodes(ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, strict: bool = True) -> PeakNodes:
+    """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes."""
     nseg = ev.num_via - 1
-    g_grid, dg_grid = quantities(grid_samples)
+    g_grid, _ = quantities(grid_samples)
     a_grid = np.abs(g_grid).reshape(NQ, 3, nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
     k = np.clip(k_max, 1, len(grid) - 2)
@@ -58,14 +87,12 @@ def segment_peaks(
     # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is
     # then the exact gradient of the function the solver sees, at a cost below 1e-7 of the peak.
     s_ref = np.round(parabola_vertex(*np.moveaxis(s3, -1, 0), *np.moveaxis(f3, -1, 0)) * LATTICE) / LATTICE
-    sm = ev.samples(x, s_ref.reshape(NQ * 3, nseg).T, with_gradient=with_gradient, strict=strict)
-    f, df = quantities(sm)
-    peak = _own(f, nseg, 1)[..., 0]
-    at_grid = np.take_along_axis(g_grid.reshape(NQ, 3, nseg, -1), k_max[..., None], -1)[..., 0]
-    use_grid = np.abs(at_grid) > np.abs(peak)
-    peak = np.where(use_grid, at_grid, peak)
-    if not with_gradient:
-        return peak, None
-    d_peak = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 1)[..., 0, :], -1, 0)  # (nvar, 5, 3, nseg)
-    d_grid = np.take_along_axis(dg_grid.reshape(-1, NQ, 3, nseg, len(grid)), k_max[None, ..., None], -1)[..., 0]
-    return peak, np.where(use_grid[None], d_grid, d_peak)
+    return PeakNodes(refined=s_ref, on_grid=grid[k_max])
+
+
+def segment_peaks(
+    ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, with_gradient: bool, strict: bool = True
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient."""
+    where = peak_nodes(ev, x, grid, grid_samples, strict)
+    return where.peaks(ev.samples(x, where.nodes(), with_gradient=with_gradient, strict=strict))
