@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import MultibodyForces_, RotationalInertia, SpatialInertia
+from pydrake.multibody.tree import MultibodyForces_, RevoluteJoint, RotationalInertia, SpatialInertia
 from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable
 from pydrake.systems.framework import Context
 
@@ -106,6 +106,18 @@ class Cell:
         return float(M[self.table_q_index, self.table_q_index])
 
     @cached_property
+    def base_turns_about_gravity(self) -> bool:
+        """Whether j1 is revolute about the gravity direction (a SCARA's base joint): the robot's inverse
+        dynamics are then the same at every j1 angle, the whole arm turning with gravity unchanged."""
+        j1 = self.robot_joints[0]
+        if not isinstance(j1, RevoluteJoint):
+            return False
+        R_WF = self.plant.CalcRelativeTransform(self.context, self.plant.world_frame(), j1.frame_on_parent())
+        axis_W = R_WF.rotation() @ j1.revolute_axis()
+        g_W = self.plant.gravity_field().gravity_vector()
+        return bool(np.linalg.norm(np.cross(axis_W, g_W)) <= 1e-12 * np.linalg.norm(g_W))
+
+    @cached_property
     def dynamics(self) -> RobotDynamics:
         """The plant's inverse dynamics of the robot joints, compiled once for all samples."""
         plant_sym = self.plant.ToSymbolic()
@@ -116,6 +128,8 @@ class Cell:
         idx = self.robot_q_index
         q_full, v_full, a_full = (np.full(n, Expression(0.0), dtype=object) for _ in range(3))
         q_full[idx], v_full[idx], a_full[idx] = q, v, a
+        if self.base_turns_about_gravity:  # the dynamics do not depend on j1's angle: set it to 0
+            q_full[idx[0]] = Expression(0.0)  # (about half the operations; checked against the plant in tests)
         plant_sym.SetPositions(context, q_full)
         plant_sym.SetVelocities(context, v_full)
         forces = MultibodyForces_[Expression](plant_sym)

@@ -16,6 +16,8 @@ import pytest
 from conftest import URDF
 from pydrake.multibody.tree import MultibodyForces
 
+from drake_cell.cell import Cell
+
 DRAKE_NS = "{http://drake.mit.edu}"
 G = 9.81  # DESIGN.md: gravity 9.81 m/s^2 along -z
 NUM_STATES = 100
@@ -177,6 +179,19 @@ def test_compiled_dynamics_equals_plant(cell, rng):
     scale = np.maximum(np.abs(tau_plant), 1.0)
     print(f"max relative error compiled vs plant: {np.max(np.abs(tau - tau_plant) / scale):.2e}")
     assert np.all(np.abs(tau - tau_plant) <= 1e-10 * scale)
+
+
+def test_dynamics_without_the_base_symmetry_are_the_same(cfg, cell, rng):
+    """The SCARA's j1 turns about gravity, so the compiled dynamics drop its angle; compiled with it
+    (as for a base joint that is not vertical) they give the same torques and Jacobians."""
+    assert cell.base_turns_about_gravity
+    full = Cell(cfg)
+    full.base_turns_about_gravity = False  # overrides the cached property
+    q, v, a, _ = random_states(rng, NUM_STATES)
+    np.testing.assert_allclose(full.dynamics.tau(q, v, a), cell.dynamics.tau(q, v, a), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        full.dynamics.jacobians(q, v, a), cell.dynamics.jacobians(q, v, a), rtol=1e-10, atol=1e-10
+    )
 
 
 def test_compiled_jacobians_match_finite_differences(cell, hand, rng):
