@@ -36,15 +36,6 @@ def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
     return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
 
 
-def parabola_value(s: tuple, y: tuple, at: np.ndarray) -> np.ndarray:
-    """The parabola through the three points (s[i], y[i]) (distinct abscissae) at ``at``, Lagrange form."""
-    s0, s1, s2 = s
-    L0 = (at - s1) * (at - s2) / ((s0 - s1) * (s0 - s2))
-    L1 = (at - s0) * (at - s2) / ((s1 - s0) * (s1 - s2))
-    L2 = (at - s0) * (at - s1) / ((s2 - s0) * (s2 - s1))
-    return y[0] * L0 + y[1] * L1 + y[2] * L2
-
-
 def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
@@ -117,9 +108,11 @@ def nodes_on_pieces(
 def _brackets(seg: np.ndarray, s: np.ndarray, f: np.ndarray, evaluate) -> tuple[np.ndarray, ...]:
     """Brackets (row, segment, a, b, f(a), f(b)) of the sign changes of each row of f between points.
 
-    Besides the sign changes between consecutive points, a row that turns back towards zero
-    between points (a local extremum whose parabola through its neighbours crosses zero) is
-    evaluated at the parabola's vertex: a narrow dip through zero there gives two brackets.
+    Besides the sign changes between consecutive points, every row that turns back towards
+    zero at a point (a local minimum of |f|) is evaluated at the vertex of the parabola through
+    that point and its neighbours: a narrow dip through zero there gives two brackets. (Asking
+    the parabola itself whether it crosses zero misses shallow dips, and E would jump by the
+    quadrature error of an uncut kink, about 1e-7 of E, wherever its answer changes.)
     """
     same = seg[:-1] == seg[1:]
     row, k = np.nonzero((f[:, :-1] * f[:, 1:] < 0) & same[None, :])
@@ -134,16 +127,13 @@ def _brackets(seg: np.ndarray, s: np.ndarray, f: np.ndarray, evaluate) -> tuple[
         pts = (s[k], s[k + 1], s[k + 2])
         vals = (y0[r, k], y1[r, k], y2[r, k])
         vertex = parabola_vertex(*pts, *(-v for v in vals))  # the minimum of |f|'s parabola
-        dips = parabola_value(pts, vals, vertex) < 0
-        r, k, vertex = r[dips], k[dips], vertex[dips]
-        if k.size:
-            fv = evaluate(seg[k + 1], vertex)[r, np.arange(k.size)]
-            crossed = fv * f[r, k + 1] < 0
-            r, k, vertex, fv = r[crossed], k[crossed], vertex[crossed], fv[crossed]
-            left = np.where(vertex > s[k + 1], k + 1, k)  # the points just before and after the vertex
-            right = left + 1
-            out.append((r, seg[k + 1], s[left], vertex, f[r, left], fv))
-            out.append((r, seg[k + 1], vertex, s[right], fv, f[r, right]))
+        fv = evaluate(seg[k + 1], vertex)[r, np.arange(k.size)]
+        crossed = fv * f[r, k + 1] < 0
+        r, k, vertex, fv = r[crossed], k[crossed], vertex[crossed], fv[crossed]
+        left = np.where(vertex > s[k + 1], k + 1, k)  # the points just before and after the vertex
+        right = left + 1
+        out.append((r, seg[k + 1], s[left], vertex, f[r, left], fv))
+        out.append((r, seg[k + 1], vertex, s[right], fv, f[r, right]))
     return tuple(np.concatenate(parts) for parts in zip(*out, strict=True))
 
 

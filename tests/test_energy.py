@@ -247,3 +247,18 @@ def test_power_roots_next_to_segment_ends_and_tangencies(times):
     print(f"E = {E.sum():.9f} J (64 nodes {ref.sum():.9f} J), |g - fd| = {np.abs(g - fd).max():.1e}")
     np.testing.assert_allclose(E, ref, rtol=1e-7)  # measured: 3e-9 and 1e-8 (1.3e-4 with the root missed)
     np.testing.assert_allclose(g, fd, atol=1e-5 * np.abs(g).max())  # measured 3e-6 (1e-2 with it missed)
+
+
+def test_energy_has_no_jump_where_a_shallow_power_dip_crosses_zero():
+    """At this timing (calibrated preset, redundant cell, non-regenerative) the quill's power dips to
+    -2.5e-4 W over 0.75 % of segment 3. When only dips that the parabola through the probes predicted
+    were searched, this dip was cut or not as the timing moved by 1e-7 s and E jumped by 2e-6 J."""
+    cell = Cell(load_config(Path(__file__).resolve().parent.parent / "models" / "paper_calibrated.yaml"))
+    ev = Evaluator(cell, Case(robot_only=False, regenerative=False))
+    x = np.array([0.44778839, 0.16531778, 1.60974006, 0.5209332, 1.55622057, 1.43319765])
+    d = np.append(np.array([4.0, -1, -1, -1, -1]) / np.sqrt(20), 0.0)  # T_1 up, the others down, T kept
+    h = np.linspace(-2e-5, 2e-5, 81)
+    E = np.array([ev.energy(x + hk * d)[0] for hk in h])
+    second = np.abs(E[:-2] - 2 * E[1:-1] + E[2:])  # a jump shows as a second difference of its size
+    print(f"largest second difference {second.max():.1e} J at h = {h[1 + np.argmax(second)]:.1e} s")
+    assert second.max() < 1e-8  # measured 6e-10 (2.0e-6 at h = -5e-7 s with the predicted dips only)
