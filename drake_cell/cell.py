@@ -89,6 +89,13 @@ class Cell:
             for i in plant.GetJointActuatorIndices()
         }
         self.gear_ratio = np.array([by_joint[j.name()].default_gear_ratio() for j in self.robot_joints])
+        # The URDF's position limits of the SCARA joints, (2, 3): lower, upper (rad, rad, m).
+        self.position_limits = np.array(
+            [
+                [j.position_lower_limits()[0] for j in self.robot_joints],
+                [j.position_upper_limits()[0] for j in self.robot_joints],
+            ]
+        )
         if np.any(self.gear_ratio == 0):
             raise ValueError("a SCARA actuator in the URDF has a zero drake:gear_ratio")
         # Link lengths from the URDF: j2 on link 1, j3 on link 2 (planar offsets).

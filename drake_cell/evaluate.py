@@ -79,6 +79,8 @@ class Evaluation:
     peaks: Peaks
     limits: Peaks
     via_q: np.ndarray
+    joint_range: np.ndarray  # (2, 3) lowest and highest position of each joint over the cycle
+    position_limits: np.ndarray  # (2, 3) the URDF's lower and upper limits (not a constraint of Eq. 22)
 
     @property
     def cycle_time_s(self) -> float:
@@ -106,7 +108,19 @@ class Evaluation:
             },
             "peak": _peaks_json(self.peaks),
             "limit": _peaks_json(self.limits),
+            "joint_range": {"min": self.joint_range[0].tolist(), "max": self.joint_range[1].tolist()},
+            "joint_position_limit": {
+                "lower": self.position_limits[0].tolist(),
+                "upper": self.position_limits[1].tolist(),
+            },
         }
+
+    @property
+    def outside_position_limits(self) -> np.ndarray:
+        """How far (rad, rad, m) each joint goes beyond its URDF limits over the cycle (0 where within)."""
+        below = self.position_limits[0] - self.joint_range[0]
+        above = self.joint_range[1] - self.position_limits[1]
+        return np.maximum(np.maximum(below, above), 0.0)
 
 
 def _peaks_json(p: Peaks) -> dict:
@@ -439,7 +453,22 @@ class Evaluator:
             peaks=self.peaks(x),
             limits=self.limits,
             via_q=q_via,
+            joint_range=self.joint_range(x),
+            position_limits=self.cell.position_limits,
         )
+
+    def joint_range(self, x: np.ndarray) -> np.ndarray:
+        """Lowest and highest position of each joint over the cycle (2, 3), exact: a joint's extremes
+        are at the segment ends or where its velocity changes sign."""
+        sp = self.spline(x)
+        (root_seg, root_s, root_joint), _ = self.velocity_pieces(sp)
+        ends_seg, ends_s = self.every_segment(np.array([0.0, 1.0]))
+        q_ends = self.samples_at(x, ends_seg, ends_s, spline=sp).q[0]  # (3, 2 nseg)
+        q_roots = self.samples_at(x, root_seg, root_s, spline=sp).q[0][root_joint, np.arange(root_seg.size)]
+        lo, hi = q_ends.min(axis=1), q_ends.max(axis=1)
+        np.minimum.at(lo, root_joint, q_roots)
+        np.maximum.at(hi, root_joint, q_roots)
+        return np.stack([lo, hi])
 
     def profiles(self, x: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
         """Time series at absolute times t for plots and animation: q (n, 3), qd, qdd, qddd, motor, q4."""

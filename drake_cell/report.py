@@ -56,6 +56,8 @@ def _entry(rec) -> dict:
         "energy_robot_J": e.energy_robot_J,
         "energy_table_J": e.energy_table_J,
         "accel_ratio": None if e.accel_time_s is None else e.accel_time_s / e.cycle_time_s,
+        "joint_range": {"min": e.joint_range[0].tolist(), "max": e.joint_range[1].tolist()},
+        "beyond_position_limits": e.outside_position_limits.tolist(),
     }
 
 
@@ -108,6 +110,31 @@ def write_outputs(out: Path, results: dict[tuple[str, str], CaseResult], printed
     return summary
 
 
+JOINT_UNITS = ("rad", "rad", "m")
+
+
+def _mm(v: float) -> str:
+    """A position to 3 decimals (mrad or mm), without a sign on zero."""
+    return f"{round(v, 3) + 0.0:.3f}"
+
+
+def joint_range_rows(summary: dict, preset: str) -> list[str]:
+    """Markdown rows of the joint ranges at the optima, each joint's beyond its URDF limits in bold."""
+    rows = []
+    for case in CASES:
+        for config in CONFIGS:
+            s = summary[preset][case][config]
+            if s["status"] != "optimal":
+                continue
+            lo, hi, beyond = s["joint_range"]["min"], s["joint_range"]["max"], s["beyond_position_limits"]
+            cells = [
+                f"**{_mm(a)} .. {_mm(b)} ({d:.3f} {u} beyond)**" if d > 0 else f"{_mm(a)} .. {_mm(b)}"
+                for a, b, d, u in zip(lo, hi, beyond, JOINT_UNITS, strict=True)
+            ]
+            rows.append(f"| {preset} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | " + " | ".join(cells) + " |")
+    return rows
+
+
 def report_markdown(summary: dict, results: dict, claims: dict, presets: list[str]) -> str:
     lines = [
         "# drake-cell: reproduction of Boscariol & Richiedei (2019)",
@@ -132,6 +159,21 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
         for c in CASES:
             r = summary[p][c]["redundant"].get("accel_ratio")
             lines.append(f"- {p}, {CASE_NAMES[c]}: t_a / T = {_num(r, 4)}")
+    limits = Cell(load_config(results[next(iter(results))].preset)).position_limits
+    lines += [
+        "",
+        "## Joint ranges at the optima",
+        "",
+        "Lowest .. highest position of each joint over the cycle (exact: at the segment ends and where its "
+        "velocity changes sign). Eq. 22, like the paper, has no position constraint; the URDF's limits are "
+        + ", ".join(f"j{j + 1} {limits[0, j]:g} .. {limits[1, j]:g} {JOINT_UNITS[j]}" for j in range(3))
+        + " (the quill's stroke is assumed, not from the paper). A joint beyond them is in bold.",
+        "",
+        "| preset | drives | configuration | j1 [rad] | j2 [rad] | j3 [m] |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for p in presets:
+        lines += joint_range_rows(summary, p)
     cal = next((results[k].preset for k in results if k[0] == "paper_calibrated"), None)
     if cal:
         cfg = load_config(cal)

@@ -223,6 +223,19 @@ def test_peaks_equal_dense_grid_maxima(cell, cname, times):
         assert np.all(got >= dense * (1 - 1e-6)), name
 
 
+@pytest.mark.parametrize("times", [FAST, SLOW], ids=["fast", "slow"])
+@pytest.mark.parametrize("cname", ["robot_regen", "redundant_nonregen"])
+def test_joint_range_equals_dense_grid_extremes(cell, cname, times):
+    """Evaluation.joint_range (segment ends and velocity sign changes) = min / max of profiles()['q']."""
+    ev = Evaluator(cell, CASES[cname])
+    x = ev.check_timing(times)
+    breaks = np.concatenate([[0.0], np.cumsum(times)])
+    t = np.concatenate([np.linspace(breaks[i], breaks[i + 1], 20001) for i in range(5)])
+    q = ev.profiles(x, t)["q"]
+    got = ev.evaluate(times).joint_range
+    np.testing.assert_allclose(got, np.stack([q.min(axis=0), q.max(axis=0)]), atol=1e-9)
+
+
 # ---- power sign changes that the nodes alone do not bracket -----------------------------------------
 
 # Timings of the calibrated preset, robot alone, non-regenerative drives, where SNOPT went:

@@ -118,6 +118,23 @@ def test_report_numbers_are_the_summary_numbers(reproduced):
         assert float(dT) == pytest.approx(round(100 * (s["cycle_time_s"] / float(T_paper) - 1), 1), abs=1e-9)
 
 
+def test_report_joint_ranges_are_the_summary_numbers(reproduced):
+    out, summary = reproduced
+    text = (out / "REPORT.md").read_text()
+    configs = {"robot alone": "robot_only", "redundant cell": "redundant"}
+    cases = {"regenerative": "regen", "non-regenerative": "non_regen"}
+    cell = r"\**(-?[\d.]+) \.\. (-?[\d.]+)(?: \(([\d.]+) \w+ beyond\))?\**"
+    rows = re.findall(rf"^\| (paper_\w+) \| ([\w-]+) \| ([\w ]+) \| {cell} \| {cell} \| {cell} \|$", text, flags=re.M)
+    assert len(rows) == 2 * 4
+    for preset, case, config, *cells in rows:
+        s = summary[preset][cases[case]][configs[config]]
+        for j in range(3):
+            lo, hi, beyond = cells[3 * j : 3 * j + 3]
+            assert float(lo) == pytest.approx(round(s["joint_range"]["min"][j], 3), abs=1e-9)
+            assert float(hi) == pytest.approx(round(s["joint_range"]["max"][j], 3), abs=1e-9)
+            assert (beyond != "") == (s["beyond_position_limits"][j] > 0)
+
+
 # ---- the claims of the text, on the calibrated preset ----------------------------------------------
 
 
