@@ -186,6 +186,7 @@ class Evaluator:
         )
         self.num_vars = self.num_via - 1 + (0 if case.robot_only else 1)
         self._last_spline: tuple[tuple, Spline434] | None = None  # every sample of one timing shares it
+        self._last_peaks: tuple[bytes, Peaks] | None = None
         self.fixed_via_q = None
         if case.robot_only or case.via_timing == "paper":  # the via-points do not move with the timing
             self.fixed_via_q = self.via_joint_positions(np.ones(self.num_vars))[0]
@@ -299,19 +300,21 @@ class Evaluator:
         sp = spline or self.spline(x, with_gradient, strict)
         n, (nc, nj) = s.size, sp.coeffs.shape[1:]
         T = sp.durations[seg]
-        basis = derivative_bases(s, nc).transpose(2, 0, 1)  # (n, 4, nc); batched matmuls beat einsum here
-        scale = T[None, :] ** -np.arange(4.0)[:, None]  # (4, n): d/dt = (1/T) d/ds
-        flat = (basis @ sp.coeffs[seg]).transpose(1, 2, 0) * scale[:, None, :]  # (4, nj, n)
+        orders = np.arange(4.0)
+        # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds; batched matmuls beat einsum here
+        basis = derivative_bases(s, nc).transpose(2, 0, 1) * (T[:, None] ** -orders)[:, :, None]
+        by_point = basis @ sp.coeffs[seg]  # (n, 4, nj)
+        flat = np.ascontiguousarray(by_point.transpose(1, 2, 0))  # (4, nj, n)
         dyn = self.cell.dynamics
         tau = dyn.tau(flat[0], flat[1], flat[2])
         if not with_gradient:
             return Samples(seg, s, flat, motor_samples(self.drive, tau, flat[1]))
         nvar = self.num_vars
-        own = (np.arange(nvar)[:, None] == seg[None, :]) / T  # d/dT_seg of T_seg^-d is -d/T_seg
-        d_coeffs = sp.d_coeffs[:, seg].transpose(1, 2, 0, 3).reshape(n, nc, nvar * nj)
-        d_flat = (basis @ d_coeffs).reshape(n, 4, nvar, nj).transpose(1, 2, 3, 0) * scale[:, None, None, :] - (
-            np.arange(4.0)[:, None, None, None] * own[None, :, None, :] * flat[:, None]
-        )  # (4, nvar, nj, n)
+        d_by_point = (basis @ sp.d_coeffs[:, seg].transpose(1, 2, 0, 3).reshape(n, nc, nvar * nj)).reshape(
+            n, 4, nvar, nj
+        )
+        d_by_point[np.arange(n), :, seg, :] -= orders[None, :, None] / T[:, None, None] * by_point  # T_seg^-d in d/dt^d
+        d_flat = np.ascontiguousarray(d_by_point.transpose(1, 2, 3, 0))  # (4, nvar, nj, n)
         J = dyn.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
         # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
         d_tau = (
@@ -433,11 +436,18 @@ class Evaluator:
         return np.linspace(0.0, 1.0, 4 * len(self.nodes) + 1)
 
     def peaks(self, x: np.ndarray) -> Peaks:
-        """Peak absolute values over the cycle with the exact model: on the check grid, refined between nodes."""
+        """Peak absolute values over the cycle with the exact model: on the check grid, refined between nodes.
+
+        The last one is kept: a solve checks its answer's peaks, then reports them."""
+        key = np.asarray(x, dtype=float).tobytes()
+        if self._last_peaks is not None and self._last_peaks[0] == key:
+            return self._last_peaks[1]
         grid = self.samples(x, self.check_nodes)
         peak, _ = segment_peaks(self, x, self.check_nodes, grid, with_gradient=False)
         top = np.abs(peak).max(axis=-1)  # (5, 3)
-        return Peaks(motor_torque_Nm=top[3], motor_power_W=top[4], speed=top[0], acceleration=top[1], jerk=top[2])
+        out = Peaks(motor_torque_Nm=top[3], motor_power_W=top[4], speed=top[0], acceleration=top[1], jerk=top[2])
+        self._last_peaks = (key, out)
+        return out
 
     def evaluate(self, segment_times, accel_time: float | None = None) -> Evaluation:
         """Energy per motor and of the table, peaks and limits of one timing (exact sign and max)."""

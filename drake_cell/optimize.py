@@ -174,6 +174,7 @@ class TimingProblem:
             options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
             options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
             options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
+            options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
         else:
             s = IpoptSolver()
             options.SetOption(s.solver_id(), "tol", 1e-9)
