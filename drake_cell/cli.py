@@ -36,6 +36,11 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         default="corrected",
         help="the table's energy by the corrected or the printed Eq. 21",
     )
+    p.add_argument(
+        "--position-limits",
+        action="store_true",
+        help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -47,6 +52,7 @@ def case_from_args(args: argparse.Namespace):
         regenerative=not args.no_regen,
         via_timing=args.via_timing,
         table_formula=args.table_formula,
+        position_limits=args.position_limits,
     )
 
 

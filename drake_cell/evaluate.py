@@ -44,6 +44,7 @@ class Case:
     regenerative: bool = True
     via_timing: str = "paper"
     table_formula: str = "corrected"
+    position_limits: bool = False  # the URDF's joint position limits as constraints (not in the paper's Eq. 22)
 
     def __post_init__(self):
         if self.via_timing not in VIA_TIMINGS:
@@ -468,17 +469,41 @@ class Evaluator:
         )
 
     def joint_range(self, x: np.ndarray) -> np.ndarray:
-        """Lowest and highest position of each joint over the cycle (2, 3), exact: a joint's extremes
-        are at the segment ends or where its velocity changes sign."""
-        sp = self.spline(x)
+        """Lowest and highest position of each joint over the cycle (2, 3)."""
+        ext, _ = self.position_extremes(x)
+        return np.stack([ext[0].min(axis=-1), ext[1].max(axis=-1)])
+
+    def position_extremes(self, x: np.ndarray, with_gradient: bool = False, strict: bool = True):
+        """Lowest and highest position of each joint in each segment (2, 3, nseg), and d/dx (nvar, 2, 3, nseg).
+
+        Exact: a joint's extremes are at the segment's ends or where its velocity changes sign; there
+        qd = 0, so the extreme moves with x as q does at that fixed instant (the envelope theorem).
+        """
+        sp = self.spline(x, with_gradient, strict)
+        nseg = self.num_via - 1
         (root_seg, root_s, root_joint), _ = self.velocity_pieces(sp)
         ends_seg, ends_s = self.every_segment(np.array([0.0, 1.0]))
-        q_ends = self.samples_at(x, ends_seg, ends_s, spline=sp).q[0]  # (3, 2 nseg)
-        q_roots = self.samples_at(x, root_seg, root_s, spline=sp).q[0][root_joint, np.arange(root_seg.size)]
-        lo, hi = q_ends.min(axis=1), q_ends.max(axis=1)
-        np.minimum.at(lo, root_joint, q_roots)
-        np.maximum.at(hi, root_joint, q_roots)
-        return np.stack([lo, hi])
+        sm = self.samples_at(
+            x, np.concatenate([ends_seg, root_seg]), np.concatenate([ends_s, root_s]), with_gradient, strict, sp
+        )
+        # Candidates (joint, segment, value, index of the sample): both ends for every joint, and the roots.
+        m_ends, m = ends_seg.size, root_seg.size
+        c_joint = np.concatenate([np.repeat(np.arange(3), m_ends), root_joint])
+        c_seg = np.concatenate([np.tile(ends_seg, 3), root_seg])
+        c_idx = np.concatenate([np.tile(np.arange(m_ends), 3), m_ends + np.arange(m)])
+        c_val = sm.q[0][c_joint, c_idx]
+        group = c_joint * nseg + c_seg
+        ext = np.empty((2, 3 * nseg))
+        pick = np.empty((2, 3 * nseg), dtype=int)
+        for side, sign in ((0, 1.0), (1, -1.0)):  # lowest: smallest value first; highest: largest first
+            order = np.lexsort((sign * c_val, group))
+            first = order[np.r_[True, group[order][1:] != group[order][:-1]]]
+            ext[side, group[first]], pick[side, group[first]] = c_val[first], first
+        ext = ext.reshape(2, 3, nseg)
+        if not with_gradient:
+            return ext, None
+        d = sm.d_q[0][:, c_joint[pick], c_idx[pick]]  # (nvar, 2, 3 nseg)
+        return ext, d.reshape(-1, 2, 3, nseg)
 
     def profiles(self, x: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
         """Time series at absolute times t for plots and animation: q (n, 3), qd, qdd, qddd, motor, q4."""

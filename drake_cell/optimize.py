@@ -5,7 +5,8 @@ E_robot + E_table. Constraints: sum T_i = T (or T in a range, for the free cycle
 time); T_i >= the preset's minimum; 0 < t_a <= T/2; the peaks of |speed|,
 |acceleration|, |jerk| of every joint and of |motor torque|, |motor power| of
 every motor within their bounds; with synchronized via timing, every via-point
-within the robot's reach. Cost and constraints carry exact gradients (the
+within the robot's reach; with ``Case.position_limits`` (beyond the paper), every
+joint within the URDF's position limits. Cost and constraints carry exact gradients (the
 evaluator's forward-mode derivatives), handed to the solver through AutoDiffXd.
 
 The cost is exactly the reported energy (drake_cell.evaluate); the peaks are
@@ -124,8 +125,23 @@ class TimingProblem:
             r, dr = ev.reach_excess(x, with_gradient=True)
             g = np.concatenate([g, r])
             dg = np.concatenate([dg, dr], axis=1)
+        if ev.case.position_limits:
+            p, dp = self.position_excess(x, with_gradient=True)
+            g = np.concatenate([g, p.ravel()])
+            dg = np.concatenate([dg, dp.reshape(len(x), -1)], axis=1)
         self._cache_key, self._cache = key, (cost, d_cost, g, dg.T)
         return self._cache
+
+    def position_excess(self, x: np.ndarray, with_gradient: bool = False):
+        """How far each joint's lowest / highest position in each segment lies beyond the URDF's limits,
+        relative to the joint's range (2, 3, nseg; <= 0 within), and d/dx (nvar, 2, 3, nseg)."""
+        lower, upper = self.ev.cell.position_limits
+        span = (upper - lower)[:, None]
+        ext, d_ext = self.ev.position_extremes(x, with_gradient, strict=False)
+        excess = np.stack([(lower[:, None] - ext[0]) / span, (ext[1] - upper[:, None]) / span])
+        if not with_gradient:
+            return excess, None
+        return excess, np.stack([-d_ext[:, 0], d_ext[:, 1]], axis=1) / span[None, None]
 
     def _wrap(self, which: int):
         def f(z):
@@ -158,8 +174,9 @@ class TimingProblem:
             prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
         prog.AddCost(self._wrap(0), vars=x)
         n_g = 15 * self.nseg + (self.ev.num_via if self.ev.case.via_timing == "synchronized" and self.redundant else 0)
+        n_g += 6 * self.nseg if self.ev.case.position_limits else 0
         ub = np.ones(n_g)
-        ub[15 * self.nseg :] = 0.0  # reach excess (m) <= 0
+        ub[15 * self.nseg :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
         return prog
 
@@ -260,6 +277,12 @@ class TimingProblem:
                 r, _ = ev.reach_excess(x)
                 k = int(np.argmax(r))
                 viol[f"via-point {k + 1} within reach"] = float(r[k]) / float(np.sum(ev.cell.link_lengths))
+        if ev.case.position_limits:
+            p, _ = self.position_excess(x)
+            side, j, i = np.unravel_index(int(np.argmax(p)), p.shape)
+            viol[f"{('lowest', 'highest')[side]} position of j{j + 1} in segment {i + 1} within the URDF's limits"] = (
+                float(p[side, j, i])
+            )
         try:
             peaks = ev.peaks(x)
         except UserError as e:

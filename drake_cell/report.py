@@ -91,6 +91,9 @@ def write_outputs(out: Path, results: dict[tuple[str, str], CaseResult], printed
     claims = {}
     for p in presets:
         summary[p] = {c: {g: _entry(results[(p, c)].optima[g]) for g in CONFIGS} for c in CASES}
+        for c in CASES:
+            for g in CONFIGS:
+                summary[p][c][g]["within_position_limits"] = _entry(results[(p, c)].within_limits[g])
         cell = Cell(load_config(results[(p, "regen")].preset))
         optima = {c: {g: (Evaluator(cell, case_of(g, CASES[c])), results[(p, c)].optima[g]) for g in CONFIGS}
                   for c in CASES}  # fmt: skip
@@ -135,6 +138,21 @@ def joint_range_rows(summary: dict, preset: str) -> list[str]:
     return rows
 
 
+def within_limits_rows(summary: dict, preset: str) -> list[str]:
+    """Markdown rows of the optima within the position limits beside the paper's problem's."""
+    rows = []
+    for case in CASES:
+        for config in CONFIGS:
+            s = summary[preset][case][config]
+            w = s["within_position_limits"]
+            rows.append(
+                f"| {preset} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {_num(s['energy_J'], 2)} | "
+                f"{_num(s['cycle_time_s'], 3)} | {_num(w['energy_J'], 2)} | {_num(w['cycle_time_s'], 3)} | "
+                f"{_pct(w['energy_J'], s['energy_J']) if s['energy_J'] else 'n/a'} |"
+            )
+    return rows
+
+
 def report_markdown(summary: dict, results: dict, claims: dict, presets: list[str]) -> str:
     lines = [
         "# drake-cell: reproduction of Boscariol & Richiedei (2019)",
@@ -174,6 +192,16 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
     ]
     for p in presets:
         lines += joint_range_rows(summary, p)
+    lines += [
+        "",
+        "Beyond the paper: the free-cycle-time optima with every joint kept within those limits "
+        "(`--position-limits`), against the paper's problem:",
+        "",
+        "| preset | drives | configuration | E [J] | T [s] | within limits: E [J] | T [s] | energy the limits cost |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for p in presets:
+        lines += within_limits_rows(summary, p)
     cal = next((results[k].preset for k in results if k[0] == "paper_calibrated"), None)
     if cal:
         cfg = load_config(cal)

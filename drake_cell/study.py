@@ -3,7 +3,8 @@
 A case is a preset and a kind of drive (regenerative or not); it compares the two
 configurations, the robot alone and the redundant cell, with the paper's via timing.
 Everything is written into ``<out>/<preset>/<case>/``: sweep.csv, optimum_robot_only.json,
-optimum_redundant.json, the PNG figures of Figs. 2-10, and animation.html.
+optimum_redundant.json, the PNG figures of Figs. 2-10, and animation.html; beyond the paper,
+optimum_<configuration>_position_limits.json, the optima within the URDF's joint position limits.
 """
 
 from __future__ import annotations
@@ -33,10 +34,14 @@ class SweepRange:
     step: float = 0.1
 
 
-def case_of(config: str, regenerative: bool, table_formula: str = "corrected") -> Case:
+def case_of(config: str, regenerative: bool, table_formula: str = "corrected", position_limits: bool = False) -> Case:
     """The evaluator's case of a configuration, with the paper's via timing."""
     return Case(
-        robot_only=config == "robot_only", regenerative=regenerative, via_timing="paper", table_formula=table_formula
+        robot_only=config == "robot_only",
+        regenerative=regenerative,
+        via_timing="paper",
+        table_formula=table_formula,
+        position_limits=position_limits,
     )
 
 
@@ -72,6 +77,7 @@ class CaseResult:
     sweeps: dict[str, SweepResult]
     optima: dict[str, SolveRecord]
     out_dir: Path
+    within_limits: dict[str, SolveRecord]  # the optima with the URDF's position limits (beyond the paper)
 
 
 def finish_case(
@@ -84,10 +90,15 @@ def finish_case(
     cell = Cell(load_config(preset))
     evs = {c: Evaluator(cell, case_of(c, regenerative)) for c in CONFIGS}
     optima = {c: free_optimum(evs[c], sweeps[c], rng) for c in CONFIGS}
+    within = {
+        c: free_optimum(Evaluator(cell, case_of(c, regenerative, position_limits=True)), sweeps[c], rng)
+        for c in CONFIGS
+    }
     out_dir.mkdir(parents=True, exist_ok=True)
     write_sweep_csv({c: sweeps[c] for c in CONFIGS}, out_dir / "sweep.csv")
     for c in CONFIGS:
         write_json(out_dir / f"optimum_{c}.json", optimum_json(optima[c], preset))
+        write_json(out_dir / f"optimum_{c}_position_limits.json", optimum_json(within[c], preset))
     pairs = {c: (evs[c], optima[c]) for c in CONFIGS if optima[c].success}
     label = f"{Path(preset).stem}, {'regenerative' if regenerative else 'non-regenerative'} drives"
     figures.plot_energy_vs_cycle_time(sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})")
@@ -105,7 +116,7 @@ def finish_case(
             out_dir / "animation.html",
             ["robot alone", "redundant cell"],
         )
-    return CaseResult(preset, case, sweeps, optima, out_dir)
+    return CaseResult(preset, case, sweeps, optima, out_dir, within)
 
 
 def run_case(

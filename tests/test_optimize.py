@@ -25,6 +25,7 @@ CASES = {
     "redundant_regen": Case(),
     "redundant_non_regen": Case(regenerative=False),
     "robot_non_regen": Case(robot_only=True, regenerative=False),
+    "robot_regen_limits": Case(robot_only=True, position_limits=True),  # beyond the paper
 }
 
 
@@ -104,7 +105,7 @@ def test_no_small_feasible_perturbation_lowers_the_energy(optima, evaluators, na
     assert tried > 20
 
 
-@pytest.mark.parametrize("name", ["redundant_regen", "redundant_non_regen"])
+@pytest.mark.parametrize("name", ["redundant_regen", "redundant_non_regen", "robot_regen_limits"])
 def test_gradients_handed_to_the_solver_match_central_differences(evaluators, name):
     ev = evaluators[name]
     problem = TimingProblem(ev, cycle_time=3.0)
@@ -122,6 +123,25 @@ def test_gradients_handed_to_the_solver_match_central_differences(evaluators, na
         fd_g[:, k] = (fp[2] - fm[2]) / (2 * eps)
     np.testing.assert_allclose(d_cost, fd_cost, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(dg, fd_g, rtol=1e-5, atol=1e-6)
+
+
+def test_position_limits_hold_at_their_optimum_and_cost_energy(optima, evaluators):
+    """Without the limits the quill rises past its 0.4 m stroke at T = 3 s; with them it stays within
+    (checked on a dense grid of the returned timing), and the energy is no lower."""
+    ev = evaluators["robot_regen_limits"]
+    free, held = optima["robot_regen"], optima["robot_regen_limits"]
+    assert held.success, held.detail
+    lower, upper = ev.cell.position_limits
+    t = np.linspace(0.0, 3.0, 60001)
+    q_free, q_held = (ev.profiles(r.x, t)["q"] for r in (free, held))
+    span = upper - lower
+    print(
+        f"highest quill: {q_free[:, 2].max():.4f} m free, {q_held[:, 2].max():.4f} m held; "
+        f"E {free.evaluation.energy_total_J:.4f} J -> {held.evaluation.energy_total_J:.4f} J"
+    )
+    assert q_free[:, 2].max() > upper[2]  # the limits matter here
+    assert np.all(q_held <= upper + 1e-6 * span) and np.all(q_held >= lower - 1e-6 * span)
+    assert held.evaluation.energy_total_J >= free.evaluation.energy_total_J * (1 - 1e-9)
 
 
 def test_free_cycle_time_is_no_worse_than_the_sweep(evaluators):

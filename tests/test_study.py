@@ -98,20 +98,26 @@ def test_summary_holds_every_optimum(reproduced):
                 assert entry["energy_J"] > 0 and COARSE.t_to <= entry["cycle_time_s"] <= COARSE.t_from
 
 
+CONFIG_OF = {"robot alone": "robot_only", "redundant cell": "redundant"}
+CASE_OF = {"regenerative": "regen", "non-regenerative": "non_regen"}
+
+
+def report_rows(out, columns: str, label: str = r"paper_\w+") -> list[tuple]:
+    """The report's table rows '| <label> | <drives> | <configuration> | <columns> |', parsed."""
+    text = (out / "REPORT.md").read_text()
+    return re.findall(rf"^\| ({label}) \| ([\w-]+) \| ([\w ]+) \| {columns} \|$", text, flags=re.M)
+
+
 def test_report_numbers_are_the_summary_numbers(reproduced):
     out, summary = reproduced
-    text = (out / "REPORT.md").read_text()
-    configs = {"robot alone": "robot_only", "redundant cell": "redundant"}
-    cases = {"regenerative": "regen", "non-regenerative": "non_regen"}
-    rows = re.findall(
-        r"^\| (paper_\w+)( \(printed Eq. 21\))? \| ([\w-]+) \| ([\w ]+) \| ([\d.]+) \| ([\d.]+) \| "
-        r"([+-][\d.]+) % \| ([\d.]+) \| ([\d.]+) \| ([+-][\d.]+) % \|$",
-        text,
-        flags=re.M,
+    pct = r"([+-][\d.]+) %"
+    rows = report_rows(
+        out, rf"([\d.]+) \| ([\d.]+) \| {pct} \| ([\d.]+) \| ([\d.]+) \| {pct}", r"paper_\w+(?: \(printed Eq. 21\))?"
     )
     assert len(rows) == 2 * 4 + 2
-    for preset, printed, case, config, E_paper, E, dE, T_paper, T, dT in rows:
-        s = (summary["printed_eq21"][preset] if printed else summary[preset])[cases[case]][configs[config]]
+    for label, case, config, E_paper, E, dE, T_paper, T, dT in rows:
+        preset, printed = label.split(" ")[0], "printed" in label
+        s = (summary["printed_eq21"][preset] if printed else summary[preset])[CASE_OF[case]][CONFIG_OF[config]]
         assert float(E) == pytest.approx(round(s["energy_J"], 2), abs=1e-9)
         assert float(T) == pytest.approx(round(s["cycle_time_s"], 3), abs=1e-9)
         assert float(dE) == pytest.approx(round(100 * (s["energy_J"] / float(E_paper) - 1), 1), abs=1e-9)
@@ -120,19 +126,32 @@ def test_report_numbers_are_the_summary_numbers(reproduced):
 
 def test_report_joint_ranges_are_the_summary_numbers(reproduced):
     out, summary = reproduced
-    text = (out / "REPORT.md").read_text()
-    configs = {"robot alone": "robot_only", "redundant cell": "redundant"}
-    cases = {"regenerative": "regen", "non-regenerative": "non_regen"}
     cell = r"\**(-?[\d.]+) \.\. (-?[\d.]+)(?: \(([\d.]+) \w+ beyond\))?\**"
-    rows = re.findall(rf"^\| (paper_\w+) \| ([\w-]+) \| ([\w ]+) \| {cell} \| {cell} \| {cell} \|$", text, flags=re.M)
+    rows = report_rows(out, rf"{cell} \| {cell} \| {cell}")
     assert len(rows) == 2 * 4
     for preset, case, config, *cells in rows:
-        s = summary[preset][cases[case]][configs[config]]
+        s = summary[preset][CASE_OF[case]][CONFIG_OF[config]]
         for j in range(3):
             lo, hi, beyond = cells[3 * j : 3 * j + 3]
             assert float(lo) == pytest.approx(round(s["joint_range"]["min"][j], 3), abs=1e-9)
             assert float(hi) == pytest.approx(round(s["joint_range"]["max"][j], 3), abs=1e-9)
             assert (beyond != "") == (s["beyond_position_limits"][j] > 0)
+
+
+def test_report_optima_within_position_limits_are_the_summary_numbers(reproduced):
+    out, summary = reproduced
+    rows = report_rows(out, r"([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([+-][\d.]+) %")
+    assert len(rows) == 2 * 4
+    for preset, case, config, E, T, E_held, T_held, cost in rows:
+        s = summary[preset][CASE_OF[case]][CONFIG_OF[config]]
+        w = s["within_position_limits"]
+        assert w["status"] == "optimal"
+        for shown, value, digits in ((E, s["energy_J"], 2), (T, s["cycle_time_s"], 3),
+                                     (E_held, w["energy_J"], 2), (T_held, w["cycle_time_s"], 3)):  # fmt: skip
+            assert float(shown) == pytest.approx(round(value, digits), abs=1e-9)
+        assert float(cost) == pytest.approx(round(100 * (w["energy_J"] / s["energy_J"] - 1), 1), abs=1e-9)
+        assert w["energy_J"] >= s["energy_J"] * (1 - 1e-6)  # a constraint more costs no less
+        assert max(w["beyond_position_limits"]) <= 1e-6
 
 
 # ---- the claims of the text, on the calibrated preset ----------------------------------------------
