@@ -36,11 +36,6 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         default="corrected",
         help="the table's energy by the corrected or the printed Eq. 21",
     )
-    p.add_argument(
-        "--position-limits",
-        action="store_true",
-        help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",
-    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -52,7 +47,7 @@ def case_from_args(args: argparse.Namespace):
         regenerative=not args.no_regen,
         via_timing=args.via_timing,
         table_formula=args.table_formula,
-        position_limits=args.position_limits,
+        position_limits=getattr(args, "position_limits", False),  # a flag of optimize and sweep
     )
 
 
@@ -65,7 +60,8 @@ def evaluator_from_args(args: argparse.Namespace):
 
 
 def format_evaluation(ev) -> str:
-    """A table of the energy per motor and of the table, and of every peak against its limit."""
+    """A table of the energy per motor and of the table, of every peak against its limit, and of
+    each joint's range against the URDF's position limits."""
     e, p, lim = ev, ev.peaks, ev.limits
     lines = [
         f"case: {e.case.label}, via timing {e.case.via_timing}, table formula {e.case.table_formula}",
@@ -96,6 +92,16 @@ def format_evaluation(ev) -> str:
         lines.append(f"{name:<22}{cells}")
     if any(np.any(v > b) for _, v, b in rows):
         lines.append("! marks a peak above its limit")
+    lo, hi = np.round(e.joint_range, 3) + 0.0  # no -0.000
+    low, up = e.position_limits
+    beyond = e.outside_position_limits > 0
+    cells = "".join(
+        f"{f'{a:.3f}..{b:.3f}' + ('!' if out else ' '):>20}" for a, b, out in zip(lo, hi, beyond, strict=True)
+    )
+    lines += ["", f"{'range [rad | m]':<22}{cells}"]
+    lines.append(f"{'URDF limits':<22}" + "".join(f"{f'{a:g}..{b:g}':>19} " for a, b in zip(low, up, strict=True)))
+    if np.any(beyond):
+        lines.append("! marks a joint beyond its URDF limits (not a constraint of Eq. 22; see --position-limits)")
     return "\n".join(lines)
 
 

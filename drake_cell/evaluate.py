@@ -33,6 +33,8 @@ from drake_cell.spline434 import Spline434, derivative_bases, evaluate_at, fit_4
 from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
 
 VIA_TIMINGS = ("paper", "synchronized")
+# Exactly re-evaluated violations up to this (relative to each bound, or to a joint's range) count as within.
+FEASIBILITY_TOLERANCE = 1e-6
 TABLE_FORMULAS = ("corrected", "printed")
 
 
@@ -118,10 +120,13 @@ class Evaluation:
 
     @property
     def outside_position_limits(self) -> np.ndarray:
-        """How far (rad, rad, m) each joint goes beyond its URDF limits over the cycle (0 where within)."""
+        """How far (rad, rad, m) each joint goes beyond its URDF limits over the cycle (0 where within,
+        to FEASIBILITY_TOLERANCE of the joint's range)."""
         below = self.position_limits[0] - self.joint_range[0]
         above = self.joint_range[1] - self.position_limits[1]
-        return np.maximum(np.maximum(below, above), 0.0)
+        excess = np.maximum(below, above)
+        span = self.position_limits[1] - self.position_limits[0]
+        return np.where(excess > FEASIBILITY_TOLERANCE * span, excess, 0.0)
 
 
 def _peaks_json(p: Peaks) -> dict:

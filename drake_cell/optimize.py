@@ -27,15 +27,13 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_cell.errors import UserError
-from drake_cell.evaluate import Evaluation, Evaluator
+from drake_cell.evaluate import FEASIBILITY_TOLERANCE, Evaluation, Evaluator
 from drake_cell.peaks import QUANTITIES, peak_nodes
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
 SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
 SNOPT_RESTARTS = 4  # from a lower point next to where SNOPT stalled
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
-# Exactly re-evaluated violations up to this (relative to each bound) count as feasible.
-FEASIBILITY_TOLERANCE = 1e-6
 
 
 @dc.dataclass(frozen=True)

@@ -79,6 +79,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def _common(p: argparse.ArgumentParser) -> None:
     add_case_arguments(p)
     p.add_argument("--solver", choices=sorted(SOLVERS), default="snopt")
+    p.add_argument(
+        "--position-limits",
+        action="store_true",
+        help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",
+    )
 
 
 def _optimize_parser(sub) -> None:

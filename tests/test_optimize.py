@@ -192,6 +192,24 @@ def test_infeasible_cycle_time_exits_nonzero_with_the_binding_limit():
     assert "peak" in lines[0] or "segment time" in lines[0]
 
 
+def test_position_limits_flag_of_optimize():
+    """`optimize --position-limits` records the case and returns a timing whose joint ranges are
+    within the URDF's limits; the flag belongs to optimize and sweep only."""
+    run = [sys.executable, "-m", "drake_cell.cli"]
+    args = [str(PRESET), "--robot-only", "--cycle-time", "3", "--position-limits", "--json"]
+    out = subprocess.run(run + ["optimize", *args], capture_output=True, text=True, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["case"]["position_limits"] is True
+    upper, lower = d["joint_position_limit"]["upper"], d["joint_position_limit"]["lower"]
+    for j in range(3):
+        tol = 1e-6 * (upper[j] - lower[j])
+        assert lower[j] - tol <= d["joint_range"]["min"][j] and d["joint_range"]["max"][j] <= upper[j] + tol
+    bad = subprocess.run(run + ["evaluate", str(PRESET), "--segment-times", "0.6,0.6,0.6,0.6,0.6", "--position-limits"],
+                         capture_output=True, text=True, cwd=REPO)  # fmt: skip
+    assert bad.returncode == 2 and "--position-limits" in bad.stderr
+
+
 def test_optimize_json_evaluates_to_the_same_energy():
     run = [sys.executable, "-m", "drake_cell.cli"]
     out = subprocess.run(
