@@ -151,16 +151,13 @@ class Samples:
 
     def take(self, idx) -> Samples:
         """The samples at positions ``idx`` (a slice or an index array) of the n points."""
-
-        def cut(obj):
-            return dc.replace(obj, **{f.name: _last(getattr(obj, f.name), idx) for f in dc.fields(obj)})
-
-        return dc.replace(cut(self), motor=cut(self.motor))
+        motor = MotorSamples(*(_last(getattr(self.motor, f.name), idx) for f in dc.fields(MotorSamples)))
+        return Samples(self.seg[idx], self.s[idx], self.q[..., idx], motor, _last(self.d_q, idx))
 
 
-def _last(a, idx):
-    """``a`` indexed by ``idx`` along its last axis (None and other fields pass through)."""
-    return a[..., idx] if isinstance(a, np.ndarray) else a
+def _last(a: np.ndarray | None, idx) -> np.ndarray | None:
+    """``a`` indexed by ``idx`` along its last axis (None passes through)."""
+    return None if a is None else a[..., idx]
 
 
 class Evaluator:
