@@ -2,8 +2,8 @@
 
 Ours: the MathematicalProgram with exact gradients, solved by SNOPT. Baseline, in
 the same run: scipy's SLSQP on finite-difference gradients of the same model
-(the same cost and constraint functions) from the same starts, what a Python user
-would reach for. Also the largest relative excess of our energy over SLSQP's, over
+(the same cost and constraint values, computed without gradients) from the same
+starts, what a Python user would reach for. Also the largest relative excess of our energy over SLSQP's, over
 a handful of cycle times and all four cases.
 """
 
@@ -37,21 +37,31 @@ def solve_ours(ev: Evaluator, T: float) -> tuple[float, float | None]:
 
 
 def solve_slsqp(ev: Evaluator, T: float) -> tuple[float, float | None]:
-    """The same problem, functions and starts with SLSQP and 2-point finite differences."""
+    """The same problem, functions and starts with SLSQP and 2-point finite differences of their values
+    (computed without gradients, as a user would; the cost and the constraints share each point's values)."""
     t0 = time.perf_counter()
     problem = TimingProblem(ev, cycle_time=T)
     nseg, nvar = problem.nseg, ev.num_vars
+    last: dict[bytes, tuple[float, np.ndarray]] = {}
+
+    def values(x: np.ndarray) -> tuple[float, np.ndarray]:
+        key = x.tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = problem.values(x)
+        return last[key]
+
     bounds = [(problem.t_min, None)] * nvar
     cons = [
         {"type": "eq", "fun": lambda x: np.sum(x[:nseg]) - T},
-        {"type": "ineq", "fun": lambda x: 1.0 - problem.functions(x)[2]},
+        {"type": "ineq", "fun": lambda x: 1.0 - values(x)[1]},
     ]
     if problem.redundant:
         cons.append({"type": "ineq", "fun": lambda x: np.sum(x[:nseg]) / 2 - x[-1]})
     best = None
     for x0 in initial_guesses(ev, T).values():
         res = minimize(
-            lambda x: problem.functions(x)[0],
+            lambda x: values(x)[0],
             x0,
             method="SLSQP",
             bounds=bounds,

@@ -111,24 +111,34 @@ class TimingProblem:
         if key == self._cache_key:
             return self._cache
         self.num_evaluations += 1
-        ev = self.ev
-        ev.spline(x, with_gradient=True, strict=False)  # fitted once, with its gradient, for every sample below
-        where = peak_nodes(ev, x, self.grid, ev.samples(x, self.grid, strict=False), strict=False)
-        cost, d_cost, at = ev.energy_and_samples(x, where.nodes(), strict=False)
-        peak, d_peak = where.peaks(at)
-        g = np.abs(peak) / self.bounds[:, :, None]
-        dg = np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]
-        g, dg = g.reshape(-1), dg.reshape(len(x), -1)
-        if ev.case.via_timing == "synchronized" and self.redundant:
-            r, dr = ev.reach_excess(x, with_gradient=True)
-            g = np.concatenate([g, r])
-            dg = np.concatenate([dg, dr], axis=1)
-        if ev.case.position_limits:
-            p, dp = self.position_excess(x, with_gradient=True)
-            g = np.concatenate([g, p.ravel()])
-            dg = np.concatenate([dg, dp.reshape(len(x), -1)], axis=1)
-        self._cache_key, self._cache = key, (cost, d_cost, g, dg.T)
+        self._cache_key, self._cache = key, self._functions(x, with_gradient=True)
         return self._cache
+
+    def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """Cost E and constraint values g, as functions() but without any gradient (for finite differences)."""
+        cost, _, g, _ = self._functions(x, with_gradient=False)
+        return cost, g
+
+    def _functions(self, x: np.ndarray, with_gradient: bool):
+        ev = self.ev
+        ev.spline(x, with_gradient=with_gradient, strict=False)  # fitted once for every sample below
+        where = peak_nodes(ev, x, self.grid, ev.samples(x, self.grid, strict=False), strict=False)
+        cost, d_cost, at = ev.energy_and_samples(x, where.nodes(), with_gradient, strict=False)
+        peak, d_peak = where.peaks(at)
+        g_peak = (np.abs(peak) / self.bounds[:, :, None]).reshape(-1)
+        dg_peak = None
+        if with_gradient:
+            dg_peak = (np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]).reshape(len(x), -1)
+        parts = [(g_peak, dg_peak)]
+        if ev.case.via_timing == "synchronized" and self.redundant:
+            parts.append(ev.reach_excess(x, with_gradient=with_gradient))
+        if ev.case.position_limits:
+            p, dp = self.position_excess(x, with_gradient=with_gradient)
+            parts.append((p.ravel(), None if dp is None else dp.reshape(len(x), -1)))
+        g = np.concatenate([v for v, _ in parts])
+        if not with_gradient:
+            return cost, None, g, None
+        return cost, d_cost, g, np.concatenate([d for _, d in parts], axis=1).T
 
     def position_excess(self, x: np.ndarray, with_gradient: bool = False):
         """How far each joint's lowest / highest position in each segment lies beyond the URDF's limits,

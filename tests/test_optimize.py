@@ -123,6 +123,9 @@ def test_gradients_handed_to_the_solver_match_central_differences(evaluators, na
         fd_g[:, k] = (fp[2] - fm[2]) / (2 * eps)
     np.testing.assert_allclose(d_cost, fd_cost, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(dg, fd_g, rtol=1e-5, atol=1e-6)
+    value_cost, value_g = problem.values(x)  # the same values without any gradient
+    np.testing.assert_allclose(value_cost, cost, rtol=1e-13)
+    np.testing.assert_allclose(value_g, g, rtol=1e-12, atol=1e-14)
 
 
 def test_position_limits_hold_at_their_optimum_and_cost_energy(optima, evaluators):
