@@ -140,12 +140,14 @@ def _legend_handles(keys, extra=()):
 
 
 # ---- Fig. 2 / 7 -------------------------------------------------------------------
-def energy_vs_cycle_time_figure(sweeps: Mapping[str, SweepResult], title: str) -> Figure:
-    """Total energy [J] against cycle time T [s] of each configuration's feasible optima, least energy marked."""
+def energy_vs_cycle_time_figure(
+    sweeps: Mapping[str, SweepResult], title: str, free: Mapping[str, SolveRecord] | None = None
+) -> Figure:
+    """Total energy [J] against cycle time T [s] of each configuration's feasible optima, least energy marked:
+    the free-cycle-time optimum where given (``free``, successful records), else the sweep's lowest point."""
     keys = _present(sweeps)
     fig, ax = _new_figure(7.0, 4.4, top=0.35)
-    best = {k: min(r.evaluation.energy_total_J for _, r in sweeps[k].feasible) for k in keys if sweeps[k].feasible}
-    lowest = min(best, key=best.get) if best else None
+    marks = {}
     for k in keys:
         pts = sweeps[k].feasible
         if not pts:
@@ -154,11 +156,17 @@ def energy_vs_cycle_time_figure(sweeps: Mapping[str, SweepResult], title: str) -
         E = np.array([p[1].evaluation.energy_total_J for p in pts])
         order = np.argsort(T)
         ax.plot(T[order], E[order], lw=1.8, marker=".", ms=4, gid=f"energy:{k}", **STYLE[k])
-        i = int(np.argmin(E))
-        ax.plot(T[i], E[i], marker="o", ms=8, mfc="white", mec=STYLE[k]["color"], mew=2, zorder=4)
+        if free is not None and k in free and free[k].success:
+            marks[k] = (free[k].evaluation.cycle_time_s, free[k].evaluation.energy_total_J, 3)
+        else:
+            i = int(np.argmin(E))
+            marks[k] = (T[i], E[i], 2)
+    lowest = min(marks, key=lambda k: marks[k][1]) if marks else None
+    for k, (Tm, Em, digits) in marks.items():
+        ax.plot(Tm, Em, marker="o", ms=8, mfc="white", mec=STYLE[k]["color"], mew=2, zorder=4)
         ax.annotate(
-            f"E* = {E[i]:.2f} J at T = {T[i]:.2f} s",
-            (T[i], E[i]),
+            f"E* = {Em:.2f} J at T = {Tm:.{digits}f} s",
+            (Tm, Em),
             xytext=(12, -30) if k == lowest else (12, 22),
             textcoords="offset points",
             color=STYLE[k]["color"],
@@ -175,9 +183,11 @@ def energy_vs_cycle_time_figure(sweeps: Mapping[str, SweepResult], title: str) -
     return fig
 
 
-def plot_energy_vs_cycle_time(sweeps: dict[str, SweepResult], path, title: str) -> Path:
+def plot_energy_vs_cycle_time(
+    sweeps: dict[str, SweepResult], path, title: str, free: Mapping[str, SolveRecord] | None = None
+) -> Path:
     """Fig. 2 / 7: total energy against cycle time for both configurations, as a PNG at ``path``."""
-    return save_png(energy_vs_cycle_time_figure(sweeps, title), path)
+    return save_png(energy_vs_cycle_time_figure(sweeps, title, free), path)
 
 
 # ---- Figs. 3-4 / 8-9 --------------------------------------------------------------

@@ -101,7 +101,9 @@ def finish_case(
         write_json(out_dir / f"optimum_{c}_position_limits.json", optimum_json(within[c], preset))
     pairs = {c: (evs[c], optima[c]) for c in CONFIGS if optima[c].success}
     label = f"{Path(preset).stem}, {'regenerative' if regenerative else 'non-regenerative'} drives"
-    figures.plot_energy_vs_cycle_time(sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})")
+    figures.plot_energy_vs_cycle_time(
+        sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})", optima
+    )
     figures.plot_joint_profiles(pairs, "speed", out_dir / "joint_speed.png", f"Joint speed at the optima ({label})")
     figures.plot_joint_profiles(
         pairs, "acceleration", out_dir / "joint_acceleration.png", f"Joint acceleration at the optima ({label})"

@@ -84,6 +84,19 @@ def test_energy_vs_cycle_time(tmp_path, sweeps):
         figures.plt.close(fig)
 
 
+def test_energy_vs_cycle_time_marks_the_free_cycle_time_optimum(sweeps, optima):
+    """Given the free-cycle-time optima, the figure marks them (their T to the ms), not the sweep's grid point."""
+    free = {cfg: rec for cfg, (_, rec) in optima.items()}
+    fig = figures.energy_vs_cycle_time_figure(sweeps, "x", free)
+    try:
+        labels = [t.get_text() for t in fig.axes[0].texts]
+        for rec in free.values():
+            e = rec.evaluation
+            assert f"E* = {e.energy_total_J:.2f} J at T = {e.cycle_time_s:.3f} s" in labels
+    finally:
+        figures.plt.close(fig)
+
+
 @pytest.mark.parametrize("quantity", ["speed", "acceleration"])
 def test_joint_profiles_write_a_png(tmp_path, optima, quantity):
     out = figures.plot_joint_profiles(optima, quantity, tmp_path / f"{quantity}.png", f"Joint {quantity}")
