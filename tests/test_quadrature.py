@@ -42,7 +42,9 @@ def test_a_jump_through_zero_is_found_by_the_bracket_width():
     s = np.linspace(0.0, 1.0, 5)
     root, _, calls = _roots((lambda s: np.where(s < 0.4, 1.0, -1e-8),), s)
     assert root.size == 1 and abs(root[0] - 0.4) < 1e-11
-    assert calls <= 40
+    # No secant helps at a jump, but every step at least halves the bracket (its midpoint is evaluated):
+    # from the grid's 0.25 to the 1e-12 width (measured: 36 calls, the iteration cap is 40).
+    assert calls <= np.ceil(np.log2(0.25 / 1e-12))
 
 
 def test_two_roots_of_a_shallow_dip_between_two_points():
