@@ -8,16 +8,17 @@ same samples (what the energy integral would cost without the compiled dynamics)
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.tree import MultibodyForces
 
-from drake_cell.cell import Cell
-from drake_cell.config import load_config
-from drake_cell.evaluate import Case, Evaluator
+from drake_cell import Case, Cell, Timing
+from drake_cell.energy import cell_energy, velocity_pieces
+from drake_cell.model import CaseModel
+from drake_cell.motion import fit_motion, samples_at
+from drake_cell.presets import MODELS_DIR
 
-PRESET = Path(__file__).resolve().parent.parent / "models" / "paper_literal.yaml"
+PRESET = MODELS_DIR / "paper_literal.yaml"
 
 
 def _rate(fn, min_time: float = 1.0) -> float:
@@ -29,12 +30,16 @@ def _rate(fn, min_time: float = 1.0) -> float:
 
 
 def run() -> dict:
-    cell = Cell(load_config(PRESET))
-    ev = Evaluator(cell, Case())
-    x = ev.check_timing(np.full(5, 0.6))
-    ev.energy(x)  # warm up (compiles the dynamics)
-    _, (seg, s, _) = ev.velocity_pieces(ev.spline(x))  # the points the energy integral samples
-    sm = ev.samples_at(x, seg, s)
+    cell = Cell.from_yaml(PRESET)
+    model = CaseModel.build(cell, Case())  # compiles the dynamics
+    x = model.vector(Timing((0.6,) * 5))
+
+    def energy():
+        return cell_energy(model, fit_motion(model, x)).total
+
+    motion = fit_motion(model, x)
+    _, (seg, s, _) = velocity_pieces(model, motion.spline)  # the points the energy integral samples
+    sm = samples_at(model, motion, seg, s)
     plant, context = cell.plant, cell.plant.CreateDefaultContext()
     forces = MultibodyForces(plant)
     nq = plant.num_positions()
@@ -49,7 +54,7 @@ def run() -> dict:
             plant.CalcForceElementsContribution(context, forces)
             plant.CalcInverseDynamics(context, a, forces)
 
-    ours = _rate(lambda: ev.energy(x))
+    ours = _rate(energy)
     base = _rate(baseline)
     return {
         "evaluate_per_s": ours,

@@ -7,27 +7,41 @@ the page's size depends on the cycle times and the frame rate, not on the exact
 segment times.
 
 ``html_first_frame_s`` is real wall time, cold: from launching a fresh headless
-Chromium (swiftshader WebGL, no GPU, new profile) to the end of the first animation
-frame in which the robot's meshes are in the scene and the viewer has rendered
-them. The browser starts on about:blank and is sent to the page's ``file://`` URL
-over the DevTools protocol as soon as it listens (``Page.navigate``). The frame is
-marked from inside the page by a ``requestAnimationFrame`` hook installed before the
-page's scripts run (``Page.addScriptToEvaluateOnNewDocument``) and converted to wall
-time with ``performance.timeOrigin``; a screenshot then confirms that the robot's
-orange is on screen. The median of 3 launches. (A second load in the same, warm
-browser takes about half as long.) Without Chromium, ``html_first_frame_s`` is None.
+Chromium (Debian's, through Playwright's ``executable_path``; swiftshader WebGL, no
+GPU, new profile) to the end of the first animation frame in which the robot's
+meshes are in the scene and the viewer has rendered them. Playwright's driver is
+started once beforehand, outside the timing. As soon as the browser is up, a new
+page is sent to the page's ``file://`` URL (``page.goto``; every other URL refused,
+tests/headless_browser.py). The frame is marked from inside the page by a
+``requestAnimationFrame`` hook installed before the page's scripts run
+(``page.add_init_script``) and converted to wall time with
+``performance.timeOrigin``; a screenshot then confirms that the robot's orange is
+on screen. The median of 3 launches. (A second load in the same, warm browser
+takes about half as long.) Without Chromium or Playwright, ``html_first_frame_s``
+is None.
 """
 
 from __future__ import annotations
 
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from drake_cell import animate, chromium
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))
 
-PRESET = Path(__file__).resolve().parent.parent / "models" / "paper_literal.yaml"
+import headless_browser  # noqa: E402
+
+from drake_cell import Case, Cell, Evaluation, Timing, animate, evaluate  # noqa: E402
+from drake_cell.presets import MODELS_DIR  # noqa: E402
+
+if TYPE_CHECKING:
+    from playwright.sync_api import Playwright
+
+PRESET = MODELS_DIR / "paper_literal.yaml"
 PAPER_OPTIMA = {True: 3.23, False: 2.25}  # robot_only -> the paper's optimal cycle time (s), Fig. 2
 LAUNCHES = 3
 
@@ -49,52 +63,41 @@ FIRST_FRAME_HOOK = """(() => {
 })();"""
 
 
-def paper_optimum(robot_only: bool) -> dict:
+def paper_motion(cell: Cell, robot_only: bool) -> tuple[Cell, Evaluation]:
+    """The motion at the paper's optimal cycle time with equal segments and t_a = T/3."""
     T = PAPER_OPTIMA[robot_only]
-    return {
-        "preset": str(PRESET),
-        "case": {"robot_only": robot_only, "regenerative": True, "via_timing": "paper", "table_formula": "corrected"},
-        "cycle_time_s": T,
-        "segment_times_s": [T / 5] * 5,
-        "accel_time_s": None if robot_only else T / 3,
-        "status": "paper optimal cycle time, equal segments",
-    }
+    return cell, evaluate(cell, Case(robot_only=robot_only), Timing((T / 5,) * 5))
 
 
-def first_frame_s(browser: chromium.HeadlessChromium, url: str, t0: float, timeout_s: float = 30.0) -> float:
-    """Wall time from t0 (epoch s) to the first frame that drew the robot, navigating to url now."""
-    browser.call("Page.addScriptToEvaluateOnNewDocument", source=FIRST_FRAME_HOOK)
-    since = len(browser.events)
-    browser.call("Page.navigate", url=url)
-    browser.wait_for_event("Page.loadEventFired", since, timeout_s)
-    deadline = time.monotonic() + timeout_s
-    while (drawn_ms := browser.evaluate("window.__firstFrameMs")) is None:
-        if time.monotonic() > deadline:
-            raise TimeoutError("the page drew no frame with the robot")
-        time.sleep(0.01)
-    origin_ms = browser.evaluate("performance.timeOrigin")
-    if not chromium.robot_pixels(browser.screenshot()).sum() > 100:
-        raise RuntimeError("the page's first frame was marked, but the robot is not on screen")
-    return (origin_ms + drawn_ms) / 1e3 - t0
+def cold_first_frame_s(playwright: Playwright, url: str, timeout_ms: float = 30_000) -> float:
+    """Wall time from launching a fresh headless Chromium to its first frame of url with the robot drawn."""
+    t0 = time.time()
+    with headless_browser.offline_page(playwright, 960, 640) as browser:
+        browser.page.add_init_script(FIRST_FRAME_HOOK)
+        browser.page.goto(url)
+        browser.page.wait_for_function("window.__firstFrameMs !== null", polling=10, timeout=timeout_ms)
+        drawn_ms = browser.page.evaluate("performance.timeOrigin + window.__firstFrameMs")
+        if not headless_browser.robot_pixels(browser.screenshot()).sum() > 100:
+            raise RuntimeError("the page's first frame was marked, but the robot is not on screen")
+    return drawn_ms / 1e3 - t0
 
 
 def run() -> dict:
     with tempfile.TemporaryDirectory(prefix="bench_html_") as tmp:
         page = Path(tmp) / "animation.html"
-        animate.export_animation([paper_optimum(True), paper_optimum(False)], page, ["robot alone", "redundant cell"])
+        cell = Cell.from_yaml(PRESET)
+        motions = [paper_motion(cell, True), paper_motion(cell, False)]
+        animate.export_animation(motions, page, ["robot alone", "redundant cell"])
         figures = {"html_bytes": page.stat().st_size, "html_first_frame_s": None}
-        if chromium.find_chromium() is None:
-            print("chromium not installed (apt-get install chromium): html_first_frame_s not measured")
+        if reason := headless_browser.missing():
+            print(f"{reason}: html_first_frame_s not measured")
             return figures
-        figures["html_first_frame_s"] = statistics.median(cold_first_frame_s(page) for _ in range(LAUNCHES))
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as playwright:
+            launches = [cold_first_frame_s(playwright, page.as_uri()) for _ in range(LAUNCHES)]
+        figures["html_first_frame_s"] = statistics.median(launches)
         return figures
-
-
-def cold_first_frame_s(page: Path) -> float:
-    """Wall time from launching a fresh headless Chromium to its first frame of the page with the robot."""
-    t0 = time.time()
-    with chromium.HeadlessChromium(960, 640) as browser:
-        return first_frame_s(browser, page.as_uri(), t0)
 
 
 if __name__ == "__main__":

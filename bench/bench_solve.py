@@ -10,38 +10,39 @@ a handful of cycle times and all four cases.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_cell.cell import Cell
-from drake_cell.config import load_config
-from drake_cell.evaluate import Case, Evaluator
-from drake_cell.optimize import TimingProblem, initial_guesses
+from drake_cell import Case, Cell
+from drake_cell.evaluation import evaluate_vector
+from drake_cell.model import CaseModel
+from drake_cell.presets import MODELS_DIR
+from drake_cell.solve import initial_guesses
+from drake_cell.timing_program import TimingProblem
 
-PRESET = Path(__file__).resolve().parent.parent / "models" / "paper_literal.yaml"
+PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
 CASES = [Case(robot_only=r, regenerative=g) for r in (True, False) for g in (True, False)]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
 
 
-def solve_ours(ev: Evaluator, T: float) -> tuple[float, float | None]:
+def solve_ours(model: CaseModel, T: float) -> tuple[float, float | None]:
     """Best energy over the chord and centripetal starts, and the wall time of all of it (cold start)."""
     t0 = time.perf_counter()
-    problem = TimingProblem(ev, cycle_time=T)
-    recs = [problem.solve(x0, "snopt", name) for name, x0 in initial_guesses(ev, T).items()]
+    problem = TimingProblem(model, cycle_time=T)
+    recs = [problem.solve(x0, "snopt", name) for name, x0 in initial_guesses(model, T).items()]
     elapsed = time.perf_counter() - t0
     good = [r.evaluation.energy_total_J for r in recs if r.success]
     return elapsed, min(good) if good else None
 
 
-def solve_slsqp(ev: Evaluator, T: float) -> tuple[float, float | None]:
+def solve_slsqp(model: CaseModel, T: float) -> tuple[float, float | None]:
     """The same problem, functions and starts with SLSQP and 2-point finite differences of their values
     (computed without gradients, as a user would; the cost and the constraints share each point's values)."""
     t0 = time.perf_counter()
-    problem = TimingProblem(ev, cycle_time=T)
-    nseg, nvar = problem.nseg, ev.num_vars
+    problem = TimingProblem(model, cycle_time=T)
+    nseg, nvar = problem.nseg, model.num_vars
     last: dict[bytes, tuple[float, np.ndarray]] = {}
 
     def values(x: np.ndarray) -> tuple[float, np.ndarray]:
@@ -59,7 +60,7 @@ def solve_slsqp(ev: Evaluator, T: float) -> tuple[float, float | None]:
     if problem.redundant:
         cons.append({"type": "ineq", "fun": lambda x: np.sum(x[:nseg]) / 2 - x[-1]})
     best = None
-    for x0 in initial_guesses(ev, T).values():
+    for x0 in initial_guesses(model, T).values():
         res = minimize(
             lambda x: values(x)[0],
             x0,
@@ -70,23 +71,23 @@ def solve_slsqp(ev: Evaluator, T: float) -> tuple[float, float | None]:
         )
         viol, _ = problem.exact_violation(res.x)
         if res.success and viol <= 1e-6:
-            e = ev.evaluate(res.x[:nseg], res.x[-1] if problem.redundant else None).energy_total_J
+            e = evaluate_vector(model, res.x).energy_total_J
             best = e if best is None else min(best, e)
     return time.perf_counter() - t0, best
 
 
 def run() -> dict:
-    cell = Cell(load_config(PRESET))
-    ev = Evaluator(cell, Case())
-    solve_ours(ev, 3.0)  # warm up: compiles the dynamics once
-    ours = [solve_ours(ev, 3.0)[0] for _ in range(RUNS)]
-    slsqp = [solve_slsqp(ev, 3.0)[0] for _ in range(max(3, RUNS // 3))]
+    cell = Cell.from_yaml(PRESET)
+    model = CaseModel.build(cell, Case())  # compiles the dynamics once
+    solve_ours(model, 3.0)  # warm up
+    ours = [solve_ours(model, 3.0)[0] for _ in range(RUNS)]
+    slsqp = [solve_slsqp(model, 3.0)[0] for _ in range(max(3, RUNS // 3))]
     excess = 0.0
     for case in CASES:
-        ev_c = Evaluator(cell, case)
+        model_c = CaseModel.build(cell, case)
         for T in CYCLE_TIMES:
-            _, e_ours = solve_ours(ev_c, T)
-            _, e_ref = solve_slsqp(ev_c, T)
+            _, e_ours = solve_ours(model_c, T)
+            _, e_ref = solve_slsqp(model_c, T)
             if e_ref is not None:
                 excess = max(excess, (e_ours - e_ref) / e_ref if e_ours is not None else np.inf)
     return {

@@ -16,13 +16,10 @@ port chosen by the OS and is shut down when the export returns, in the thread
 that started it (Drake aborts otherwise), so exports can run concurrently, in
 threads or processes; no browser and no display are involved.
 
-drake_cell.chromium opens an exported page in headless Chromium for the browser
-test and the benchmark.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses as dc
 import gc
 import io
@@ -32,7 +29,7 @@ import time
 import traceback
 import weakref
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -54,11 +51,12 @@ from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from drake_cell.cell import Cell
-from drake_cell.config import load_config
-from drake_cell.errors import UserError
-from drake_cell.evaluate import Case, Evaluator
+from drake_cell.errors import DrakeCellError
+from drake_cell.evaluation import Evaluation, evaluate, profiles
 from drake_cell.io import write_atomic
 from drake_cell.kinematics import forward_kinematics
+from drake_cell.model import CaseModel
+from drake_cell.solution import Solution
 
 CELL_SPACING_M = 1.6  # the copies stand this far apart along world Y
 HOLD_S = 0.5  # the scene rests this long after the longest cycle, before the loop restarts
@@ -69,7 +67,6 @@ VIA_RGBA = np.array([0.9, 0.1, 0.65, 1.0])  # magenta: via-points
 PATH_RGBA = np.array([0.45, 0.15, 0.8, 1.0])  # purple: end-effector's path
 LOOP_REPETITIONS = 1_000_000  # three.js plays a LoopRepeat clip this many times: "forever"
 MOUNT = "mount"  # the link added to each copy of the URDF, in place of the world
-TABLE_LINK = "table"
 DRAKE_NS = "http://drake.mit.edu"
 FLOOR_Z_M = -0.1  # Meshcat's grid, moved from z = 0 (the workpiece's top) to just below the rail
 
@@ -108,6 +105,9 @@ class Motion:
     p_TV: np.ndarray
     p_TE: np.ndarray
     urdf_path: Path
+    joint_names: tuple[str, ...]  # the robot's joints, in the order of q's columns
+    table_joint: str  # the rail's joint (q4)
+    table_link: str  # the body it moves: the via-points and the path ride on it
 
 
 @dc.dataclass(frozen=True)
@@ -129,79 +129,65 @@ class Recording:
 
 
 # ---- the optimum -----------------------------------------------------------------------
-def load_optimum(path: str | Path) -> dict:
-    """Reads an optimum JSON; its "preset" is resolved against the CWD, then the JSON's directory."""
+MAX_FRAMES = 20_000  # frames of one page: at 30 fps about 11 minutes of cycle (each frame is a scene update)
+
+
+def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
+    """The cell and the evaluated motion of an optimum JSON (``drake-cell optimize --json``); DrakeCellError
+    unless it is a well-formed optimal solution whose preset can be rebuilt."""
     path = Path(path)
     try:
-        optimum = json.loads(path.read_text())
+        data = json.loads(path.read_text())
     except FileNotFoundError:
-        raise UserError(f"{path}: no such optimum file") from None
+        raise DrakeCellError(f"{path}: no such optimum file") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise UserError(f"{path}: not a valid optimum JSON ({str(e).splitlines()[0]})") from None
-    if not isinstance(optimum, dict):
-        raise UserError(f"{path}: expected a JSON object (an optimum), got {type(optimum).__name__}")
-    preset = optimum.get("preset")
-    if isinstance(preset, str) and not Path(preset).is_file() and (path.parent / preset).is_file():
-        optimum = {**optimum, "preset": str((path.parent / preset).resolve())}
-    return optimum
+        raise DrakeCellError(f"{path}: not a valid optimum JSON ({str(e).splitlines()[0]})") from None
+    solution = Solution.from_json(data)
+    if not solution.success or solution.evaluation is None:
+        raise DrakeCellError(f"{path}: expected an optimal solution, got status '{solution.status.value}'")
+    if not isinstance(solution.preset, dict):
+        raise DrakeCellError(f"{path}: expected the cell's preset in 'preset', got {solution.preset!r}")
+    cell = Cell.from_dict(solution.preset, path.parent)
+    # The motion shown is the one its timing gives on its cell, re-evaluated: an edited file cannot
+    # show one motion under another's numbers.
+    evaluation = evaluate(cell, solution.case, solution.timing)
+    stored = solution.evaluation
+    if stored.timing != evaluation.timing or not math.isclose(
+        stored.energy_total_J, evaluation.energy_total_J, rel_tol=1e-9
+    ):
+        raise DrakeCellError(
+            f"{path}: its evaluation ({stored.energy_total_J:.6g} J, T = {stored.cycle_time_s:g} s) is not that of its "
+            f"timing on its preset ({evaluation.energy_total_J:.6g} J, T = {evaluation.cycle_time_s:g} s)"
+        )
+    return cell, evaluation
 
 
-def _require(optimum: dict, key: str, kind: type | tuple[type, ...]):
-    value = optimum.get(key)
-    if key not in optimum or not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
-        raise UserError(f"optimum: expected '{key}' as {getattr(kind, '__name__', kind)}, got {value!r}")
-    return value
+def default_label(evaluation: Evaluation) -> str:
+    """The label "redundant cell" or "robot alone", with the energy and the cycle time."""
+    text = "robot alone" if evaluation.case.robot_only else "redundant cell"
+    return f"{text}  {evaluation.energy_total_J:.1f} J  T={evaluation.cycle_time_s:.2f} s"
 
 
-def case_of_optimum(optimum: dict) -> Case:
-    """The study case of an optimum's "case" object."""
-    case = _require(optimum, "case", dict)
-    names = {f.name for f in dc.fields(Case)}
-    unknown = sorted(set(case) - names)
-    if unknown:
-        raise UserError(f"optimum: unknown case key '{unknown[0]}' (expected {sorted(names)})")
-    return Case(**case)
-
-
-def default_label(optimum: dict) -> str:
-    """The label "redundant cell" or "robot alone", with the energy and cycle time when the optimum has them."""
-    case = optimum.get("case", {})
-    text = "robot alone" if case.get("robot_only") else "redundant cell"
-    energy = optimum.get("energy_J", {})
-    total = energy.get("total") if isinstance(energy, dict) else None
-    if isinstance(total, (int, float)):
-        text += f"  {total:.1f} J"
-    T = optimum.get("cycle_time_s")
-    if isinstance(T, (int, float)):
-        text += f"  T={T:.2f} s"
-    return text
-
-
-def evaluator_of(optimum: dict, cells: dict[Path, Cell] | None = None) -> tuple[Evaluator, np.ndarray]:
-    """The evaluator of an optimum's preset and case, and its timing x; UserError on a bad optimum."""
-    preset = Path(_require(optimum, "preset", str))
-    if not preset.is_file():
-        raise UserError(f"optimum: no such preset file '{preset}'")
-    cells = {} if cells is None else cells
-    key = preset.resolve()
-    if key not in cells:
-        cells[key] = Cell(load_config(preset))
-    T = _require(optimum, "segment_times_s", list)
-    t_a = optimum.get("accel_time_s")
-    if t_a is not None and (isinstance(t_a, bool) or not isinstance(t_a, (int, float))):
-        raise UserError(f"optimum: expected 'accel_time_s' as a number or null, got {t_a!r}")
-    ev = Evaluator(cells[key], case_of_optimum(optimum))
-    return ev, ev.check_timing(T, t_a)
-
-
-def sample_motion(ev: Evaluator, x: np.ndarray, frame_times: np.ndarray, label: str) -> Motion:
+def sample_motion(cell: Cell, evaluation: Evaluation, frame_times: np.ndarray, label: str) -> Motion:
     """The motion at the frame times (held at the cycle's end), via-points and path in the table frame."""
-    T = float(np.sum(x[: ev.num_via - 1]))
-    frames = ev.profiles(x, np.clip(frame_times, 0.0, T))
-    dense = ev.profiles(x, np.linspace(0.0, T, max(2, math.ceil(T * PATH_SAMPLES_PER_S) + 1)))
-    p_WE = forward_kinematics(dense["q"], ev.cell.link_lengths)
-    p_TE = p_WE - dense["q4"][:, None] * ev.axis_W[None, :]
-    return Motion(label, T, frames["q"], frames["q4"], ev.p_T.copy(), p_TE, ev.cell.config.urdf_path)
+    T = evaluation.cycle_time_s
+    model = CaseModel.build(cell, evaluation.case)
+    frames = profiles(model, evaluation, np.clip(frame_times, 0.0, T))
+    dense = profiles(model, evaluation, np.linspace(0.0, T, max(2, math.ceil(T * PATH_SAMPLES_PER_S) + 1)))
+    p_WE = forward_kinematics(dense["q"], model.plan.link_lengths)
+    p_TE = p_WE - dense["q4"][:, None] * model.plan.axis_W[None, :]
+    return Motion(
+        label=label,
+        cycle_time_s=T,
+        q=frames["q"],
+        q4=frames["q4"],
+        p_TV=model.plan.p_TV.copy(),
+        p_TE=p_TE,
+        urdf_path=Path(cell.config.urdf_path),
+        joint_names=cell.joint_names,
+        table_joint=cell.table_joint.name(),
+        table_link=cell.table_joint.child_body().name(),
+    )
 
 
 def frame_times(cycle_times: Sequence[float], fps: float) -> np.ndarray:
@@ -210,19 +196,23 @@ def frame_times(cycle_times: Sequence[float], fps: float) -> np.ndarray:
     return np.arange(n) / fps
 
 
-def motions_of(optima: Sequence[dict], labels: Sequence[str] | None, fps: float) -> list[Motion]:
-    """Every optimum's motion on one common set of frame times."""
+def motions_of(optima: Sequence[tuple[Cell, Evaluation]], labels: Sequence[str] | None, fps: float) -> list[Motion]:
+    """Every optimum's motion on one common set of frame times; checked before anything is allocated."""
     if not optima:
-        raise UserError("animate: expected at least one optimum")
+        raise DrakeCellError("animate: expected at least one optimum")
     if labels is not None and len(labels) != len(optima):
-        raise UserError(f"animate: {len(labels)} labels for {len(optima)} optima")
+        raise DrakeCellError(f"animate: {len(labels)} labels for {len(optima)} optima")
     if not (math.isfinite(fps) and fps > 0):
-        raise UserError(f"animate: expected a positive frame rate, got {fps}")
-    cells: dict[Path, Cell] = {}
-    timed = [evaluator_of(o, cells) for o in optima]
-    t = frame_times([float(np.sum(x[: ev.num_via - 1])) for ev, x in timed], fps)
-    names = labels if labels is not None else [default_label(o) for o in optima]
-    return [sample_motion(ev, x, t, name) for (ev, x), name in zip(timed, names, strict=True)]
+        raise DrakeCellError(f"animate: expected a positive frame rate, got {fps}")
+    longest = max(e.cycle_time_s for _, e in optima)
+    if (longest + HOLD_S) * fps > MAX_FRAMES:
+        raise DrakeCellError(
+            f"animate: {longest:g} s at {fps:g} frames per second is {(longest + HOLD_S) * fps:.3g} frames, "
+            f"expected at most {MAX_FRAMES} (a lower --fps)"
+        )
+    t = frame_times([e.cycle_time_s for _, e in optima], fps)
+    names = labels if labels is not None else [default_label(e) for _, e in optima]
+    return [sample_motion(c, e, t, name) for (c, e), name in zip(optima, names, strict=True)]
 
 
 # ---- geometry ---------------------------------------------------------------------------
@@ -319,7 +309,7 @@ def add_cell(plant: MultibodyPlant, motion: Motion, index: int) -> ModelInstance
     (instance,) = parser.AddModelsFromString(mounted_urdf(motion.urdf_path), "urdf")
     X_WM = RigidTransform([0.0, index * CELL_SPACING_M, 0.0])
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(MOUNT, instance), X_WM)
-    table: RigidBody = plant.GetBodyByName(TABLE_LINK, instance)
+    table: RigidBody = plant.GetBodyByName(motion.table_link, instance)
     for k, p_TV in enumerate(motion.p_TV):
         plant.RegisterVisualGeometry(table, RigidTransform(p_TV), Sphere(VIA_RADIUS_M), f"via_point_{k + 1}", VIA_RGBA)
     path = InMemoryMesh()
@@ -349,9 +339,9 @@ def scene_positions(scene: Scene, motions: Sequence[Motion]) -> np.ndarray:
     plant = scene.plant
     q = np.zeros((len(motions[0].q4), plant.num_positions()))
     for instance, m in zip(scene.instances, motions, strict=True):
-        start = [plant.GetJointByName(j, instance).position_start() for j in ("j1", "j2", "j3", "j4")]
-        q[:, start[:3]] = m.q
-        q[:, start[3]] = m.q4
+        robot = [plant.GetJointByName(j, instance).position_start() for j in m.joint_names]
+        q[:, robot] = m.q
+        q[:, plant.GetJointByName(m.table_joint, instance).position_start()] = m.q4
     return q
 
 
@@ -431,31 +421,10 @@ def _wait_until_collected(refs: list[weakref.ref], timeout_s: float = 30.0) -> N
             raise RuntimeError("the animation's diagram was not freed; its Meshcat server would outlive it")
 
 
-def export_animation(optima: list[dict], out_html: Path, labels: list[str] | None = None, fps: float = 30.0) -> Path:
-    """Writes the optima's motions, side by side and on a loop, as one self-contained HTML page."""
+def export_animation(
+    optima: Sequence[tuple[Cell, Evaluation]], out_html: Path, labels: Sequence[str] | None = None, fps: float = 30.0
+) -> Path:
+    """Writes the motions (each a cell and its evaluated motion), side by side and on a loop, as one
+    self-contained HTML page."""
     html, _ = render_html(motions_of(optima, labels, fps), fps)
     return write_atomic(out_html, html)
-
-
-# ---- command line -----------------------------------------------------------------------
-def cmd_animate(args: argparse.Namespace) -> int:
-    """``drake-cell animate OPTIMUM.json [...] -o FILE.html``: the optima side by side in one page."""
-    optima = [load_optimum(p) for p in args.optimum]
-    try:
-        out = export_animation(optima, Path(args.output), args.label or None, args.fps)
-    except OSError as e:
-        raise UserError(f"{args.output}: cannot write the page ({e.strerror or e})") from None
-    print(f"written: {out}")
-    return 0
-
-
-def _animate_parser(sub) -> None:
-    p = sub.add_parser("animate", help="the optimal motions as a standalone Meshcat HTML page")
-    p.add_argument("optimum", nargs="+", help="optimum JSON (drake-cell optimize --json); several side by side")
-    p.add_argument("-o", "--output", required=True, help="the HTML file to write")
-    p.add_argument("--label", action="append", help="a label per optimum, in order (default: from its case)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second of trajectory time (default 30)")
-    p.set_defaults(func=cmd_animate)
-
-
-PARSERS: list[Callable[[argparse._SubParsersAction], None]] = [_animate_parser]

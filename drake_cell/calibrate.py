@@ -10,7 +10,6 @@ models/paper_calibrated.yaml, a copy of the literal preset with the identified v
 
 from __future__ import annotations
 
-import copy
 import dataclasses as dc
 import re
 from pathlib import Path
@@ -19,19 +18,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from drake_cell.cell import Cell
-from drake_cell.config import CellConfig, load_config
-from drake_cell.evaluate import Evaluator
-from drake_cell.io import write_atomic
-from drake_cell.optimize import optimize
+from drake_cell.config import CellConfig
+from drake_cell.model import CaseModel
+from drake_cell.paper import PAPER_OPTIMA
+from drake_cell.solve import optimize_model
 from drake_cell.study import CASES, CONFIGS, case_of
 
-# The paper's headline numbers (Section 3.1, 3.2): (energy J, cycle time s) of each optimum.
-PAPER_OPTIMA = {
-    ("regen", "robot_only"): (20.5, 3.23),
-    ("regen", "redundant"): (13.6, 2.25),
-    ("non_regen", "robot_only"): (25.9, 3.700),
-    ("non_regen", "redundant"): (16.9, 2.442),
-}
 CYCLE_TIME_RANGE = (1.5, 7.0)  # s: the paper's sweep, widened below its 2 s end
 
 
@@ -55,29 +47,22 @@ UNKNOWNS = (
 )  # fmt: skip
 
 
-def set_field(cfg: CellConfig, field: str, value: float) -> None:
-    """Sets the preset field at a dotted path, e.g. \"linear_unit.resistance_ohm\"."""
-    *path, name = field.split(".")
-    obj = cfg
-    for p in path:
-        obj = getattr(obj, p)
-    setattr(obj, name, float(value))
-
-
-def headline_optima(cfg: CellConfig, starts: dict | None = None, table_formula: str = "corrected") -> dict:
-    """The four free-cycle-time optima of a preset: {(case, config): SolveRecord}."""
-    cell = Cell(cfg)
+def headline_optima(cell: Cell, starts: dict | None = None, table_formula: str = "corrected") -> tuple[dict, dict]:
+    """The four free-cycle-time optima of a cell, {(case, config): Solution}, and their case models; a warm
+    start per optimum from ``starts`` (timing vectors) is tried too, and the lower of the two kept."""
     out = {}
     for case, regenerative in CASES.items():
         for config in CONFIGS:
-            ev = Evaluator(cell, case_of(config, regenerative, table_formula))
-            rec = optimize(ev, cycle_time_range=CYCLE_TIME_RANGE)
+            model = CaseModel.build(cell, case_of(config, regenerative, table_formula))
+            rec = optimize_model(model, cycle_time_range=CYCLE_TIME_RANGE)
             if starts and (case, config) in starts:
-                warm = optimize(ev, cycle_time_range=CYCLE_TIME_RANGE, starts={"previous": starts[(case, config)]})
+                warm = optimize_model(
+                    model, cycle_time_range=CYCLE_TIME_RANGE, starts={"previous": starts[(case, config)]}
+                )
                 if warm.success and (not rec.success or warm.evaluation.energy_total_J < rec.evaluation.energy_total_J):
                     rec = warm
-            out[(case, config)] = rec
-    return out
+            out[(case, config)] = (model, rec)
+    return {k: rec for k, (_, rec) in out.items()}, {k: m for k, (m, _) in out.items()}
 
 
 def relative_errors(optima: dict) -> np.ndarray:
@@ -93,20 +78,20 @@ def relative_errors(optima: dict) -> np.ndarray:
 
 def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple[CellConfig, np.ndarray, np.ndarray]:
     """Least squares over UNKNOWNS from the literal preset's values; returns (config, values, residuals)."""
-    base = load_config(literal)
+    base = Cell.from_yaml(literal)
     warm: dict = {}
 
+    def changed(v: np.ndarray) -> Cell:
+        return base.with_changes({u.field: float(value) for u, value in zip(UNKNOWNS, v, strict=True)})
+
     def residuals(v: np.ndarray) -> np.ndarray:
-        cfg = copy.deepcopy(base)
-        for u, value in zip(UNKNOWNS, v, strict=True):
-            set_field(cfg, u.field, value)
-        optima = headline_optima(cfg, warm)
-        warm.update({k: r.x for k, r in optima.items() if r.success})
+        optima, models = headline_optima(changed(v), warm)
+        warm.update({k: models[k].vector(r.timing) for k, r in optima.items() if r.success})
         e = relative_errors(optima)
         progress(f"calibrate: {np.round(v, 4).tolist()} -> rms relative error {np.sqrt(np.mean(e**2)):.4f}")
         return e
 
-    x0 = np.array([field_value(base, u.field) for u in UNKNOWNS])
+    x0 = np.array([field_value(base.config, u.field) for u in UNKNOWNS])
     x0 = np.clip(x0, [u.lower for u in UNKNOWNS], [u.upper for u in UNKNOWNS])
     res = least_squares(
         residuals,
@@ -116,10 +101,7 @@ def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple
         max_nfev=max_evaluations,
         x_scale=[u.upper - u.lower for u in UNKNOWNS],
     )
-    cfg = copy.deepcopy(base)
-    for u, value in zip(UNKNOWNS, res.x, strict=True):
-        set_field(cfg, u.field, value)
-    return cfg, res.x, residuals(res.x)
+    return changed(res.x).config, res.x, residuals(res.x)
 
 
 def field_value(cfg: CellConfig, field: str) -> float:
@@ -152,13 +134,3 @@ def calibrated_yaml(literal_text: str, values: np.ndarray, residuals: np.ndarray
         + "\n"
     )
     return head + text
-
-
-def cmd_calibrate(args) -> int:
-    literal = Path(args.literal)
-    cfg, values, residuals = calibrate(literal, args.max_evaluations)
-    out = Path(args.output)
-    write_atomic(out, calibrated_yaml(literal.read_text(), values, residuals))
-    print(f"wrote {out}: " + ", ".join(f"{u.field} = {v:.4g}" for u, v in zip(UNKNOWNS, values, strict=True)))
-    print(f"largest relative error {100 * np.max(np.abs(residuals)):.1f} %")
-    return 0

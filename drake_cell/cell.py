@@ -10,9 +10,12 @@ functions over all time samples, with their Jacobians for exact gradients.
 
 from __future__ import annotations
 
+import copy
 import dataclasses as dc
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import cached_property
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
@@ -21,7 +24,9 @@ from pydrake.multibody.tree import MultibodyForces_, RevoluteJoint, RotationalIn
 from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable
 from pydrake.systems.framework import Context
 
-from drake_cell.config import CellConfig
+from drake_cell.config import CellConfig, config_from_dict, config_to_dict, load_config, validated, with_changes
+from drake_cell.errors import DrakeCellError
+from drake_cell.presets import preset_path
 from drake_cell.symbolic_numpy import compile_expressions
 
 ROBOT_JOINTS = ("j1", "j2", "j3")
@@ -74,10 +79,17 @@ def apply_preset_parameters(plant: MultibodyPlant, context: Context, cfg: CellCo
 
 
 class Cell:
-    """The plant, the drives' gear ratios, the table's moving mass, and the compiled dynamics."""
+    """A robotic cell: its URDF in a MultibodyPlant, the preset's drives, limits and task, and the plant's
+    inverse dynamics compiled once for all samples.
 
-    def __init__(self, cfg: CellConfig):
-        self.config = cfg
+    Build one with :meth:`from_yaml` (a preset file), :meth:`from_dict` (the same data in memory) or
+    ``Cell(config)``; :meth:`with_changes` gives a changed copy. Every way validates the preset with the
+    same one-line DrakeCellError naming the field. The config is read-only: ``cell.config`` is a copy.
+    """
+
+    def __init__(self, config: CellConfig):
+        cfg = validated(config)
+        self._config = cfg
         self.plant, self.context = build_plant(cfg)
         plant = self.plant
         self.robot_joints = [plant.GetJointByName(m.joint) for m in cfg.motors]
@@ -97,7 +109,7 @@ class Cell:
             ]
         )
         if np.any(self.gear_ratio == 0):
-            raise ValueError("a SCARA actuator in the URDF has a zero drake:gear_ratio")
+            raise DrakeCellError("a SCARA actuator in the URDF has a zero drake:gear_ratio")
         # Link lengths from the URDF: j2 on link 1, j3 on link 2 (planar offsets).
         self.link_lengths = np.array(
             [
@@ -105,6 +117,45 @@ class Cell:
                 for j in self.robot_joints[1:]
             ]
         )
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> Cell:
+        """The cell of a preset YAML file (its URDF is found relative to the file), or of a packaged preset
+        by name: ``Cell.from_yaml("paper_literal")``."""
+        return cls(load_config(preset_path(path)))
+
+    @classmethod
+    def from_dict(cls, data: dict, base_dir: str | Path = ".") -> Cell:
+        """The cell of a preset given as plain data (the YAML file's content); a relative URDF is found
+        from ``base_dir``."""
+        return cls(config_from_dict(data, base_dir))
+
+    def with_changes(self, changes: Mapping[str, Any] | None = None, **fields: Any) -> Cell:
+        """A new cell with preset values replaced, by dotted path or keyword: ``cell.with_changes(payload_kg=1.0)``,
+        ``cell.with_changes({"linear_unit.resistance_ohm": 0.78, "motors[2].peak_torque_Nm": 2.0})``."""
+        return Cell(with_changes(self._config, {**(changes or {}), **fields}))
+
+    @property
+    def config(self) -> CellConfig:
+        """A copy of the validated preset (changing it changes nothing here: use :meth:`with_changes`)."""
+        return copy.deepcopy(self._config)
+
+    @property
+    def name(self) -> str:
+        return self._config.name
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The robot's driven joints, in the preset's motor order."""
+        return tuple(m.joint for m in self._config.motors)
+
+    @property
+    def num_via(self) -> int:
+        return len(self._config.task.via_points_m)
+
+    def to_dict(self) -> dict:
+        """The preset as plain data, with the URDF's absolute path: ``Cell.from_dict`` rebuilds this cell."""
+        return {**config_to_dict(self._config), "urdf": str(self._config.urdf_path)}
 
     @cached_property
     def table_mass_kg(self) -> float:

@@ -2,7 +2,7 @@
 
 Each check returns a Claim: whether it holds, and the numbers behind the verdict.
 The results are per case ("regen", "non_regen"): the sweeps and the free-cycle-time
-optima of both configurations ("robot_only", "redundant").
+optima of both configurations ("robot_only", "redundant"), and the table's regenerated energy.
 """
 
 from __future__ import annotations
@@ -12,10 +12,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from drake_cell.evaluate import Evaluator
-from drake_cell.optimize import SolveRecord
-from drake_cell.sweep import SweepResult
-from drake_cell.table_motion import table_power
+from drake_cell.cycle_time_sweep import SweepResult
+from drake_cell.solution import Solution
 
 # A claim about a ratio holds within these tolerances (stated in the report with the numbers).
 T_OVER_3_TOLERANCE = 0.01  # |t_a / T - 1/3| at the optima
@@ -79,7 +77,7 @@ def saving_grows_as_T_shrinks(sweeps: Mapping[str, Mapping[str, SweepResult]]) -
     return Claim("saving_grows", "the saving grows as T shrinks", holds, "; ".join(parts))
 
 
-def accel_time_is_a_third(optima: Mapping[str, Mapping[str, SolveRecord]]) -> Claim:
+def accel_time_is_a_third(optima: Mapping[str, Mapping[str, Solution]]) -> Claim:
     """The table's optimal t_a is T / 3 (at the redundant optima)."""
     ratios = {
         case: o["redundant"].evaluation.accel_time_s / o["redundant"].evaluation.cycle_time_s
@@ -95,7 +93,7 @@ def accel_time_is_a_third(optima: Mapping[str, Mapping[str, SolveRecord]]) -> Cl
     )
 
 
-def non_regen_costs_more_and_longer(optima: Mapping[str, Mapping[str, SolveRecord]]) -> Claim:
+def non_regen_costs_more_and_longer(optima: Mapping[str, Mapping[str, Solution]]) -> Claim:
     """Without regeneration the optimum needs more energy and a longer T (per configuration)."""
     parts, holds = [], True
     for cfg in ("robot_only", "redundant"):
@@ -119,18 +117,15 @@ def non_regen_costs_more_and_longer(optima: Mapping[str, Mapping[str, SolveRecor
     )
 
 
-def table_regeneration_negligible(optima: Mapping[str, Mapping[str, tuple[Evaluator, SolveRecord]]]) -> Claim:
-    """The energy the table feeds back (integral of min(P_LU, 0)) is negligible against the cell's energy."""
+def table_regeneration_negligible(
+    optima: Mapping[str, Mapping[str, Solution]], regenerated: Mapping[str, float | None]
+) -> Claim:
+    """The energy the table feeds back (integral of min(P_LU, 0), per case) is negligible against the cell's."""
     parts, holds = [], True
     for case, o in optima.items():
-        ev, rec = o["redundant"]
-        if not rec.success:
+        rec, back = o["redundant"], regenerated.get(case)
+        if not rec.success or back is None:
             continue
-        T = rec.evaluation.cycle_time_s
-        t = np.linspace(0.0, T, 20001)
-        prof = ev.profiles(rec.x, t)
-        P = table_power(ev.linear_unit, prof["q4d"], prof["q4dd"])
-        back = -np.trapezoid(np.minimum(P, 0.0), t)
         frac = back / rec.evaluation.energy_total_J
         holds &= frac <= NEGLIGIBLE_FRACTION
         parts.append(
@@ -145,13 +140,13 @@ def table_regeneration_negligible(optima: Mapping[str, Mapping[str, tuple[Evalua
     )
 
 
-def all_claims(sweeps, optima_with_evaluators) -> list[Claim]:
-    """Every claim of the text, in the order of DESIGN.md."""
-    optima = {c: {k: v[1] for k, v in o.items()} for c, o in optima_with_evaluators.items()}
+def all_claims(sweeps, optima, regenerated) -> list[Claim]:
+    """Every claim of the text, in the order of DESIGN.md: from the sweeps and optima per case and
+    configuration, and the table's regenerated energy per case."""
     return [
         redundant_always_better(sweeps),
         saving_grows_as_T_shrinks(sweeps),
         accel_time_is_a_third(optima),
         non_regen_costs_more_and_longer(optima),
-        table_regeneration_negligible(optima_with_evaluators),
+        table_regeneration_negligible(optima, regenerated),
     ]

@@ -1,7 +1,8 @@
-"""The ``drake-cell`` command line: evaluate, optimize, sweep, reproduce, calibrate, animate.
+"""The ``drake-cell`` command line: evaluate, optimize, sweep, animate, reproduce, calibrate.
 
-A user's mistake (a bad preset, a wrong number of segment times, an infeasible
-request) ends with one line on stderr and exit code 2, never a traceback.
+A thin layer over the library: it parses options, calls the public functions, and prints. A
+user's mistake (a bad preset, a wrong number of segment times, an infeasible request) ends
+with one line on stderr and exit code 2, never a traceback; Ctrl-C with one line and code 130.
 """
 
 from __future__ import annotations
@@ -9,39 +10,53 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
-from drake_cell.errors import UserError
+from drake_cell.case import TABLE_FORMULAS, VIA_TIMINGS, Case
+from drake_cell.cell import Cell
+from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
+from drake_cell.errors import DrakeCellError
+from drake_cell.evaluation import Evaluation, evaluate
+from drake_cell.presets import MODELS_DIR
+from drake_cell.solution import Solution
+from drake_cell.solve import optimize
+from drake_cell.timing import Timing
+from drake_cell.timing_program import SOLVERS
 
 
 def parse_floats(text: str, what: str) -> list[float]:
-    """'1,2.5,3' -> [1.0, 2.5, 3.0]; UserError naming ``what`` otherwise."""
+    """'1,2.5,3' -> [1.0, 2.5, 3.0]; DrakeCellError naming ``what`` otherwise."""
     try:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise UserError(f"{what}: expected comma-separated numbers, got '{text}'") from None
+        raise DrakeCellError(f"{what}: expected comma-separated numbers, got '{text}'") from None
 
 
+def print_json(data: dict) -> None:
+    """One JSON object on stdout; a non-finite number is an error (JSON has no NaN or Infinity)."""
+    try:
+        print(json.dumps(data, indent=2, allow_nan=False))
+    except ValueError:
+        raise DrakeCellError("the result is not finite: it cannot be printed as JSON") from None
+
+
+# ---- the case --------------------------------------------------------------------------
 def add_case_arguments(p: argparse.ArgumentParser) -> None:
     """The flags that choose the study case, shared by every command that evaluates a timing."""
-    p.add_argument("config", help="preset YAML, e.g. models/paper_literal.yaml")
+    p.add_argument("config", help="preset YAML, or a packaged preset's name: paper_literal, paper_calibrated")
     p.add_argument("--robot-only", action="store_true", help="the SCARA alone; the table stays at q4 = 0")
     p.add_argument("--no-regen", action="store_true", help="non-regenerative SCARA drives")
-    p.add_argument("--via-timing", choices=["paper", "synchronized"], default="paper")
+    p.add_argument("--via-timing", choices=VIA_TIMINGS, default="paper")
     p.add_argument(
-        "--table-formula",
-        choices=["corrected", "printed"],
-        default="corrected",
+        "--table-formula", choices=TABLE_FORMULAS, default="corrected",
         help="the table's energy by the corrected or the printed Eq. 21",
-    )
+    )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def case_from_args(args: argparse.Namespace):
-    from drake_cell.evaluate import Case
-
+def case_from_args(args: argparse.Namespace) -> Case:
     return Case(
         robot_only=args.robot_only,
         regenerative=not args.no_regen,
@@ -51,34 +66,24 @@ def case_from_args(args: argparse.Namespace):
     )
 
 
-def evaluator_from_args(args: argparse.Namespace):
-    from drake_cell.cell import Cell
-    from drake_cell.config import load_config
-    from drake_cell.evaluate import Evaluator
-
-    return Evaluator(Cell(load_config(args.config)), case_from_args(args))
-
-
-def format_evaluation(ev) -> str:
+# ---- evaluate --------------------------------------------------------------------------
+def format_evaluation(e: Evaluation) -> str:
     """A table of the energy per motor and of the table, of every peak against its limit, and of
     each joint's range against the URDF's position limits."""
-    e, p, lim = ev, ev.peaks, ev.limits
+    p, lim, names = e.peaks, e.limits, e.joint_names
+    ta = e.accel_time_s
     lines = [
         f"case: {e.case.label}, via timing {e.case.via_timing}, table formula {e.case.table_formula}",
         f"cycle time T = {e.cycle_time_s:.4f} s; segment times "
         + ", ".join(f"{t:.4f}" for t in e.segment_times_s)
-        + (
-            f" s; t_a = {e.accel_time_s:.4f} s (t_a/T = {e.accel_time_s / e.cycle_time_s:.3f})"
-            if e.accel_time_s is not None
-            else " s"
-        ),
+        + (f" s; t_a = {ta:.4f} s (t_a/T = {ta / e.cycle_time_s:.3f})" if ta is not None else " s"),
         "",
-        f"{'energy [J]':<22}{'j1':>10}{'j2':>10}{'j3':>10}{'table':>10}{'total':>10}",
+        f"{'energy [J]':<22}" + "".join(f"{n:>10}" for n in names) + f"{'table':>10}{'total':>10}",
         f"{'':<22}"
         + "".join(f"{v:>10.4f}" for v in e.energy_per_motor_J)
         + f"{e.energy_table_J:>10.4f}{e.energy_total_J:>10.4f}",
         "",
-        f"{'peak (limit)':<22}{'j1':>20}{'j2':>20}{'j3':>20}",
+        f"{'peak (limit)':<22}" + "".join(f"{n:>20}" for n in names),
     ]
     rows = [
         ("motor torque [N m]", p.motor_torque_Nm, lim.motor_torque_Nm),
@@ -106,57 +111,193 @@ def format_evaluation(ev) -> str:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    ev = evaluator_from_args(args)
-    T = parse_floats(args.segment_times, "--segment-times")
-    result = ev.evaluate(T, args.accel_time)
-    print(json.dumps(result.to_json_dict(), indent=2) if args.json else format_evaluation(result))
+    timing = Timing(tuple(parse_floats(args.segment_times, "--segment-times")), args.accel_time)
+    result = evaluate(Cell.from_yaml(args.config), case_from_args(args), timing)
+    if args.json:
+        print_json(result.to_json())
+    else:
+        print(format_evaluation(result))
     return 0
 
 
-def _evaluate_parser(sub) -> None:
+# ---- optimize, sweep -------------------------------------------------------------------
+def format_solution(s: Solution) -> str:
+    head = (
+        f"{s.status.value} ({s.solver}, {s.evaluations} gradient evaluations, {s.solve_time_s:.3f} s, start "
+        f"'{s.start}', exact max violation {s.max_violation:.2g}; nearest limit: {s.binding})"
+    )
+    return head + ("\n" + format_evaluation(s.evaluation) if s.evaluation is not None else "")
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    cell, case = Cell.from_yaml(args.config), case_from_args(args)
+    if args.free_cycle_time:
+        rec = optimize(cell, case, cycle_time_range=(args.t_min, args.t_max), solver=args.solver)
+        what = f"cycle time in [{args.t_min:g}, {args.t_max:g}] s"
+    else:
+        rec = optimize(cell, case, cycle_time=args.cycle_time, solver=args.solver)
+        what = f"cycle time {args.cycle_time:g} s"
+    if args.json:
+        print_json(rec.to_json())
+    else:
+        print(format_solution(rec))
+    if not rec.success:
+        raise DrakeCellError(f"{what}: {rec.status.value}, the limit that binds: {rec.binding}")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    rng = SweepRange.from_arguments(args)
+    result = sweep(Cell.from_yaml(args.config), case_from_args(args), rng, args.solver, progress=sys.stderr.isatty())
+    write_sweep_csv({case_from_args(args).label: result}, args.output)
+    best = result.best()
+    summary = {
+        "output": args.output,
+        "points": len(result.solutions),
+        "shortest_feasible_s": result.shortest_feasible_s,
+        "stopped_at_s": result.stopped_at_s,
+        "stop_reason": None if result.stopped_at_s is None else result.solutions[-1].binding,
+        "best": None if best is None else {"cycle_time_s": best[0], "energy_J": best[1].energy_total_J},
+    }
+    if args.json:
+        print_json(summary)
+        return 0
+    stop = result.solutions[-1]
+    print(
+        f"wrote {args.output}: {summary['points']} cycle times; shortest feasible {summary['shortest_feasible_s']} s"
+        + ("" if best is None else f"; least energy {best[1].energy_total_J:.4f} J at T = {best[0]:g} s")
+        + (
+            ""
+            if result.stopped_at_s is None
+            else f"; stopped at T = {result.stopped_at_s:g} s ({stop.status.value}: {summary['stop_reason']})"
+        )
+    )
+    return 0
+
+
+# ---- animate, reproduce, calibrate -------------------------------------------------------
+def cmd_animate(args: argparse.Namespace) -> int:
+    """``drake-cell animate OPTIMUM.json [...] -o FILE.html``: the optima side by side in one page."""
+    from drake_cell.animate import export_animation, load_optimum
+
+    optima = [load_optimum(p) for p in args.optimum]
+    try:
+        out = export_animation(optima, Path(args.output), args.label or None, args.fps)
+    except OSError as e:
+        raise DrakeCellError(f"{args.output}: cannot write the page ({e.strerror or e})") from None
+    print(f"written: {out}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from drake_cell.reproduce import PRESETS, reproduce
+
+    presets = {p: MODELS_DIR / f"{p}.yaml" for p in PRESETS}
+    missing = [str(v) for v in presets.values() if not v.is_file()]
+    if missing:
+        raise DrakeCellError(
+            f"preset {missing[0]} is missing (models/paper_calibrated.yaml comes from `drake-cell calibrate`)"
+        )
+    if args.workers < 1:
+        raise DrakeCellError(f"--workers: expected at least 1, got {args.workers}")
+    summary = reproduce(
+        Path(args.output), presets, SweepRange.from_arguments(args), args.workers, not args.no_animation
+    )
+    print(f"wrote {args.output}/REPORT.md, summary.json, index.html in {summary['reproduce_wall_s']:.1f} s")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from drake_cell.calibrate import UNKNOWNS, calibrate, calibrated_yaml
+    from drake_cell.io import write_atomic
+
+    if args.max_evaluations < 1:
+        raise DrakeCellError(f"--max-evaluations: expected at least 1, got {args.max_evaluations}")
+    literal = Path(args.literal)
+    _, values, residuals = calibrate(literal, args.max_evaluations)
+    out = Path(args.output)
+    write_atomic(out, calibrated_yaml(literal.read_text(), values, residuals))
+    print(f"wrote {out}: " + ", ".join(f"{u.field} = {v:.4g}" for u, v in zip(UNKNOWNS, values, strict=True)))
+    print(f"largest relative error {100 * np.max(np.abs(residuals)):.1f} %")
+    return 0
+
+
+# ---- the parser ------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line and exit code 2, as argparse does, without the usage block
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="drake-cell", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
     p = sub.add_parser("evaluate", help="energy and peaks of one timing")
     add_case_arguments(p)
     p.add_argument("--segment-times", required=True, help="T1,...,T(N-1) in s")
     p.add_argument("--accel-time", type=float, default=None, help="table acceleration time t_a in s (default T/3)")
     p.set_defaults(func=cmd_evaluate)
 
+    def solve_options(p: argparse.ArgumentParser) -> None:
+        add_case_arguments(p)
+        p.add_argument("--solver", choices=sorted(SOLVERS), default="snopt")
+        p.add_argument(
+            "--position-limits", action="store_true",
+            help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",
+        )  # fmt: skip
 
-# The command modules, each with PARSERS (functions adding a subparser); their order is `drake-cell --help`'s.
-COMMAND_MODULES = ("drake_cell.optimize_cli", "drake_cell.reproduce", "drake_cell.animate")
+    p = sub.add_parser("optimize", help="energy-optimal timing for a cycle time, or the optimal cycle time")
+    solve_options(p)
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--cycle-time", type=float, help="T in s")
+    g.add_argument("--free-cycle-time", action="store_true", help="T is a decision variable too")
+    p.add_argument("--t-min", type=float, default=2.0, help="lower bound of T with --free-cycle-time (s)")
+    p.add_argument("--t-max", type=float, default=7.0, help="upper bound of T with --free-cycle-time (s)")
+    p.set_defaults(func=cmd_optimize)
 
+    p = sub.add_parser("sweep", help="the optimum at each T from long to short (Figs. 2, 7)")
+    solve_options(p)
+    SweepRange.add_arguments(p)
+    p.add_argument("-o", "--output", required=True, help="CSV file to write")
+    p.set_defaults(func=cmd_sweep)
 
-def parsers() -> list[Callable]:
-    """The functions that add the subcommands: evaluate here, the rest from the command modules present."""
-    import importlib
+    p = sub.add_parser("animate", help="the optimal motions as a standalone Meshcat HTML page")
+    p.add_argument("optimum", nargs="+", help="optimum JSON (drake-cell optimize --json); several side by side")
+    p.add_argument("-o", "--output", required=True, help="the HTML file to write")
+    p.add_argument("--label", action="append", help="a label per optimum, in order (default: from its case)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of trajectory time (default 30)")
+    p.set_defaults(func=cmd_animate)
 
-    out: list[Callable] = [_evaluate_parser]
-    for mod in COMMAND_MODULES:
-        try:
-            m = importlib.import_module(mod)
-        except ModuleNotFoundError as e:
-            if e.name != mod:
-                raise
-            continue
-        out.extend(m.PARSERS)
-    return out
+    p = sub.add_parser("reproduce", help="the paper's study end to end, both presets, into a folder")
+    p.add_argument("-o", "--output", default="results", help="output folder (default results)")
+    SweepRange.add_arguments(p)
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2, the machine's cores)")
+    p.add_argument("--no-animation", action="store_true", help="skip the Meshcat HTML animations")
+    p.set_defaults(func=cmd_reproduce)
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line and exit code 2, as argparse does, without the usage block
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    p = sub.add_parser("calibrate", help="identify the values the paper leaves out; writes the calibrated preset")
+    p.add_argument("--literal", default=str(MODELS_DIR / "paper_literal.yaml"), help="the literal preset")
+    p.add_argument(
+        "-o", "--output", default=str(MODELS_DIR / "paper_calibrated.yaml"), help="calibrated preset to write"
+    )
+    p.add_argument("--max-evaluations", type=int, default=40, help="model evaluations of the least squares")
+    p.set_defaults(func=cmd_calibrate)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _Parser(prog="drake-cell", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in parsers():
-        add(sub)
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except UserError as e:
+    except DrakeCellError as e:
         print(f"drake-cell {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"drake-cell {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # the reader of stdout went away (e.g. `| head -1`): end quietly
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

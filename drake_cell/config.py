@@ -11,9 +11,9 @@ import math
 import typing
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
-from drake_cell.errors import UserError
+from drake_cell.errors import DrakeCellError
 
 # Field metadata tags for the value checks.
 POSITIVE = {"check": "positive"}
@@ -117,33 +117,33 @@ def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
     origin = typing.get_origin(schema)
     if dc.is_dataclass(schema):
         if not isinstance(raw, dict):
-            raise UserError(f"{where or 'preset'}: expected a mapping, got {raw!r}")
+            raise DrakeCellError(f"{where or 'preset'}: expected a mapping, got {raw!r}")
         hints = typing.get_type_hints(schema)
         fields = [f for f in dc.fields(schema) if not f.metadata.get("internal")]
         names = {f.name for f in fields}
         unknown = sorted(set(raw) - names)
         if unknown:
-            raise UserError(f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})")
+            raise DrakeCellError(f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})")
         for f in fields:
             path = f"{where}.{f.name}" if where else f.name
             if f.name not in raw:
-                raise UserError(f"{path}: missing field")
+                raise DrakeCellError(f"{path}: missing field")
             _check_raw(raw[f.name], hints[f.name], path)
     elif origin is list:
         if not isinstance(raw, list):
-            raise UserError(f"{where}: expected a list, got {raw!r}")
+            raise DrakeCellError(f"{where}: expected a list, got {raw!r}")
         (item,) = typing.get_args(schema)
         for i, r in enumerate(raw):
             _check_raw(r, item, f"{where}[{i}]")
     elif schema is float:
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            raise UserError(f"{where}: expected a number, got {raw!r}")
+            raise DrakeCellError(f"{where}: expected a number, got {raw!r}")
     elif schema is int:
         if isinstance(raw, bool) or not isinstance(raw, int):
-            raise UserError(f"{where}: expected an integer, got {raw!r}")
+            raise DrakeCellError(f"{where}: expected an integer, got {raw!r}")
     elif schema is str:
         if not isinstance(raw, str):
-            raise UserError(f"{where}: expected a string, got {raw!r}")
+            raise DrakeCellError(f"{where}: expected a string, got {raw!r}")
 
 
 def _check_values(obj: typing.Any, where: str) -> None:
@@ -158,46 +158,110 @@ def _check_values(obj: typing.Any, where: str) -> None:
                 _check_values(v, f"{path}[{i}]")
         elif isinstance(value, float) and not f.metadata.get("internal"):
             if not math.isfinite(value):
-                raise UserError(f"{path}: expected a finite number, got {value}")
+                raise DrakeCellError(f"{path}: expected a finite number, got {value}")
             check = f.metadata.get("check")
             if check == "positive" and not value > 0:
-                raise UserError(f"{path}: expected a positive value, got {value}")
+                raise DrakeCellError(f"{path}: expected a positive value, got {value}")
             if check == "nonnegative" and not value >= 0:
-                raise UserError(f"{path}: expected a value >= 0, got {value}")
+                raise DrakeCellError(f"{path}: expected a value >= 0, got {value}")
 
 
 def _check_cell(cfg: CellConfig) -> None:
     vias = cfg.task.via_points_m
     if len(vias) < 2:
-        raise UserError(f"task.via_points_m: expected at least 2 via-points, got {len(vias)}")
+        raise DrakeCellError(f"task.via_points_m: expected at least 2 via-points, got {len(vias)}")
     for i, p in enumerate(vias):
         if len(p) != 3 or not all(math.isfinite(c) for c in p):
-            raise UserError(f"task.via_points_m[{i}]: expected 3 finite coordinates [x, y, z], got {p}")
+            raise DrakeCellError(f"task.via_points_m[{i}]: expected 3 finite coordinates [x, y, z], got {p}")
     if cfg.task.elbow_sign not in (-1.0, 1.0):
-        raise UserError(f"task.elbow_sign: expected +1 (q2 > 0) or -1 (q2 < 0), got {cfg.task.elbow_sign}")
+        raise DrakeCellError(f"task.elbow_sign: expected +1 (q2 > 0) or -1 (q2 < 0), got {cfg.task.elbow_sign}")
     if len(cfg.motors) != 3:
-        raise UserError(f"motors: expected 3 SCARA drives (j1, j2, j3), got {len(cfg.motors)}")
+        raise DrakeCellError(f"motors: expected 3 SCARA drives (j1, j2, j3), got {len(cfg.motors)}")
     if [m.joint for m in cfg.motors] != [j.joint for j in cfg.joint_limits]:
-        raise UserError("joint_limits: expected one entry per motor, in the same joint order as motors")
+        raise DrakeCellError("joint_limits: expected one entry per motor, in the same joint order as motors")
     for name in ("quadrature_nodes_per_piece", "solver_nodes_per_segment"):
         if getattr(cfg.numerics, name) < 2:
-            raise UserError(f"numerics.{name}: expected an integer >= 2, got {getattr(cfg.numerics, name)}")
+            raise DrakeCellError(f"numerics.{name}: expected an integer >= 2, got {getattr(cfg.numerics, name)}")
 
 
-def load_config(path: str | Path) -> CellConfig:
-    """Loads and validates a preset YAML; raises UserError naming the bad field."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no such preset file")
-    try:
-        raw = yaml_load(filename=str(path))
-    except Exception as e:  # the YAML parser's own message
-        raise UserError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
-    _check_raw(raw, CellConfig, "")
-    cfg = yaml_load_typed(schema=CellConfig, filename=str(path))
-    cfg.source_dir = str(path.parent.resolve())
+def config_to_dict(cfg: CellConfig) -> dict:
+    """The preset as plain data (dicts, lists, numbers, strings), as it would stand in its YAML file."""
+    return {f.name: _plain(getattr(cfg, f.name)) for f in dc.fields(cfg) if not f.metadata.get("internal")}
+
+
+def _plain(value: typing.Any) -> typing.Any:
+    if dc.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dc.fields(value)}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def config_from_dict(data: typing.Any, base_dir: str | Path = ".") -> CellConfig:
+    """A validated preset from plain data (what its YAML file holds); a relative URDF is found from base_dir.
+
+    Raises DrakeCellError naming the first bad field: missing, unknown, of the wrong type, or not physical.
+    """
+    _check_raw(data, CellConfig, "")
+    cfg = yaml_load_typed(schema=CellConfig, data=yaml_dump(data))
+    cfg.source_dir = str(Path(base_dir).resolve())
     _check_values(cfg, "")
     _check_cell(cfg)
     if not cfg.urdf_path.is_file():
-        raise UserError(f"urdf: no such file {cfg.urdf_path}")
+        raise DrakeCellError(f"urdf: no such file {cfg.urdf_path}")
     return cfg
+
+
+def load_config(path: str | Path) -> CellConfig:
+    """Loads and validates a preset YAML; raises DrakeCellError naming the bad field."""
+    path = Path(path)
+    if not path.is_file():
+        raise DrakeCellError(f"{path}: no such preset file")
+    try:
+        raw = yaml_load(filename=str(path))
+    except Exception as e:  # the YAML parser's own message
+        raise DrakeCellError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    return config_from_dict(raw, path.parent)
+
+
+def validated(cfg: CellConfig) -> CellConfig:
+    """A validated copy of a preset built or changed in code (the same checks as loading its file)."""
+    return config_from_dict(config_to_dict(cfg), cfg.source_dir or ".")
+
+
+def with_changes(cfg: CellConfig, changes: typing.Mapping[str, typing.Any]) -> CellConfig:
+    """A validated copy with the values at dotted paths replaced, e.g. {"payload_kg": 1.0,
+    "linear_unit.resistance_ohm": 0.78, "motors[2].peak_torque_Nm": 2.0}."""
+    data = config_to_dict(cfg)
+    for path, value in changes.items():
+        *parents, last = _steps(path)
+        node = data
+        for step in parents:
+            node = _child(node, step, path)
+        _child(node, last, path)  # the field must exist
+        node[last] = value
+    return config_from_dict(data, cfg.source_dir or ".")
+
+
+def _steps(path: str) -> list[str | int]:
+    steps: list[str | int] = []
+    for part in path.split("."):
+        name, *indices = part.replace("]", "").split("[")
+        steps.append(name)
+        for i in indices:
+            if not i.isdigit():
+                raise DrakeCellError(f"{path}: expected an index such as motors[0], got '[{i}]'")
+            steps.append(int(i))
+    return steps
+
+
+def _child(node: typing.Any, step: str | int, path: str) -> typing.Any:
+    if isinstance(step, int):
+        if not isinstance(node, list) or not 0 <= step < len(node):
+            raise DrakeCellError(f"{path}: no item [{step}] here")
+        return node[step]
+    if not isinstance(node, dict) or step not in node:
+        raise DrakeCellError(
+            f"{path}: no field '{step}' (expected one of {sorted(node) if isinstance(node, dict) else []})"
+        )
+    return node[step]

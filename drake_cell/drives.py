@@ -12,7 +12,8 @@ import dataclasses as dc
 
 import numpy as np
 
-from drake_cell.cell import Cell
+from drake_cell.cell import Cell, RobotDynamics
+from drake_cell.samples import JointSamples, MotorSamples, Samples
 
 
 @dc.dataclass(frozen=True)
@@ -49,18 +50,6 @@ class DriveModel:
         )
 
 
-@dc.dataclass(frozen=True)
-class MotorSamples:
-    """Motor torque (N m), current (A), voltage (V) and electric power (W) per motor: (3, n) each."""
-
-    torque: np.ndarray
-    current: np.ndarray
-    voltage: np.ndarray
-    power: np.ndarray
-    d_torque: np.ndarray | None = None  # (nvar, 3, n) when gradients were asked for
-    d_power: np.ndarray | None = None
-
-
 def rest_sign(qd: np.ndarray, rest_speed: float) -> np.ndarray:
     """sign(qd), 0 where |qd| <= rest_speed (a joint at rest, up to rounding)."""
     return np.where(np.abs(qd) > rest_speed, np.sign(qd), 0.0)
@@ -89,3 +78,21 @@ def motor_samples(
     d_current = d_torque / drive.torque_constant
     d_power = (2 * drive.resistance * current + emf) * d_current + drive.back_emf * n * current * d_qd
     return MotorSamples(torque, current, voltage, power, d_torque, d_power)
+
+
+def drive_samples(drive: DriveModel, dynamics: RobotDynamics, js: JointSamples) -> Samples:
+    """Link torques from the plant's compiled inverse dynamics (Eq. 1), then Eqs. 1-4 per motor, at the joint
+    samples; with their gradients when the samples have them (chain rule through the dynamics' Jacobians)."""
+    flat, n = js.q, js.s.size
+    tau = dynamics.tau(flat[0], flat[1], flat[2])
+    if js.d_q is None:
+        return Samples(js.seg, js.s, flat, motor_samples(drive, tau, flat[1]))
+    d_flat = js.d_q
+    nvar, nj = d_flat.shape[1], d_flat.shape[2]
+    J = dynamics.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
+    # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
+    d_tau = (
+        J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar)
+    ).transpose(2, 1, 0)
+    motor = motor_samples(drive, tau, flat[1], d_tau, d_flat[1])
+    return Samples(js.seg, js.s, flat, motor, d_flat)

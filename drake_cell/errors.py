@@ -1,5 +1,8 @@
-"""The one exception type for a user's mistake (bad input, unreachable task, infeasible request)."""
+"""The one exception type of drake-cell."""
 
 
-class UserError(Exception):
-    """An error caused by the input, reported on one line and exit code 2 by the CLI."""
+class DrakeCellError(ValueError):
+    """Bad input, an unreachable task or an infeasible request, with a one-line message naming the field.
+
+    The library raises it; the command line prints its message on one line and exits with code 2.
+    """

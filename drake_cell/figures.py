@@ -3,7 +3,7 @@ acceleration (Figs. 3-4, 8-9), the end-effector path (Fig. 5), motor power (Figs
 
 Every figure compares the two configurations of one study case with the paper's
 conventions: the redundant cell (robot + linear unit) solid, the robot alone dashed.
-``optima`` maps "robot_only" / "redundant" to (Evaluator, SolveRecord); either may be
+``optima`` maps "robot_only" / "redundant" to (Evaluator, Solution); either may be
 absent. Each ``plot_*`` renders with the Agg backend and writes the PNG atomically
 (drake_cell.io.write_atomic); each ``*_figure`` builds the same figure and returns it
 open, for a caller (or a test) that wants to inspect or restyle it, and must close it.
@@ -24,12 +24,12 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from drake_cell.evaluate import Evaluator  # noqa: E402
+from drake_cell.cycle_time_sweep import SweepResult  # noqa: E402
+from drake_cell.evaluation import profiles  # noqa: E402
 from drake_cell.io import write_atomic  # noqa: E402
 from drake_cell.kinematics import forward_kinematics  # noqa: E402
-from drake_cell.optimize import SolveRecord  # noqa: E402
-from drake_cell.sweep import SweepResult  # noqa: E402
-from drake_cell.table_motion import table_power  # noqa: E402
+from drake_cell.model import CaseModel  # noqa: E402
+from drake_cell.solution import Solution  # noqa: E402
 
 DPI = 110
 SAMPLES = 600
@@ -45,7 +45,7 @@ UNITS = {  # joint 1, joint 2, joint 3, linear unit
     "speed": ("rad/s", "rad/s", "m/s", "m/s"),
     "acceleration": ("rad/s$^2$", "rad/s$^2$", "m/s$^2$", "m/s$^2$"),
 }
-Optima = Mapping[str, tuple[Evaluator, SolveRecord]]
+Optima = Mapping[str, tuple[CaseModel, Solution]]
 
 
 # ---- helpers ----------------------------------------------------------------------
@@ -97,35 +97,34 @@ def _present(optima: Optima) -> list[str]:
     return keys
 
 
-def _cycle(rec: SolveRecord) -> float:
+def _cycle(rec: Solution) -> float:
     if rec.evaluation is None:
         raise ValueError(f"solve record '{rec.status}' has no evaluation to plot")
     return rec.evaluation.cycle_time_s
 
 
-def via_times(rec: SolveRecord) -> np.ndarray:
+def via_times(rec: Solution) -> np.ndarray:
     """The times (s) at which the robot's spline passes its via-points: 0, T_1, T_1 + T_2, ..., T."""
     return np.concatenate([[0.0], np.cumsum(rec.evaluation.segment_times_s)])
 
 
-def sample_times(rec: SolveRecord, with_vias: bool = False) -> np.ndarray:
+def sample_times(rec: Solution, with_vias: bool = False) -> np.ndarray:
     """SAMPLES uniform times over the record's own cycle [0, T] (and, if asked, its via-point times)."""
     t = np.linspace(0.0, _cycle(rec), SAMPLES)
     return np.union1d(t, via_times(rec)) if with_vias else t
 
 
-def path_in_table_frame(ev: Evaluator, rec: SolveRecord, t: np.ndarray) -> np.ndarray:
+def path_in_table_frame(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
     """p_TE (n, 3): the end effector in the workpiece (table) frame, p_WE - q4 * axis_W."""
-    prof = ev.profiles(rec.x, t)
-    p_WE = forward_kinematics(prof["q"], ev.cell.link_lengths)
-    return p_WE - prof["q4"][:, None] * ev.axis_W
+    prof = profiles(model, rec.evaluation, t)
+    p_WE = forward_kinematics(prof["q"], model.plan.link_lengths)
+    return p_WE - prof["q4"][:, None] * model.plan.axis_W
 
 
-def power_profiles(ev: Evaluator, rec: SolveRecord, t: np.ndarray) -> np.ndarray:
+def power_profiles(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
     """Electric power (n, 4) of motors 1-3 (Eq. 4) and of the linear unit (Eq. 7; zero for the robot alone)."""
-    prof = ev.profiles(rec.x, t)
-    P4 = np.zeros_like(t) if ev.case.robot_only else table_power(ev.linear_unit, prof["q4d"], prof["q4dd"])
-    return np.column_stack([prof["motor_power"], P4])
+    prof = profiles(model, rec.evaluation, t)
+    return np.column_stack([prof["motor_power"], prof["table_power"]])
 
 
 def dissipated_energy_J(t: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -141,7 +140,7 @@ def _legend_handles(keys, extra=()):
 
 # ---- Fig. 2 / 7 -------------------------------------------------------------------
 def energy_vs_cycle_time_figure(
-    sweeps: Mapping[str, SweepResult], title: str, free: Mapping[str, SolveRecord] | None = None
+    sweeps: Mapping[str, SweepResult], title: str, free: Mapping[str, Solution] | None = None
 ) -> Figure:
     """Total energy [J] against cycle time T [s] of each configuration's feasible optima, least energy marked:
     the free-cycle-time optimum where given (``free``, successful records), else the sweep's lowest point."""
@@ -184,7 +183,7 @@ def energy_vs_cycle_time_figure(
 
 
 def plot_energy_vs_cycle_time(
-    sweeps: dict[str, SweepResult], path, title: str, free: Mapping[str, SolveRecord] | None = None
+    sweeps: dict[str, SweepResult], path, title: str, free: Mapping[str, Solution] | None = None
 ) -> Path:
     """Fig. 2 / 7: total energy against cycle time for both configurations, as a PNG at ``path``."""
     return save_png(energy_vs_cycle_time_figure(sweeps, title, free), path)
@@ -202,9 +201,9 @@ def joint_profiles_figure(optima: Optima, quantity: str, title: str) -> Figure:
     n = 4 if with_table else 3
     fig, axes = _new_figure(7.0, 1.85 * n + 1.0, n, 1, top=0.75, sharex=True)
     for k in keys:
-        ev, rec = optima[k]
+        model, rec = optima[k]
         t = sample_times(rec)
-        prof = ev.profiles(rec.x, t)
+        prof = profiles(model, rec.evaluation, t)
         for j in range(3):
             axes[j].plot(t, prof[robot_key][:, j], lw=1.6, gid=f"{quantity}:{k}:{j + 1}", **STYLE[k])
         if with_table and k == "redundant":
@@ -263,11 +262,11 @@ def path_figure(optima: Optima, title: str) -> Figure:
     fig, (top, side) = _new_figure(10.0, 4.8, 1, 2, top=0.95)
     p_T = None
     for k in keys:
-        ev, rec = optima[k]
-        p = path_in_table_frame(ev, rec, sample_times(rec, with_vias=True))
+        model, rec = optima[k]
+        p = path_in_table_frame(model, rec, sample_times(rec, with_vias=True))
         top.plot(p[:, 0], p[:, 1], lw=1.7, gid=f"path:{k}:xy", **STYLE[k])
         side.plot(p[:, 0], p[:, 2], lw=1.7, gid=f"path:{k}:xz", **STYLE[k])
-        p_T = ev.p_T
+        p_T = model.plan.p_TV
     _label_vias(top, p_T[:, [0, 1]], 6)
     _label_vias(side, p_T[:, [0, 2]], 6)
     top.set_aspect("equal", adjustable="datalim")
@@ -301,9 +300,9 @@ def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure
     fig, axes = _new_figure(7.0, 8.4, 4, 1, top=0.75, sharex=True)
     burnt: dict[str, np.ndarray] = {}
     for k in keys:
-        ev, rec = optima[k]
+        model, rec = optima[k]
         t = sample_times(rec)
-        P = power_profiles(ev, rec, t)
+        P = power_profiles(model, rec, t)
         for j in range(4):
             axes[j].plot(t, P[:, j], lw=1.5, zorder=3, gid=f"power:{k}:{j + 1}", **STYLE[k])
         if not regenerative:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_cell.errors import UserError
+from drake_cell.errors import DrakeCellError
 
 
 def forward_kinematics(q: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
@@ -34,7 +34,7 @@ def inverse_kinematics(
 ) -> np.ndarray:
     """Joint positions (n, 3) reaching the points p_WE (n, 3) on the elbow branch sign(q2) = elbow_sign.
 
-    Raises UserError naming the first point out of reach and by how many millimetres;
+    Raises DrakeCellError naming the first point out of reach and by how many millimetres;
     with ``strict=False`` (inside the solver, which constrains the reach) it clamps instead.
     """
     p_WE = np.atleast_2d(np.asarray(p_WE, dtype=float))
@@ -42,7 +42,7 @@ def inverse_kinematics(
     excess = reach_excess(p_WE, link_lengths)
     if strict and np.any(excess > 0):
         k = int(np.argmax(excess > 0))
-        raise UserError(
+        raise DrakeCellError(
             f"{label} {k + 1} at {np.round(p_WE[k], 4).tolist()} m is out of the robot's reach "
             f"by {1e3 * excess[k]:.1f} mm"
         )

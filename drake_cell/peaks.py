@@ -12,14 +12,13 @@ x varies. The optimiser samples the nodes in the same pass as the energy.
 from __future__ import annotations
 
 import dataclasses as dc
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from drake_cell.model import CaseModel
+from drake_cell.motion import Motion, every_segment, samples_at
 from drake_cell.quadrature import parabola_vertex
-
-if TYPE_CHECKING:
-    from drake_cell.evaluate import Evaluator, Samples
+from drake_cell.samples import Samples
 
 QUANTITIES = ("joint speed", "joint acceleration", "joint jerk", "motor torque", "motor power")
 NQ = len(QUANTITIES)
@@ -70,9 +69,9 @@ class PeakNodes:
         return peak, np.where(use_grid[None], d_own[..., 1], d_own[..., 0])
 
 
-def peak_nodes(ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, strict: bool = True) -> PeakNodes:
+def peak_nodes(model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples: Samples) -> PeakNodes:
     """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes."""
-    nseg = ev.num_via - 1
+    nseg = motion.num_segments
     g_grid, _ = quantities(grid_samples)
     a_grid = np.abs(g_grid).reshape(NQ, 3, nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
@@ -83,16 +82,17 @@ def peak_nodes(ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Sam
     delta = 0.25 * np.diff(grid)[k - 1]
     s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (5, 3, nseg, 3)
     nodes3 = s3.reshape(NQ * 3, nseg, 3).transpose(1, 0, 2).reshape(nseg, -1)
-    f3 = np.abs(_own(quantities(ev.samples(x, nodes3, strict=strict))[0], nseg, 3))
+    refine = samples_at(model, motion.without_gradient(), *every_segment(nseg, nodes3))
+    f3 = np.abs(_own(quantities(refine)[0], nseg, 3))
     # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is
     # then the exact gradient of the function the solver sees, at a cost below 1e-7 of the peak.
     s_ref = np.round(parabola_vertex(*np.moveaxis(s3, -1, 0), *np.moveaxis(f3, -1, 0)) * LATTICE) / LATTICE
     return PeakNodes(refined=s_ref, on_grid=grid[k_max])
 
 
-def segment_peaks(
-    ev: Evaluator, x: np.ndarray, grid: np.ndarray, grid_samples: Samples, with_gradient: bool, strict: bool = True
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient."""
-    where = peak_nodes(ev, x, grid, grid_samples, strict)
-    return where.peaks(ev.samples(x, where.nodes(), with_gradient=with_gradient, strict=strict))
+def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient
+    if the motion has them."""
+    nseg = motion.num_segments
+    where = peak_nodes(model, motion, grid, samples_at(model, motion.without_gradient(), *every_segment(nseg, grid)))
+    return where.peaks(samples_at(model, motion, *every_segment(nseg, where.nodes())))

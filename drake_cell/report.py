@@ -9,13 +9,12 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from drake_cell.calibrate import PAPER_OPTIMA, UNKNOWNS, field_value
-from drake_cell.cell import Cell
+from drake_cell.calibrate import UNKNOWNS, field_value
 from drake_cell.claims import all_claims
 from drake_cell.config import load_config
-from drake_cell.evaluate import Evaluator
 from drake_cell.io import write_atomic, write_json
-from drake_cell.study import CASES, CONFIGS, CaseResult, SweepRange, case_of, free_optimum
+from drake_cell.paper import PAPER_OPTIMA
+from drake_cell.study import CASES, CONFIGS, CaseResult
 
 CONFIG_NAMES = {"robot_only": "robot alone", "redundant": "redundant cell"}
 CASE_NAMES = {"regen": "regenerative", "non_regen": "non-regenerative"}
@@ -39,18 +38,12 @@ TYPOS = (
 )  # fmt: skip
 
 
-def printed_eq21_optima(preset: str, case: str, rng: SweepRange) -> dict:
-    """The redundant cell's free-cycle-time optimum with the paper's Eq. 21 as printed (a unit of work)."""
-    ev = Evaluator(Cell(load_config(preset)), case_of("redundant", CASES[case], "printed"))
-    return {"redundant": free_optimum(ev, None, rng)}
-
-
 def _entry(rec) -> dict:
     if not rec.success:
-        return {"status": rec.status, "detail": rec.detail, "energy_J": None, "cycle_time_s": None}
+        return {"status": rec.status.value, "detail": rec.detail, "energy_J": None, "cycle_time_s": None}
     e = rec.evaluation
     return {
-        "status": rec.status,
+        "status": rec.status.value,
         "energy_J": e.energy_total_J,
         "cycle_time_s": e.cycle_time_s,
         "energy_robot_J": e.energy_robot_J,
@@ -94,11 +87,10 @@ def write_outputs(out: Path, results: dict[tuple[str, str], CaseResult], printed
         for c in CASES:
             for g in CONFIGS:
                 summary[p][c][g]["within_position_limits"] = _entry(results[(p, c)].within_limits[g])
-        cell = Cell(load_config(results[(p, "regen")].preset))
-        optima = {c: {g: (Evaluator(cell, case_of(g, CASES[c])), results[(p, c)].optima[g]) for g in CONFIGS}
-                  for c in CASES}  # fmt: skip
+        optima = {c: results[(p, c)].optima for c in CASES}
         sweeps = {c: results[(p, c)].sweeps for c in CASES}
-        claims[p] = all_claims(sweeps, optima)
+        regenerated = {c: results[(p, c)].table_regenerated_J for c in CASES}
+        claims[p] = all_claims(sweeps, optima, regenerated)
         summary.setdefault("claims", {})[p] = [
             {"key": k.key, "claim": k.text, "holds": bool(k.holds), "numbers": k.numbers} for k in claims[p]
         ]
@@ -177,7 +169,9 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
         for c in CASES:
             r = summary[p][c]["redundant"].get("accel_ratio")
             lines.append(f"- {p}, {CASE_NAMES[c]}: t_a / T = {_num(r, 4)}")
-    limits = Cell(load_config(results[next(iter(results))].preset)).position_limits
+    limits = next(
+        r.optima[g].evaluation.position_limits for r in results.values() for g in CONFIGS if r.optima[g].success
+    )
     lines += [
         "",
         "## Joint ranges at the optima",

@@ -1,4 +1,4 @@
-"""`drake-cell reproduce` and `drake-cell calibrate`: the paper's whole study, and its unknowns.
+"""`drake-cell reproduce`: the paper's whole study, both presets, into one folder.
 
 reproduce: both cases (regenerative, non-regenerative) for both presets
 (paper_literal, paper_calibrated): the sweeps in a process pool, then the
@@ -8,7 +8,6 @@ results/summary.json, results/REPORT.md and results/index.html.
 
 from __future__ import annotations
 
-import argparse
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -16,10 +15,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from drake_cell.errors import UserError
-from drake_cell.study import CASES, CONFIGS, SweepRange, finish_case, run_sweep
+from drake_cell.cycle_time_sweep import SweepRange
+from drake_cell.report import write_outputs
+from drake_cell.study import CASES, CONFIGS, CaseResult, printed_eq21_optima, run_sweep, solve_case, write_case
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
 PRESETS = ("paper_literal", "paper_calibrated")
 
 
@@ -29,8 +28,6 @@ def reproduce(out: Path, presets: dict[str, Path], rng: SweepRange, workers: int
     The sweeps go to the pool longest first (non-regenerative, about three times the
     regenerative ones); each case is finished as soon as both of its sweeps are in.
     """
-    from drake_cell.report import printed_eq21_optima, write_outputs
-
     t0 = time.perf_counter()
     ctx = multiprocessing.get_context("spawn")
     cases = sorted(CASES, key=lambda c: CASES[c])  # non-regenerative first
@@ -63,41 +60,8 @@ def reproduce(out: Path, presets: dict[str, Path], rng: SweepRange, workers: int
     return write_outputs(out, results, printed, time.perf_counter() - t0)
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    presets = {p: MODELS / f"{p}.yaml" for p in PRESETS}
-    missing = [str(v) for v in presets.values() if not v.is_file()]
-    if missing:
-        raise UserError(
-            f"preset {missing[0]} is missing (models/paper_calibrated.yaml comes from `drake-cell calibrate`)"
-        )
-    if args.workers < 1:
-        raise UserError(f"--workers: expected at least 1, got {args.workers}")
-    summary = reproduce(
-        Path(args.output), presets, SweepRange(args.t_from, args.t_to, args.step), args.workers, not args.no_animation
-    )
-    print(f"wrote {args.output}/REPORT.md, summary.json, index.html in {summary['reproduce_wall_s']:.1f} s")
-    return 0
-
-
-def _reproduce_parser(sub) -> None:
-    p = sub.add_parser("reproduce", help="the paper's study end to end, both presets, into a folder")
-    p.add_argument("-o", "--output", default="results", help="output folder (default results)")
-    p.add_argument("--from", dest="t_from", type=float, default=7.0, help="longest T of the sweeps (s)")
-    p.add_argument("--to", dest="t_to", type=float, default=2.0, help="shortest T of the sweeps (s)")
-    p.add_argument("--step", type=float, default=0.1, help="step of T (s)")
-    p.add_argument("--workers", type=int, default=2, help="processes (default 2, the machine's cores)")
-    p.add_argument("--no-animation", action="store_true", help="skip the Meshcat HTML animations")
-    p.set_defaults(func=cmd_reproduce)
-
-
-def _calibrate_parser(sub) -> None:
-    from drake_cell.calibrate import cmd_calibrate
-
-    p = sub.add_parser("calibrate", help="identify the values the paper leaves out; writes the calibrated preset")
-    p.add_argument("--literal", default=str(MODELS / "paper_literal.yaml"), help="the literal preset")
-    p.add_argument("-o", "--output", default=str(MODELS / "paper_calibrated.yaml"), help="calibrated preset to write")
-    p.add_argument("--max-evaluations", type=int, default=40, help="model evaluations of the least squares")
-    p.set_defaults(func=cmd_calibrate)
-
-
-PARSERS = [_reproduce_parser, _calibrate_parser]
+def finish_case(preset: str, case: str, sweeps: dict, out_dir: Path, rng: SweepRange, animate: bool) -> CaseResult:
+    """The free-cycle-time optima of a case from its sweeps, then its files (a unit of work for the pool)."""
+    result = solve_case(preset, case, sweeps, rng)
+    write_case(result, out_dir, animate)
+    return result

@@ -1,10 +1,10 @@
-"""One study case of the paper, end to end: sweeps, free-cycle-time optima, files and figures.
+"""One study case of the paper, end to end: sweeps and free-cycle-time optima (computed once), then its files.
 
-A case is a preset and a kind of drive (regenerative or not); it compares the two
-configurations, the robot alone and the redundant cell, with the paper's via timing.
-Everything is written into ``<out>/<preset>/<case>/``: sweep.csv, optimum_robot_only.json,
-optimum_redundant.json, the PNG figures of Figs. 2-10, and animation.html; beyond the paper,
-optimum_<configuration>_position_limits.json, the optima within the URDF's joint position limits.
+A case is a preset and a kind of drive (regenerative or not); it compares the two configurations, the
+robot alone and the redundant cell, with the paper's via timing. :func:`solve_case` computes everything
+the report and the figures need; :func:`write_case` renders it into ``<out>/<preset>/<case>/``: sweep.csv,
+optimum_robot_only.json, optimum_redundant.json, the PNG figures of Figs. 2-10 and animation.html; beyond
+the paper, optimum_<configuration>_position_limits.json, the optima within the URDF's joint position limits.
 """
 
 from __future__ import annotations
@@ -14,28 +14,21 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_cell.case import Case
 from drake_cell.cell import Cell
-from drake_cell.config import load_config
-from drake_cell.evaluate import Case, Evaluator
-from drake_cell.io import write_json
-from drake_cell.optimize import SolveRecord, optimize
-from drake_cell.sweep import SweepResult, sweep, write_sweep_csv
+from drake_cell.cycle_time_sweep import SweepRange, SweepResult, sweep_model, write_sweep_csv
+from drake_cell.evaluation import profiles
+from drake_cell.io import write_atomic
+from drake_cell.model import CaseModel
+from drake_cell.solution import Solution
+from drake_cell.solve import optimize_model
 
 CONFIGS = ("robot_only", "redundant")
 CASES = {"regen": True, "non_regen": False}
 
 
-@dc.dataclass(frozen=True)
-class SweepRange:
-    """The cycle times swept, from long to short (paper: 7 s to 2 s)."""
-
-    t_from: float = 7.0
-    t_to: float = 2.0
-    step: float = 0.1
-
-
 def case_of(config: str, regenerative: bool, table_formula: str = "corrected", position_limits: bool = False) -> Case:
-    """The evaluator's case of a configuration, with the paper's via timing."""
+    """The case of a configuration, with the paper's via timing."""
     return Case(
         robot_only=config == "robot_only",
         regenerative=regenerative,
@@ -47,62 +40,85 @@ def case_of(config: str, regenerative: bool, table_formula: str = "corrected", p
 
 def run_sweep(preset: str, config: str, regenerative: bool, rng: SweepRange, solver: str = "snopt") -> SweepResult:
     """The sweep of one configuration (a unit of work for a process pool)."""
-    ev = Evaluator(Cell(load_config(preset)), case_of(config, regenerative))
-    return sweep(ev, rng.t_from, rng.t_to, rng.step, solver, progress=False)
+    model = CaseModel.build(Cell.from_yaml(preset), case_of(config, regenerative))
+    return sweep_model(model, rng, solver, progress=False)
 
 
-def free_optimum(ev: Evaluator, swept: SweepResult | None, rng: SweepRange, solver: str = "snopt") -> SolveRecord:
+def free_optimum(model: CaseModel, swept: SweepResult | None, rng: SweepRange, solver: str = "snopt") -> Solution:
     """The energy-optimal cycle time in [t_to, t_from], started from the sweep's best points."""
+    T_range = (rng.t_to, rng.t_from)
     if swept is None or swept.best() is None:
-        return optimize(ev, cycle_time_range=(rng.t_to, rng.t_from), solver=solver)
+        return optimize_model(model, cycle_time_range=T_range, solver=solver)
     feasible = swept.feasible
     k = int(np.argmin([r.evaluation.energy_total_J for _, r in feasible]))
     starts = {
-        f"sweep T = {feasible[i][0]:g} s": feasible[i][1].x for i in range(max(0, k - 1), min(len(feasible), k + 2))
+        f"sweep T = {feasible[i][0]:g} s": model.vector(feasible[i][1].timing)
+        for i in range(max(0, k - 1), min(len(feasible), k + 2))
     }
-    return optimize(ev, cycle_time_range=(rng.t_to, rng.t_from), solver=solver, starts=starts)
+    return optimize_model(model, cycle_time_range=T_range, solver=solver, starts=starts)
 
 
-def optimum_json(record: SolveRecord, preset: str) -> dict:
-    """The optimize JSON: the record, its exact evaluation, and the preset it came from."""
-    return {"preset": str(preset), **record.to_json_dict()}
+def table_regenerated_J(model: CaseModel, solution: Solution, samples: int = 20001) -> float:
+    """The energy the table feeds back over the cycle: the integral of min(P_LU, 0) (Eq. 7), trapezoid rule."""
+    t = np.linspace(0.0, solution.evaluation.cycle_time_s, samples)
+    P = profiles(model, solution.evaluation, t)["table_power"]
+    return float(-np.trapezoid(np.minimum(P, 0.0), t))
 
 
 @dc.dataclass(frozen=True)
 class CaseResult:
-    """The outcome of one case: its sweeps and optima per configuration, and where they were written."""
+    """The outcome of one case: its sweeps, its free-cycle-time optima per configuration, and beyond the
+    paper the optima within the URDF's position limits; the table's regenerated energy at the redundant
+    optimum (None if it failed)."""
 
     preset: str
     case: str
     sweeps: dict[str, SweepResult]
-    optima: dict[str, SolveRecord]
-    out_dir: Path
-    within_limits: dict[str, SolveRecord]  # the optima with the URDF's position limits (beyond the paper)
+    optima: dict[str, Solution]
+    within_limits: dict[str, Solution]
+    table_regenerated_J: float | None
 
 
-def finish_case(
-    preset: str, case: str, sweeps: dict[str, SweepResult], out_dir: Path, rng: SweepRange, animate: bool = True
-) -> CaseResult:
-    """Free-cycle-time optima from the sweeps, then every file of the case (a unit of work)."""
-    from drake_cell import figures
-
+def solve_case(preset: str, case: str, sweeps: dict[str, SweepResult], rng: SweepRange) -> CaseResult:
+    """The free-cycle-time optima of a case from its sweeps, with and without the position limits."""
     regenerative = CASES[case]
-    cell = Cell(load_config(preset))
-    evs = {c: Evaluator(cell, case_of(c, regenerative)) for c in CONFIGS}
-    optima = {c: free_optimum(evs[c], sweeps[c], rng) for c in CONFIGS}
+    cell = Cell.from_yaml(preset)
+    models = {c: CaseModel.build(cell, case_of(c, regenerative)) for c in CONFIGS}
+    optima = {c: free_optimum(models[c], sweeps[c], rng) for c in CONFIGS}
     within = {
-        c: free_optimum(Evaluator(cell, case_of(c, regenerative, position_limits=True)), sweeps[c], rng)
+        c: free_optimum(CaseModel.build(cell, case_of(c, regenerative, position_limits=True)), sweeps[c], rng)
         for c in CONFIGS
     }
+    red = optima["redundant"]
+    regenerated = table_regenerated_J(models["redundant"], red) if red.success else None
+    return CaseResult(preset, case, sweeps, optima, within, regenerated)
+
+
+def printed_eq21_optima(preset: str, case: str, rng: SweepRange) -> dict[str, Solution]:
+    """The redundant cell's free-cycle-time optimum with the paper's Eq. 21 as printed (a unit of work)."""
+    model = CaseModel.build(Cell.from_yaml(preset), case_of("redundant", CASES[case], "printed"))
+    return {"redundant": free_optimum(model, None, rng)}
+
+
+def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:
+    """Every file of a case from its results: the CSV, the optima's JSON, the figures, the animation."""
+    from drake_cell import figures
+
+    regenerative = CASES[result.case]
+    cell = Cell.from_yaml(result.preset)
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_sweep_csv({c: sweeps[c] for c in CONFIGS}, out_dir / "sweep.csv")
+    write_sweep_csv({c: result.sweeps[c] for c in CONFIGS}, out_dir / "sweep.csv")
     for c in CONFIGS:
-        write_json(out_dir / f"optimum_{c}.json", optimum_json(optima[c], preset))
-        write_json(out_dir / f"optimum_{c}_position_limits.json", optimum_json(within[c], preset))
-    pairs = {c: (evs[c], optima[c]) for c in CONFIGS if optima[c].success}
-    label = f"{Path(preset).stem}, {'regenerative' if regenerative else 'non-regenerative'} drives"
+        write_atomic(out_dir / f"optimum_{c}.json", result.optima[c].dumps() + "\n")
+        write_atomic(out_dir / f"optimum_{c}_position_limits.json", result.within_limits[c].dumps() + "\n")
+    pairs = {
+        c: (CaseModel.build(cell, case_of(c, regenerative)), result.optima[c])
+        for c in CONFIGS
+        if result.optima[c].success
+    }
+    label = f"{Path(result.preset).stem}, {'regenerative' if regenerative else 'non-regenerative'} drives"
     figures.plot_energy_vs_cycle_time(
-        sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})", optima
+        result.sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})", result.optima
     )
     figures.plot_joint_profiles(pairs, "speed", out_dir / "joint_speed.png", f"Joint speed at the optima ({label})")
     figures.plot_joint_profiles(
@@ -113,12 +129,9 @@ def finish_case(
     if animate and len(pairs) == 2:
         from drake_cell.animate import export_animation
 
-        export_animation(
-            [optimum_json(optima[c], preset) for c in CONFIGS],
-            out_dir / "animation.html",
-            ["robot alone", "redundant cell"],
-        )
-    return CaseResult(preset, case, sweeps, optima, out_dir, within)
+        motions = [(cell, result.optima[c].evaluation) for c in CONFIGS]
+        export_animation(motions, out_dir / "animation.html", ["robot alone", "redundant cell"])
+    return out_dir
 
 
 def run_case(
@@ -127,4 +140,6 @@ def run_case(
     """One case, sequentially: both sweeps, both optima, all files, in <out_root>/<preset>/<case>/."""
     regenerative = CASES[case]
     sweeps = {c: run_sweep(preset, c, regenerative, rng) for c in CONFIGS}
-    return finish_case(preset, case, sweeps, Path(out_root) / Path(preset).stem / case, rng, animate)
+    result = solve_case(preset, case, sweeps, rng)
+    write_case(result, Path(out_root) / Path(preset).stem / case, animate)
+    return result

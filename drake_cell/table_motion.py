@@ -13,14 +13,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
-
-from drake_cell.errors import UserError
-
-
-def check_accel_time(T: float, ta: float) -> None:
-    """Raises UserError unless t_a is in (0, T/2]."""
-    if not (0.0 < ta <= T / 2 * (1 + 1e-12)):
-        raise UserError(f"accel time t_a = {ta:g} s: expected a value in (0, T/2] = (0, {T / 2:g}] s")
+from pydrake.trajectories import Trajectory
 
 
 @dc.dataclass(frozen=True)
@@ -124,3 +117,37 @@ def table_power(lu: LinearUnitModel, qd: np.ndarray, qdd: np.ndarray) -> np.ndar
     force = lu.mass * qdd + lu.viscous * qd + lu.coulomb * np.sign(qd)
     current = force / lu.force_constant
     return (lu.resistance * current + lu.back_emf * qd) * current
+
+
+class DoubleSTrajectory(Trajectory):
+    """The table's double-S motion q4(t) as a Drake Trajectory (1 x 1), with exact derivatives up to jerk."""
+
+    def __init__(self, motion: DoubleS):
+        Trajectory.__init__(self)
+        self.motion = motion
+
+    def do_rows(self) -> int:
+        return 1
+
+    def do_cols(self) -> int:
+        return 1
+
+    def do_start_time(self) -> float:
+        return 0.0
+
+    def do_end_time(self) -> float:
+        return self.motion.duration
+
+    def do_value(self, t: float) -> np.ndarray:
+        return np.array([[float(self.motion.evaluate(t, 0))]])
+
+    def do_has_derivative(self) -> bool:
+        return True
+
+    def DoEvalDerivative(self, t: float, order: int) -> np.ndarray:
+        if order > 3:
+            raise ValueError(f"the double-S motion has derivatives up to order 3 (jerk), not {order}")
+        return np.array([[float(self.motion.evaluate(t, order))]])
+
+    def DoClone(self) -> DoubleSTrajectory:
+        return DoubleSTrajectory(self.motion)

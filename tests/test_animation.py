@@ -9,6 +9,8 @@ positions) and compares the bodies' positions with the task's via-points.
 from __future__ import annotations
 
 import base64
+import copy
+import functools
 import json
 import re
 import shutil
@@ -24,8 +26,12 @@ import numpy as np
 import pytest
 
 from drake_cell import animate
+from drake_cell.case import Case
+from drake_cell.cell import Cell
 from drake_cell.cli import main
-from drake_cell.evaluate import Case, Evaluator
+from drake_cell.evaluation import Evaluation, evaluate
+from drake_cell.solution import Solution, Status
+from drake_cell.timing import Timing
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "models" / "paper_literal.yaml"
@@ -35,23 +41,40 @@ SEGMENTS = {"paper": [0.6] * 5, "synchronized": [0.2, 0.2, 2.0, 0.2, 0.2]}
 ACCEL_TIME = 1.0
 
 
-def optimum(robot_only: bool, via_timing: str = "paper", preset: str | Path = PRESET) -> dict:
-    """A hand-picked timing in the optimize JSON's shape (not an optimum: the export does not care)."""
-    T = SEGMENTS[via_timing]
-    return {
-        "preset": str(preset),
-        "case": {
-            "robot_only": robot_only,
-            "regenerative": True,
-            "via_timing": via_timing,
-            "table_formula": "corrected",
-        },
-        "cycle_time_s": sum(T),
-        "segment_times_s": T,
-        "accel_time_s": None if robot_only else ACCEL_TIME,
-        "energy_J": {"total": 20.0 if robot_only else 14.0},
-        "status": "hand-picked",
-    }
+def timing(robot_only: bool, via_timing: str = "paper") -> Timing:
+    return Timing(tuple(SEGMENTS[via_timing]), None if robot_only else ACCEL_TIME)
+
+
+@functools.cache
+def paper_cell() -> Cell:
+    return Cell.from_yaml(PRESET)
+
+
+@functools.cache
+def optimum(robot_only: bool, via_timing: str = "paper") -> tuple[Cell, Evaluation]:
+    """A hand-picked timing, evaluated (not an optimum: the export does not care)."""
+    cell = paper_cell()
+    return cell, evaluate(cell, Case(robot_only=robot_only, via_timing=via_timing), timing(robot_only, via_timing))
+
+
+def optimum_json(robot_only: bool, via_timing: str = "paper", preset: dict | None = None) -> dict:
+    """The hand-picked timing in the shape `drake-cell optimize --json` prints (a Solution marked optimal)."""
+    cell, evaluation = optimum(robot_only, via_timing)
+    solution = Solution(
+        status=Status.OPTIMAL,
+        detail="hand-picked",
+        binding="none",
+        max_violation=0.0,
+        solver="none",
+        evaluations=0,
+        solve_time_s=0.0,
+        start="hand-picked",
+        case=evaluation.case,
+        timing=evaluation.timing,
+        evaluation=evaluation,
+        preset=cell.to_dict() if preset is None else preset,
+    )
+    return solution.to_json()
 
 
 # ---- reading the page back --------------------------------------------------------------
@@ -219,9 +242,9 @@ def test_bodies_in_the_page_follow_the_task(side_by_side, cell):
 
 def test_via_points_and_path_ride_on_the_table(cell):
     """They are the table body's geometry: they move with q4 and draw the path in the table frame."""
-    ev = Evaluator(cell, Case(robot_only=False, via_timing="synchronized"))
-    x = ev.check_timing(SEGMENTS["synchronized"], ACCEL_TIME)
-    motion = animate.sample_motion(ev, x, np.arange(10) / 30, "redundant")
+    _, evaluation = optimum(False, "synchronized")
+    motion = animate.sample_motion(cell, evaluation, np.arange(10) / 30, "redundant")
+    p_T = np.asarray(cell.config.task.via_points_m)
     scene = animate.build_scene([motion, motion], meshcat=None)
     plant = scene.plant
     context = plant.CreateDefaultContext()
@@ -234,12 +257,12 @@ def test_via_points_and_path_ride_on_the_table(cell):
     X_WT = plant.EvalBodyPoseInWorld(context, table)
     np.testing.assert_allclose(X_WT.translation(), [0.37, animate.CELL_SPACING_M, 0.0], atol=1e-12)
     ids = {inspector.GetName(g).split("::")[-1]: g for g in plant.GetVisualGeometriesForBody(table)}
-    for k, p_TV in enumerate(ev.p_T):
+    for k, p_TV in enumerate(p_T):
         g = ids[f"via_point_{k + 1}"]
         np.testing.assert_allclose(inspector.GetPoseInFrame(g).translation(), p_TV, atol=1e-12)
     assert "ee_path" in ids
     # The path in the table frame passes through every via-point (synchronized timing).
-    d = np.linalg.norm(motion.p_TE[:, None, :] - ev.p_T[None, :, :], axis=-1).min(axis=0)
+    d = np.linalg.norm(motion.p_TE[:, None, :] - p_T[None, :, :], axis=-1).min(axis=0)
     assert np.all(d < 1e-9)
 
 
@@ -271,7 +294,7 @@ def test_two_cli_exports_at_once_in_processes(tmp_path):
     paths = []
     for robot_only in (True, False):
         path = tmp_path / f"{robot_only}.json"
-        path.write_text(json.dumps(optimum(robot_only)))
+        path.write_text(json.dumps(optimum_json(robot_only)))
         paths.append(path)
     procs = [
         subprocess.Popen(
@@ -296,12 +319,13 @@ def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-def test_cli_writes_the_page_with_the_preset_beside_the_json(tmp_path, monkeypatch, capsys, write_preset):
-    write_preset(name="preset.yaml")  # a copy of the paper preset (absolute URDF path) beside the JSON
+def test_cli_writes_the_page_with_the_urdf_beside_the_json(tmp_path, monkeypatch, capsys, raw_preset):
+    """The preset's relative URDF path is found beside the JSON, not in the working directory."""
     src = tmp_path / "optima"
     src.mkdir()
-    shutil.move(tmp_path / "preset.yaml", src / "preset.yaml")
-    (src / "alone.json").write_text(json.dumps(optimum(True, preset="preset.yaml")))
+    shutil.copy(raw_preset["urdf"], src / "cell.urdf")
+    preset = {**Cell.from_yaml(PRESET).to_dict(), "urdf": "cell.urdf"}
+    (src / "alone.json").write_text(json.dumps(optimum_json(True, preset=preset)))
     elsewhere = tmp_path / "cwd"
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
@@ -311,25 +335,53 @@ def test_cli_writes_the_page_with_the_preset_beside_the_json(tmp_path, monkeypat
     assert "page.html" in out
 
 
+def _edited(robot_only: bool, edit):
+    """The optimum JSON text of the hand-picked timing changed in place by edit(data), made when the test runs."""
+
+    def content() -> str:
+        data = copy.deepcopy(optimum_json(robot_only))
+        edit(data)
+        return json.dumps(data)
+
+    return content
+
+
+def _set(path: tuple, value):
+    def edit(data):
+        node = data
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+
+    return edit
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [
         (None, "no such optimum file"),
         ("{not json", "not a valid optimum JSON"),
         ("[1, 2]", "expected a JSON object"),
-        (json.dumps({"case": {}}), "'preset'"),
-        (json.dumps({**optimum(True), "preset": "nowhere.yaml"}), "no such preset file"),
-        (json.dumps({**optimum(True), "case": {"robot_alone": True}}), "unknown case key 'robot_alone'"),
-        (json.dumps({**optimum(True), "segment_times_s": [0.6, 0.6]}), "segment times"),
-        (json.dumps({**optimum(False), "accel_time_s": "fast"}), "'accel_time_s'"),
-        (json.dumps({**optimum(True), "segment_times_s": "0.6"}), "'segment_times_s'"),
+        (json.dumps({"case": {}}), "missing field"),
+        (_edited(True, lambda d: d.pop("preset")), "'preset'"),
+        (_edited(True, _set(("preset",), "nowhere.yaml")), "'preset'"),
+        (_edited(True, _set(("preset", "urdf"), "nowhere.urdf")), "no such file"),
+        (_edited(True, _set(("preset", "payload_kg"), -1.0)), "payload_kg"),
+        (_edited(True, _set(("status",), "failed")), "expected an optimal solution"),
+        (_edited(True, _set(("case",), {"robot_alone": True})), "unknown key 'robot_alone'"),
+        (_edited(True, _set(("timing", "segment_times_s"), [0.6, 0.6])), "segment times"),
+        (_edited(True, _set(("evaluation", "segment_times_s"), [0.6, 0.6])), "is not that of its timing"),
+        (_edited(True, _set(("evaluation", "energy_J", "linear_unit"), 1.0)), "is not that of its timing"),
+        (_edited(False, _set(("timing", "accel_time_s"), "fast")), "'accel_time_s'"),
+        (_edited(True, _set(("timing", "segment_times_s"), "0.6")), "'segment_times_s'"),
     ],
 )
 def test_cli_errors_are_one_line(tmp_path, capsys, content, message):
     path = tmp_path / "optimum.json"
     if content is not None:
-        path.write_text(content)
+        path.write_text(content() if callable(content) else content)
     code, _, err = run_cli(capsys, str(path), "-o", str(tmp_path / "out.html"))
+    print(err)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("drake-cell animate: error:"), err
     assert message in err
@@ -338,7 +390,7 @@ def test_cli_errors_are_one_line(tmp_path, capsys, content, message):
 
 def test_cli_unwritable_output_is_one_line(tmp_path, capsys):
     path = tmp_path / "optimum.json"
-    path.write_text(json.dumps(optimum(True)))
+    path.write_text(json.dumps(optimum_json(True)))
     (tmp_path / "taken").mkdir()
     code, _, err = run_cli(capsys, str(path), "-o", str(tmp_path / "taken"))
     assert code == 2 and err.count("\n") == 1 and "cannot write the page" in err, err
@@ -346,7 +398,7 @@ def test_cli_unwritable_output_is_one_line(tmp_path, capsys):
 
 def test_cli_label_count_must_match(tmp_path, capsys):
     path = tmp_path / "optimum.json"
-    path.write_text(json.dumps(optimum(True)))
+    path.write_text(json.dumps(optimum_json(True)))
     code, _, err = run_cli(capsys, str(path), "-o", str(tmp_path / "o.html"), "--label", "a", "--label", "b")
     assert code == 2 and "2 labels for 1 optima" in err
 

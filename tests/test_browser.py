@@ -1,44 +1,52 @@
 """The exported page in a real browser: headless Chromium shows the robots, animates them, loops, fetches nothing.
 
-Chromium is driven over the DevTools protocol (drake_cell.chromium.HeadlessChromium,
-stdlib only). Where the robots stand on screen comes from the page itself: the
-bounding boxes of their orange links, projected with the viewer's camera. The
-pixels there must be the robot's orange, and they must change as the animation
-plays. The screenshots are kept in the test's tmp_path for a look.
+Debian's Chromium is driven by Playwright (tests/headless_browser.py) and may load
+file URLs only: every other request is refused through routing, and recorded.
+Where the robots stand on screen comes from the page itself: the bounding boxes
+of their orange links, projected with the viewer's camera. The pixels there must
+be the robot's orange, and they must change as the animation plays. The
+screenshots are kept in the test's tmp_path for a look.
 """
 
 from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
+import headless_browser
 import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_cell import animate, chromium
+from drake_cell import animate
+from drake_cell.case import Case
+from drake_cell.cell import Cell
+from drake_cell.evaluation import evaluate
+from drake_cell.timing import Timing
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "models" / "paper_literal.yaml"
 CELLS = ("cell0", "cell1")
 ORANGE_LINKS = ("link1", "link2")  # the robot's orange links (URDF material robot_orange)
 WIDTH, HEIGHT = 800, 500
+CYCLE_TIME_S = 3.0
 
-if chromium.find_chromium() is None:
-    pytest.skip("chromium not installed: apt-get install chromium", allow_module_level=True)
+if reason := headless_browser.missing():
+    pytest.skip(reason, allow_module_level=True)
 
 
-def optimum(robot_only: bool) -> dict:
-    return {
-        "preset": str(PRESET),
-        "case": {"robot_only": robot_only, "regenerative": True, "via_timing": "paper", "table_formula": "corrected"},
-        "segment_times_s": [0.6] * 5,
-        "accel_time_s": None if robot_only else 1.0,
-        "energy_J": {"total": 20.0 if robot_only else 14.0},
-        "cycle_time_s": 3.0,
-        "status": "hand-picked",
-    }
+@pytest.fixture(scope="module")
+def html(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The page under test: the robot alone and the redundant cell side by side, on hand-picked timings."""
+    cell = Cell.from_yaml(PRESET)
+    optima = [
+        (cell, evaluate(cell, Case(robot_only=alone), Timing((CYCLE_TIME_S / 5,) * 5, None if alone else 1.0)))
+        for alone in (True, False)
+    ]
+    out = tmp_path_factory.mktemp("browser") / "side.html"
+    return animate.export_animation(optima, out, labels=["robot alone", "redundant cell"])
 
 
 # The screen rectangle [x0, y0, x1, y1] (CSS px) of each cell's orange links, from the viewer's camera.
@@ -73,8 +81,19 @@ DRAWN_JS = """(() => {
 })()"""
 
 
-def animation_time(browser: chromium.HeadlessChromium) -> float:
-    return browser.evaluate("viewer.animator.actions[0].time")
+@pytest.fixture(scope="module")
+def browser(html: Path) -> Iterator[headless_browser.OfflinePage]:
+    """The page open in headless Chromium, once the robots are drawn."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright, headless_browser.offline_page(playwright, WIDTH, HEIGHT) as b:
+        b.page.goto(html.as_uri())
+        b.page.wait_for_function(DRAWN_JS, polling=50, timeout=30_000)
+        yield b
+
+
+def animation_time(browser: headless_browser.OfflinePage) -> float:
+    return browser.page.evaluate("viewer.animator.actions[0].time")
 
 
 def region_mask(boxes: list[list[float]], margin: int = 3) -> np.ndarray:
@@ -87,49 +106,32 @@ def region_mask(boxes: list[list[float]], margin: int = 3) -> np.ndarray:
     return mask
 
 
-def frozen_view(browser: chromium.HeadlessChromium) -> tuple[np.ndarray, list[list[float]], float]:
+def frozen_view(browser: headless_browser.OfflinePage) -> tuple[np.ndarray, list[list[float]], float]:
     """Pauses the animation: a screenshot, the robots' screen boxes and the animation time, all of one pose."""
-    browser.evaluate("viewer.animator.pause()")
+    browser.page.evaluate("viewer.animator.pause()")
     image = browser.screenshot()
-    return image, browser.evaluate(ROBOT_BOXES_JS), animation_time(browser)
+    return image, browser.page.evaluate(ROBOT_BOXES_JS), animation_time(browser)
 
 
-@pytest.fixture(scope="module")
-def page(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("browser") / "side.html"
-    return animate.export_animation([optimum(True), optimum(False)], out, labels=["robot alone", "redundant cell"])
-
-
-@pytest.fixture(scope="module")
-def browser(page):
-    with chromium.HeadlessChromium(WIDTH, HEIGHT) as b:
-        b.open(page.as_uri())
-        deadline = time.monotonic() + 30
-        while not b.evaluate(DRAWN_JS):
-            assert time.monotonic() < deadline, "the page never drew the robot"
-            time.sleep(0.05)
-        yield b
-
-
-def test_page_shows_the_robots_and_animates_them(browser, tmp_path):
+def test_page_shows_the_robots_and_animates_them(browser: headless_browser.OfflinePage, tmp_path: Path) -> None:
     # The animation plays by itself.
     t0 = animation_time(browser)
     time.sleep(0.3)
     assert animation_time(browser) > t0
     # The first view at 1.0 s, when the pick lift (the quill alone) ends and the links start to turn
     # toward the place; then the animation plays on for 0.8 s of wall time.
-    browser.evaluate("viewer.animator.pause(); viewer.animator.seek(1.0)")
+    browser.page.evaluate("viewer.animator.pause(); viewer.animator.seek(1.0)")
     first, boxes1, t1 = frozen_view(browser)
-    browser.evaluate("viewer.animator.play()")
+    browser.page.evaluate("viewer.animator.play()")
     time.sleep(0.8)
     second, boxes2, t2 = frozen_view(browser)
-    browser.evaluate("viewer.animator.play()")
+    browser.page.evaluate("viewer.animator.play()")
     matplotlib.image.imsave(tmp_path / "first.png", first)
     matplotlib.image.imsave(tmp_path / "second.png", second)
 
     # (a) Not a blank canvas; the robot's orange is where each robot stands, and only there.
     assert first.std(axis=(0, 1)).max() > 0.05
-    orange = chromium.robot_pixels(first)
+    orange = headless_browser.robot_pixels(first)
     for box in boxes1:
         inside = orange & region_mask([box])
         assert inside.sum() >= 150, f"too few orange pixels where a robot stands {box}: {inside.sum()}"
@@ -137,23 +139,25 @@ def test_page_shows_the_robots_and_animates_them(browser, tmp_path):
 
     # (b) The animation advanced (without wrapping round) and the robots' region changed.
     assert t1 == pytest.approx(1.0, abs=1e-6)
-    assert 1.3 < t2 < 3.0 + animate.HOLD_S, f"the animation went from {t1} s to {t2} s in 0.8 s"
+    assert 1.3 < t2 < CYCLE_TIME_S + animate.HOLD_S, f"the animation went from {t1} s to {t2} s in 0.8 s"
     region = region_mask(boxes1 + boxes2)
     changed = np.abs(second - first).max(axis=-1) > 0.1
     assert changed[region].mean() > 0.05, f"only {changed[region].mean():.1%} of the robots' region changed"
 
 
-def test_animation_loops(browser):
-    duration = browser.evaluate("viewer.animator.duration")
-    assert duration == pytest.approx(3.0 + animate.HOLD_S, abs=0.05)
-    browser.evaluate(f"viewer.animator.seek({duration - 0.1})")
+def test_animation_loops(browser: headless_browser.OfflinePage) -> None:
+    duration = browser.page.evaluate("viewer.animator.duration")
+    assert duration == pytest.approx(CYCLE_TIME_S + animate.HOLD_S, abs=0.05)
+    browser.page.evaluate(f"viewer.animator.seek({duration - 0.1})")
     time.sleep(0.4)
     assert animation_time(browser) < duration - 0.1, "the clip did not start over"
 
 
-def test_page_made_no_network_request(browser):
-    urls = browser.requested_urls()
-    assert urls, "the DevTools protocol reported no request at all (not even the page)"
-    assert urls[0].startswith("file://")
-    foreign = [u for u in urls if not u.startswith(("file://", "data:", "blob:", "about:"))]
-    assert not foreign, foreign
+def test_page_made_no_network_request(browser: headless_browser.OfflinePage) -> None:
+    assert not browser.refused, f"the page asked for non-file URLs: {browser.refused}"
+    # The routing does catch what a page asks for: a fetch and a WebSocket of its own are refused and recorded.
+    fetched = browser.page.evaluate("fetch('http://127.0.0.1:9/probe').then(() => 'loaded', () => 'refused')")
+    closed = browser.page.evaluate("""new Promise(done => {
+      const ws = new WebSocket('ws://127.0.0.1:9/probe'); ws.onclose = () => done('refused'); })""")
+    assert (fetched, closed) == ("refused", "refused")
+    assert browser.refused == ["http://127.0.0.1:9/probe", "ws://127.0.0.1:9/probe"]

@@ -1,5 +1,5 @@
 """The preset loader: the paper preset loads with the paper's numbers; each broken copy fails with a
-one-line UserError naming the field."""
+one-line DrakeCellError naming the field."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from conftest import PRESET
 
 from drake_cell.config import load_config
-from drake_cell.errors import UserError
+from drake_cell.errors import DrakeCellError
 
 
 def test_paper_preset_loads_with_table_values(cfg):
@@ -88,7 +88,7 @@ BROKEN = [
 @pytest.mark.parametrize("edit, words", [pytest.param(e, w, id=i) for i, e, w in BROKEN])
 def test_broken_preset_fails_naming_the_field(write_preset, edit, words):
     path = write_preset(edit)
-    with pytest.raises(UserError) as info:
+    with pytest.raises(DrakeCellError) as info:
         load_config(path)
     msg = str(info.value)
     print(msg)
@@ -98,12 +98,12 @@ def test_broken_preset_fails_naming_the_field(write_preset, edit, words):
 
 
 def test_missing_file_and_bad_yaml(tmp_path):
-    with pytest.raises(UserError, match="no such preset file") as info:
+    with pytest.raises(DrakeCellError, match="no such preset file") as info:
         load_config(tmp_path / "nope.yaml")
     assert "\n" not in str(info.value)
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: [unclosed\n  motors: {\n")
-    with pytest.raises(UserError) as info:
+    with pytest.raises(DrakeCellError) as info:
         load_config(bad)
     assert "\n" not in str(info.value) and "bad.yaml" in str(info.value)
 
@@ -111,7 +111,7 @@ def test_missing_file_and_bad_yaml(tmp_path):
 def test_relative_urdf_is_relative_to_the_yaml(tmp_path):
     """The preset's `urdf:` is resolved beside the YAML file, not the working directory."""
     (tmp_path / "copy.yaml").write_text(PRESET.read_text())
-    with pytest.raises(UserError, match="urdf"):
+    with pytest.raises(DrakeCellError, match="urdf"):
         load_config(tmp_path / "copy.yaml")  # no URDF beside the copy
 
 

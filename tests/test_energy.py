@@ -8,9 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drake_cell.case import Case
 from drake_cell.cell import Cell
 from drake_cell.config import load_config
-from drake_cell.evaluate import Case, Evaluator
+from drake_cell.energy import cell_energy
+from drake_cell.evaluation import evaluate, evaluate_vector, profiles
+from drake_cell.model import CaseModel
+from drake_cell.motion import fit_motion
+from drake_cell.timing import Timing
 
 G = 9.81  # DESIGN.md
 M3 = 2.0  # quill mass, paper Table 1 (link 3)
@@ -39,15 +44,37 @@ def ideal(raw: dict) -> None:
     lu["resistance_ohm"] = lu["viscous_friction_Ns_per_m"] = lu["coulomb_friction_N"] = 0.0
 
 
-def dense_energy(ev: Evaluator, x: np.ndarray, per_segment: int = 20001) -> np.ndarray:
+def vector(model: CaseModel, times, ta: float | None = None) -> np.ndarray:
+    """The checked timing vector of segment times (and t_a, T/3 by default)."""
+    return model.vector(Timing(tuple(times), ta))
+
+
+def robot_energy(model: CaseModel, x: np.ndarray) -> np.ndarray:
+    """E_robot per motor (3,) of the timing vector x."""
+    return cell_energy(model, fit_motion(model, x)).per_motor
+
+
+def energy(model: CaseModel, x: np.ndarray, gradient: bool = False):
+    """E_robot + E_table of x, and its gradient if asked."""
+    e = cell_energy(model, fit_motion(model, x, gradient=gradient))
+    return e.total, e.d_total
+
+
+def profiles_of(model: CaseModel, x: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+    """profiles() at absolute times t, from the evaluation's Drake trajectories."""
+    return profiles(model, evaluate_vector(model, x), t)
+
+
+def dense_energy(model: CaseModel, x: np.ndarray, per_segment: int = 20001) -> np.ndarray:
     """Per-motor energy by a dense trapezoid of the instantaneous power over every segment (breaks included)."""
-    nseg = ev.num_via - 1
+    nseg = model.num_segments
     breaks = np.concatenate([[0.0], np.cumsum(x[:nseg])])
+    evaluation = evaluate_vector(model, x)
     E = np.zeros(3)
     for i in range(nseg):
         t = np.linspace(breaks[i], breaks[i + 1], per_segment)
-        P = ev.profiles(x, t)["motor_power"]  # (n, 3)
-        if not ev.case.regenerative:
+        P = profiles(model, evaluation, t)["motor_power"]  # (n, 3)
+        if not model.case.regenerative:
             P = np.maximum(P, 0.0)  # each drive burns its own braking energy
         E += np.trapezoid(P, t, axis=0)
     return E
@@ -71,7 +98,7 @@ def test_ideal_cell_energy_is_potential_energy(write_preset, case, times, rise, 
         raw["task"]["via_points_m"][-1][2] = raw["task"]["via_points_m"][0][2] + rise
 
     cell = Cell(load_config(write_preset(edit)))
-    result = Evaluator(cell, case).evaluate(times)
+    result = evaluate(cell, case, Timing(tuple(times)))
     expected = (M3 + payload) * G * rise
     print(f"{case.label} rise {rise} payload {payload}: E = {result.energy_total_J:.12f} J, m g dz = {expected:.12f}")
     assert result.energy_table_J == pytest.approx(0.0, abs=1e-12)
@@ -85,12 +112,12 @@ def test_ideal_cell_energy_is_potential_energy(write_preset, case, times, rise, 
 
 def test_non_regenerative_energy_exceeds_regenerative(cell, rng):
     for robot_only in (True, False):
-        regen = Evaluator(cell, Case(robot_only=robot_only, regenerative=True))
-        burn = Evaluator(cell, Case(robot_only=robot_only, regenerative=False))
+        regen = Case(robot_only=robot_only, regenerative=True)
+        burn = Case(robot_only=robot_only, regenerative=False)
         for _ in range(6):
             T = rng.uniform(0.25, 1.2, 5)
-            ta = rng.uniform(0.05, 0.5) * T.sum()
-            a, b = regen.evaluate(T, ta), burn.evaluate(T, ta)
+            ta = rng.uniform(0.05, 0.5) * T.sum()  # ignored by the robot alone
+            a, b = evaluate(cell, regen, Timing(tuple(T), ta)), evaluate(cell, burn, Timing(tuple(T), ta))
             assert np.all(b.energy_per_motor_J >= a.energy_per_motor_J - 1e-12), (T, ta)
             assert np.any(b.energy_per_motor_J > a.energy_per_motor_J + 1e-3)  # some braking happens
             assert b.energy_table_J == a.energy_table_J
@@ -99,16 +126,17 @@ def test_non_regenerative_energy_exceeds_regenerative(cell, rng):
 @pytest.mark.parametrize("robot_only", [True, False])
 def test_non_regenerative_loss_is_per_drive_braking_energy(cell, robot_only):
     """E_nonregen - E_regen = integral of max(-P_j, 0), per motor (not of the summed power)."""
-    x = Evaluator(cell, Case(robot_only=robot_only)).check_timing(FAST)
-    fine_r = Evaluator(cell, Case(robot_only=robot_only), nodes_per_segment=256)
-    fine_n = Evaluator(cell, Case(robot_only=robot_only, regenerative=False), nodes_per_segment=256)
-    diff = fine_n.robot_energy(x)[0] - fine_r.robot_energy(x)[0]
+    x = vector(CaseModel.build(cell, Case(robot_only=robot_only)), FAST)
+    fine_r = CaseModel.build(cell, Case(robot_only=robot_only), nodes_per_segment=256)
+    fine_n = CaseModel.build(cell, Case(robot_only=robot_only, regenerative=False), nodes_per_segment=256)
+    diff = robot_energy(fine_n, x) - robot_energy(fine_r, x)
     nseg = 5
     breaks = np.concatenate([[0.0], np.cumsum(x[:nseg])])
+    evaluation = evaluate_vector(fine_r, x)
     braking = np.zeros(3)
     for i in range(nseg):
         t = np.linspace(breaks[i], breaks[i + 1], 20001)
-        P = fine_r.profiles(x, t)["motor_power"]
+        P = profiles(fine_r, evaluation, t)["motor_power"]
         braking += np.trapezoid(np.maximum(-P, 0.0), t, axis=0)
     print(f"braking energy per motor: {braking}, E_nonregen - E_regen: {diff}")
     np.testing.assert_allclose(diff, braking, rtol=1e-4, atol=1e-4)
@@ -132,11 +160,12 @@ def _convergence_params():
 @pytest.mark.parametrize("cname, times", _convergence_params())
 def test_energy_converges_with_quadrature_nodes(cell, cname, times):
     case = CASES[cname]
-    x = Evaluator(cell, case).check_timing(times)
-    ref = Evaluator(cell, case, nodes_per_piece=64).robot_energy(x)[0].sum()
-    errs = {K: abs(Evaluator(cell, case, nodes_per_piece=K).robot_energy(x)[0].sum() - ref) / abs(ref) for K in KS}
+    model = CaseModel.build(cell, case)
+    x = vector(model, times)
+    ref = robot_energy(CaseModel.build(cell, case, nodes_per_piece=64), x).sum()
+    errs = {K: abs(robot_energy(CaseModel.build(cell, case, nodes_per_piece=K), x).sum() - ref) / abs(ref) for K in KS}
     default = cell.config.numerics.quadrature_nodes_per_piece
-    err_default = abs(Evaluator(cell, case).robot_energy(x)[0].sum() - ref) / abs(ref)
+    err_default = abs(robot_energy(model, x).sum() - ref) / abs(ref)
     print(
         f"{cname} T={sum(times):.2f}: E(64) = {ref:.6f} J; rel err "
         + ", ".join(f"K={K}: {e:.1e}" for K, e in errs.items())
@@ -150,10 +179,10 @@ def test_energy_converges_with_quadrature_nodes(cell, cname, times):
 @pytest.mark.parametrize("times", [FAST, SLOW], ids=["fast", "slow"])
 def test_default_quadrature_equals_dense_trapezoid_of_profiles(cell, cname, times):
     """Eq. 5 at the default resolution = a dense trapezoid of profiles()['motor_power'] (20001 points a segment)."""
-    ev = Evaluator(cell, CASES[cname])
-    x = ev.check_timing(times)
-    E = ev.robot_energy(x)[0]
-    dense = dense_energy(ev, x)
+    model = CaseModel.build(cell, CASES[cname])
+    x = vector(model, times)
+    E = robot_energy(model, x)
+    dense = dense_energy(model, x)
     print(f"{cname}: default quadrature {E.sum():.8f} J, dense trapezoid {dense.sum():.8f} J")
     np.testing.assert_allclose(E, dense, rtol=1e-5, atol=1e-5 * np.abs(dense).sum())
 
@@ -180,17 +209,17 @@ def test_energy_gradient_matches_finite_differences(cell, case, times):
 
     The timing is made generic (not symmetric): at a symmetric timing of the symmetric task a joint can rest
     through a whole segment, where the Coulomb term sign(qd) makes E jump under any perturbation."""
-    ev = Evaluator(cell, case)
+    model = CaseModel.build(cell, case)
     ta = None if case.robot_only else 0.3 * sum(times)
     times = np.asarray(times) * np.array([1.0, 1.03, 0.98, 1.01, 0.97])
-    x = ev.check_timing(times, ta)
+    x = vector(model, times, ta)
     if case.via_timing == "synchronized":  # every via-point in reach: IK succeeds, no exception
-        ev.via_joint_positions(x)
-    E, g = ev.energy(x, with_gradient=True)
+        model.plan.joint_targets(x)
+    E, g = energy(model, x, gradient=True)
     assert g.shape == x.shape
-    assert E == ev.energy(x)[0]
+    assert E == energy(model, x)[0]
     h = 1e-5
-    fd = np.array([(ev.energy(x + h * e)[0] - ev.energy(x - h * e)[0]) / (2 * h) for e in np.eye(len(x))])
+    fd = np.array([(energy(model, x + h * e)[0] - energy(model, x - h * e)[0]) / (2 * h) for e in np.eye(len(x))])
     rel = np.max(np.abs(g - fd)) / np.linalg.norm(g)
     print(f"{case.label} {case.via_timing}: E = {E:.6f}, |g - fd| / |g| = {rel:.1e}")
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-5 * np.linalg.norm(g))
@@ -203,12 +232,13 @@ def test_energy_gradient_matches_finite_differences(cell, case, times):
 @pytest.mark.parametrize("cname", ["robot_regen", "redundant_nonregen"])
 def test_peaks_equal_dense_grid_maxima(cell, cname, times):
     """Evaluation.peaks (the drive-limit check) = max |.| of profiles() on a dense grid, breaks included."""
-    ev = Evaluator(cell, CASES[cname])
-    x = ev.check_timing(times)
-    peaks = ev.evaluate(times).peaks
+    model = CaseModel.build(cell, CASES[cname])
+    x = vector(model, times)
+    evaluation = evaluate(cell, CASES[cname], Timing(tuple(times)))
+    peaks = evaluation.peaks
     breaks = np.concatenate([[0.0], np.cumsum(times)])
     t = np.concatenate([np.linspace(breaks[i], breaks[i + 1], 20001) for i in range(5)])
-    prof = ev.profiles(x, t)
+    prof = profiles_of(model, x, t)
     for name, key in [
         ("motor_torque_Nm", "motor_torque"),
         ("motor_power_W", "motor_power"),
@@ -227,12 +257,12 @@ def test_peaks_equal_dense_grid_maxima(cell, cname, times):
 @pytest.mark.parametrize("cname", ["robot_regen", "redundant_nonregen"])
 def test_joint_range_equals_dense_grid_extremes(cell, cname, times):
     """Evaluation.joint_range (segment ends and velocity sign changes) = min / max of profiles()['q']."""
-    ev = Evaluator(cell, CASES[cname])
-    x = ev.check_timing(times)
+    model = CaseModel.build(cell, CASES[cname])
+    x = vector(model, times)
     breaks = np.concatenate([[0.0], np.cumsum(times)])
     t = np.concatenate([np.linspace(breaks[i], breaks[i + 1], 20001) for i in range(5)])
-    q = ev.profiles(x, t)["q"]
-    got = ev.evaluate(times).joint_range
+    q = profiles_of(model, x, t)["q"]
+    got = evaluate(cell, CASES[cname], Timing(tuple(times))).joint_range
     np.testing.assert_allclose(got, np.stack([q.min(axis=0), q.max(axis=0)]), atol=1e-9)
 
 
@@ -251,12 +281,13 @@ def test_power_roots_next_to_segment_ends_and_tangencies(times):
     the power changes sign between a segment's last node and its end or dips just through zero."""
     cell = Cell(load_config(Path(__file__).resolve().parent.parent / "models" / "paper_calibrated.yaml"))
     case = Case(robot_only=True, regenerative=False)
-    ev = Evaluator(cell, case)
-    x = ev.check_timing(times)
-    E, g = ev.robot_energy(x, with_gradient=True)
-    ref = Evaluator(cell, case, nodes_per_piece=64).robot_energy(x)[0]
+    model = CaseModel.build(cell, case)
+    x = vector(model, times)
+    exact = cell_energy(model, fit_motion(model, x, gradient=True))
+    E, g = exact.per_motor, exact.d_per_motor
+    ref = robot_energy(CaseModel.build(cell, case, nodes_per_piece=64), x)
     h = 1e-6
-    fd = np.array([(ev.robot_energy(x + h * e)[0] - ev.robot_energy(x - h * e)[0]) / (2 * h) for e in np.eye(5)])
+    fd = np.array([(robot_energy(model, x + h * e) - robot_energy(model, x - h * e)) / (2 * h) for e in np.eye(5)])
     print(f"E = {E.sum():.9f} J (64 nodes {ref.sum():.9f} J), |g - fd| = {np.abs(g - fd).max():.1e}")
     np.testing.assert_allclose(E, ref, rtol=1e-7)  # measured: 3e-9 and 1e-8 (1.3e-4 with the root missed)
     np.testing.assert_allclose(g, fd, atol=1e-5 * np.abs(g).max())  # measured 3e-6 (1e-2 with it missed)
@@ -267,11 +298,11 @@ def test_energy_has_no_jump_where_a_shallow_power_dip_crosses_zero():
     -2.5e-4 W over 0.75 % of segment 3. When only dips that the parabola through the probes predicted
     were searched, this dip was cut or not as the timing moved by 1e-7 s and E jumped by 2e-6 J."""
     cell = Cell(load_config(Path(__file__).resolve().parent.parent / "models" / "paper_calibrated.yaml"))
-    ev = Evaluator(cell, Case(robot_only=False, regenerative=False))
+    model = CaseModel.build(cell, Case(robot_only=False, regenerative=False))
     x = np.array([0.44778839, 0.16531778, 1.60974006, 0.5209332, 1.55622057, 1.43319765])
     d = np.append(np.array([4.0, -1, -1, -1, -1]) / np.sqrt(20), 0.0)  # T_1 up, the others down, T kept
     h = np.linspace(-2e-5, 2e-5, 81)
-    E = np.array([ev.energy(x + hk * d)[0] for hk in h])
+    E = np.array([energy(model, x + hk * d)[0] for hk in h])
     second = np.abs(E[:-2] - 2 * E[1:-1] + E[2:])  # a jump shows as a second difference of its size
     print(f"largest second difference {second.max():.1e} J at h = {h[1 + np.argmax(second)]:.1e} s")
     assert second.max() < 1e-8  # measured 6e-10 (2.0e-6 at h = -5e-7 s with the predicted dips only)

@@ -1,5 +1,5 @@
 """The paper's figures: valid PNGs written atomically, and the data they draw checked against
-independent computations (hand-written forward kinematics, the evaluator's exact energy
+independent computations (hand-written forward kinematics, the pipeline's exact energy
 quadrature, the integral of the plotted acceleration).
 """
 
@@ -10,39 +10,44 @@ import pytest
 from matplotlib.image import imread
 
 from drake_cell import figures
-from drake_cell.evaluate import Case, Evaluator
-from drake_cell.optimize import optimize
-from drake_cell.sweep import sweep
+from drake_cell.case import Case
+from drake_cell.cycle_time_sweep import SweepRange, sweep_model
+from drake_cell.energy import cell_energy, table_energy_of
+from drake_cell.evaluation import evaluate_vector, profiles
+from drake_cell.model import CaseModel
+from drake_cell.motion import fit_motion
+from drake_cell.solve import optimize_model
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def evaluators(cell):
+def models(cell):
     """Both configurations, regenerative and not (same motion model; only the energy differs)."""
     return {
-        (cfg, regen): Evaluator(cell, Case(robot_only=cfg == "robot_only", regenerative=regen))
+        (cfg, regen): CaseModel.build(cell, Case(robot_only=cfg == "robot_only", regenerative=regen))
         for cfg in figures.CONFIGS
         for regen in (True, False)
     }
 
 
 @pytest.fixture(scope="module")
-def optima(evaluators):
+def optima(models):
     """Regenerative optima (fast to solve): robot alone at T = 3 s, redundant cell at T = 2.5 s."""
     times = {"robot_only": 3.0, "redundant": 2.5}
     out = {}
     for cfg, T in times.items():
-        ev = evaluators[(cfg, True)]
-        rec = optimize(ev, cycle_time=T)
+        model = models[(cfg, True)]
+        rec = optimize_model(model, cycle_time=T)
         assert rec.success, rec.detail
-        out[cfg] = (ev, rec)
+        out[cfg] = (model, rec)
     return out
 
 
 @pytest.fixture(scope="module")
-def sweeps(evaluators):
-    return {cfg: sweep(evaluators[(cfg, True)], 3.5, 2.5, 0.5, progress=False) for cfg in figures.CONFIGS}
+def sweeps(models):
+    rng = SweepRange(3.5, 2.5, 0.5)
+    return {cfg: sweep_model(models[(cfg, True)], rng, progress=False) for cfg in figures.CONFIGS}
 
 
 def _gid(fig, gid):
@@ -134,11 +139,12 @@ def test_robot_alone_has_no_table_panel(optima):
         figures.plt.close(fig)
 
 
-def _table_frame_path(ev, rec, t):
-    """p_TE by hand: SCARA forward kinematics minus the table's displacement along world X."""
-    prof = ev.profiles(rec.x, t)
+def _table_frame_path(model, rec, t):
+    """p_TE by hand: SCARA forward kinematics minus the table's displacement along world X, of the motion
+    re-fitted to the solution's timing."""
+    prof = profiles(model, evaluate_vector(model, model.vector(rec.timing)), t)
     q1, q2, q3 = prof["q"].T
-    L1, L2 = ev.cell.link_lengths
+    L1, L2 = model.cell.link_lengths
     x = L1 * np.cos(q1) + L2 * np.cos(q1 + q2) - prof["q4"]  # the table slides along +X (DESIGN.md)
     y = L1 * np.sin(q1) + L2 * np.sin(q1 + q2)
     return np.column_stack([x, y, q3])
@@ -149,22 +155,22 @@ def test_path(tmp_path, optima):
     _check_png(out, lambda: figures.path_figure(optima, "x"))
     fig = figures.path_figure(optima, "x")
     try:
-        for cfg, (ev, rec) in optima.items():
+        for cfg, (model, rec) in optima.items():
             x, y = _gid(fig, f"path:{cfg}:xy").get_data()
             x2, z = _gid(fig, f"path:{cfg}:xz").get_data()
             np.testing.assert_array_equal(x, x2)
             plotted = np.column_stack([x, y, z])
             T = rec.evaluation.cycle_time_s
             t_via = np.concatenate([[0.0], np.cumsum(rec.evaluation.segment_times_s)])
-            expected = _table_frame_path(ev, rec, np.union1d(np.linspace(0.0, T, figures.SAMPLES), t_via))
+            expected = _table_frame_path(model, rec, np.union1d(np.linspace(0.0, T, figures.SAMPLES), t_via))
             np.testing.assert_allclose(plotted, expected, atol=1e-12)
-            miss = np.linalg.norm(plotted[:, None, :] - ev.p_T[None], axis=-1).min(axis=0)  # (N,) m
+            miss = np.linalg.norm(plotted[:, None, :] - model.plan.p_TV[None], axis=-1).min(axis=0)  # (N,) m
             if cfg == "robot_only":  # the spline interpolates every via-point
                 assert np.all(miss < 1e-3), miss
             else:  # paper via timing: only the first and last are touched (paper, Fig. 5 text)
                 assert np.all(miss[[0, -1]] < 1e-3), miss
                 assert np.all(miss[1:-1] > 0.01), miss
-        p_T = optima["robot_only"][0].p_T
+        p_T = optima["robot_only"][0].plan.p_TV
         for ax, cols in zip(fig.axes, ([0, 1], [0, 2]), strict=True):  # the numbered via-point markers
             (marks,) = [line for line in ax.lines if line.get_gid() == "via-points"]
             np.testing.assert_array_equal(np.column_stack(marks.get_data()), p_T[:, cols])
@@ -187,24 +193,26 @@ def test_motor_power_writes_a_png(tmp_path, optima, regenerative):
     _check_png(out, lambda: figures.motor_power_figure(optima, "x", regenerative))
 
 
-def test_shaded_area_is_the_energy_a_non_regenerative_drive_loses(optima, evaluators):
-    """The grey area of motor j = E_j(non-regen) - E_j(regen), each by the evaluator's exact quadrature."""
+def test_shaded_area_is_the_energy_a_non_regenerative_drive_loses(optima, models):
+    """The grey area of motor j = E_j(non-regen) - E_j(regen), each by the pipeline's exact quadrature."""
     shaded = figures.motor_power_figure(optima, "x", regenerative=False)
     plain = figures.motor_power_figure(optima, "x", regenerative=True)
     try:
         assert not [c for ax in plain.axes for c in ax.collections if str(c.get_gid()).startswith("dissipated")]
-        for cfg, (_, rec) in optima.items():
-            lost = evaluators[(cfg, False)].robot_energy(rec.x)[0] - evaluators[(cfg, True)].robot_energy(rec.x)[0]
+        for cfg, (model, rec) in optima.items():
+            x = model.vector(rec.timing)
+            burn, regen = models[(cfg, False)], models[(cfg, True)]
+            lost = cell_energy(burn, fit_motion(burn, x)).per_motor - cell_energy(regen, fit_motion(regen, x)).per_motor
             assert np.all(lost >= 0) and lost.sum() > 0.1
             for j in range(3):
                 area = _polygon_area(_gid(shaded, f"dissipated:{cfg}:{j + 1}"))
                 assert area == pytest.approx(lost[j], rel=5e-3, abs=2e-3), (cfg, j)
-            # the plotted power is the evaluator's; the table's is zero for the robot alone
+            # the plotted power is the pipeline's; the table's is zero for the robot alone
             t, P4 = _gid(shaded, f"power:{cfg}:4").get_data()
             if cfg == "robot_only":
                 assert np.all(P4 == 0)
             else:
-                assert np.trapezoid(P4, t) == pytest.approx(optima[cfg][0].table_energy(rec.x)[0], rel=1e-4)
+                assert np.trapezoid(P4, t) == pytest.approx(table_energy_of(model, x)[0], rel=1e-4)
     finally:
         figures.plt.close(shaded)
         figures.plt.close(plain)

@@ -7,9 +7,11 @@ import re
 import numpy as np
 import pytest
 
-from drake_cell.errors import UserError
-from drake_cell.evaluate import Case, Evaluator
+from drake_cell.case import Case
+from drake_cell.errors import DrakeCellError
 from drake_cell.kinematics import forward_kinematics, ik_jacobian_inverse, inverse_kinematics
+from drake_cell.model import CaseModel
+from drake_cell.timing import Timing
 
 L1, L2 = 0.45, 0.35  # paper Table 1
 
@@ -70,7 +72,7 @@ def _mm(message: str) -> float:
 )
 def test_unreachable_point_names_the_label_and_millimetres(cell, point, excess_mm):
     pts = np.array([[0.5, 0.1, 0.0], point])
-    with pytest.raises(UserError) as info:
+    with pytest.raises(DrakeCellError) as info:
         inverse_kinematics(pts, cell.link_lengths, 1.0, label="target")
     msg = str(info.value)
     print(msg)
@@ -81,15 +83,15 @@ def test_unreachable_point_names_the_label_and_millimetres(cell, point, excess_m
 
 def test_synchronized_via_point_out_of_reach(cell):
     """The table runs ahead: via-point 3 at x = 0.6 + q4(0.8 s) leaves the workspace."""
-    ev = Evaluator(cell, Case(via_timing="synchronized"))
+    model = CaseModel.build(cell, Case(via_timing="synchronized"))
     T = [0.4, 0.4, 0.6, 0.4, 0.4]
-    x = ev.check_timing(T)  # t_a = T/3
+    x = model.vector(Timing(tuple(T)))  # t_a = T/3
     Ttot, ta = sum(T), sum(T) / 3
     v0 = 0.8 / (Ttot - ta)
     q4 = v0 * (0.8 - ta / 2)  # t_3 = 0.8 s is in the cruise phase (t_a = 0.733 s)
     excess = 1e3 * (np.hypot(0.6 + q4, 0.2) - 0.8)
-    with pytest.raises(UserError) as info:
-        ev.via_joint_positions(x)
+    with pytest.raises(DrakeCellError) as info:
+        model.plan.joint_targets(x)
     msg = str(info.value)
     print(msg, f"(expected {excess:.2f} mm)")
     assert "via-point 3" in msg

@@ -15,10 +15,15 @@ import numpy as np
 import pytest
 from conftest import PRESET, REPO
 
-from drake_cell.evaluate import Case, Evaluator
-from drake_cell.optimize import TimingProblem, initial_guesses, optimize, scale_to
+from drake_cell.case import Case
+from drake_cell.cycle_time_sweep import SweepRange, sweep_model
+from drake_cell.evaluation import evaluate_vector, profiles
+from drake_cell.model import CaseModel
+from drake_cell.motion import every_segment, fit_motion, samples_at
 from drake_cell.peaks import quantities
-from drake_cell.sweep import sweep
+from drake_cell.solution import Status
+from drake_cell.solve import initial_guesses, optimize_model, scale_to
+from drake_cell.timing_program import TimingProblem
 
 CASES = {
     "robot_regen": Case(robot_only=True),
@@ -30,64 +35,68 @@ CASES = {
 
 
 @pytest.fixture(scope="module")
-def evaluators(cell):
-    return {k: Evaluator(cell, c) for k, c in CASES.items()}
+def models(cell):
+    return {k: CaseModel.build(cell, c) for k, c in CASES.items()}
 
 
 @pytest.fixture(scope="module")
-def optima(evaluators):
-    return {k: optimize(ev, cycle_time=3.0) for k, ev in evaluators.items()}
+def optima(models):
+    return {k: optimize_model(model, cycle_time=3.0) for k, model in models.items()}
 
 
-def _fine_violation(ev: Evaluator, x: np.ndarray) -> float:
+def _energy(model: CaseModel, x: np.ndarray) -> float:
+    """The exact energy of a timing vector, evaluated afresh."""
+    return evaluate_vector(model, x).energy_total_J
+
+
+def _fine_violation(model: CaseModel, x: np.ndarray) -> float:
     """Largest relative excess of any bounded quantity over its limit, on a grid 10x the solver's."""
-    s = np.linspace(0.0, 1.0, 10 * (len(ev.nodes) + 2))
-    f, _ = quantities(ev.samples(x, s))
-    lim = ev.limits
+    s = np.linspace(0.0, 1.0, 10 * (len(model.solver_nodes) + 2))
+    f, _ = quantities(samples_at(model, fit_motion(model, x), *every_segment(model.num_segments, s)))
+    lim = model.limits
     bounds = np.stack([lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W])
     return float(np.max(np.abs(f).max(axis=-1) / bounds - 1.0))
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_solution_meets_every_constraint_on_a_finer_grid(optima, evaluators, name):
-    rec, ev = optima[name], evaluators[name]
+def test_solution_meets_every_constraint_on_a_finer_grid(optima, models, name):
+    rec, model = optima[name], models[name]
     assert rec.success, rec.detail
-    x = rec.x
-    nseg = ev.num_via - 1
+    x = model.vector(rec.timing)
+    nseg = model.num_segments
     assert np.sum(x[:nseg]) == pytest.approx(3.0, abs=1e-9)
-    assert np.all(x[:nseg] >= ev.cell.config.numerics.min_segment_time_s - 1e-12)
-    if not ev.case.robot_only:
+    assert np.all(x[:nseg] >= model.cell.config.numerics.min_segment_time_s - 1e-12)
+    if not model.case.robot_only:
         assert 0 < x[-1] <= 1.5 + 1e-12
-    assert _fine_violation(ev, x) <= 1e-6
+    assert _fine_violation(model, x) <= 1e-6
     assert rec.max_violation <= 1e-6
 
 
-def test_reported_energy_is_the_exact_energy_of_the_returned_timing(optima, evaluators):
+def test_reported_energy_is_the_exact_energy_of_the_returned_timing(optima, models):
     for name, rec in optima.items():
-        ev = evaluators[name]
-        nseg = ev.num_via - 1
-        again = ev.evaluate(rec.x[:nseg], None if ev.case.robot_only else rec.x[-1])
+        model = models[name]
+        again = evaluate_vector(model, model.vector(rec.timing))
         assert rec.evaluation.energy_total_J == pytest.approx(again.energy_total_J, rel=1e-12)
 
 
 @pytest.mark.parametrize("T", [2.6, 3.0, 4.5])
-def test_snopt_and_ipopt_reach_the_same_energy(evaluators, T):
-    ev = evaluators["redundant_regen"]
-    e = {s: optimize(ev, cycle_time=T, solver=s) for s in ("snopt", "ipopt")}
+def test_snopt_and_ipopt_reach_the_same_energy(models, T):
+    model = models["redundant_regen"]
+    e = {s: optimize_model(model, cycle_time=T, solver=s) for s in ("snopt", "ipopt")}
     assert all(r.success for r in e.values()), {s: r.detail for s, r in e.items()}
     es, ei = (e[s].evaluation.energy_total_J for s in ("snopt", "ipopt"))
     assert abs(es - ei) / min(es, ei) <= 0.005
 
 
 @pytest.mark.parametrize("name", ["redundant_regen", "robot_non_regen"])
-def test_no_small_feasible_perturbation_lowers_the_energy(optima, evaluators, name):
+def test_no_small_feasible_perturbation_lowers_the_energy(optima, models, name):
     """First-order check: moves that keep sum T_i = T and the limits never lower E (to the solver's tolerance)."""
-    rec, ev = optima[name], evaluators[name]
-    x0 = rec.x
+    rec, model = optima[name], models[name]
+    x0 = model.vector(rec.timing)
     e0 = rec.evaluation.energy_total_J
-    nseg = ev.num_via - 1
+    nseg = model.num_segments
     rng = np.random.default_rng(3)
-    problem = TimingProblem(ev, cycle_time=3.0)
+    problem = TimingProblem(model, cycle_time=3.0)
     tol = 1e-7
     tried = 0
     for _ in range(60):
@@ -95,22 +104,22 @@ def test_no_small_feasible_perturbation_lowers_the_energy(optima, evaluators, na
         d[:nseg] -= d[:nseg].mean()  # keep the cycle time
         for step in (1e-3, 1e-4):
             x = x0 + step * d / np.linalg.norm(d)
-            if np.any(x[:nseg] < ev.cell.config.numerics.min_segment_time_s):
+            if np.any(x[:nseg] < model.cell.config.numerics.min_segment_time_s):
                 continue
             if problem.exact_violation(x)[0] > 0:
                 continue
             tried += 1
-            e = ev.evaluate(x[:nseg], None if ev.case.robot_only else x[-1]).energy_total_J
+            e = _energy(model, model.vector(model.timing(x)))
             assert e >= e0 * (1 - tol), (step, e - e0)
     assert tried > 20
 
 
 @pytest.mark.parametrize("name", ["redundant_regen", "redundant_non_regen", "robot_regen_limits"])
-def test_gradients_handed_to_the_solver_match_central_differences(evaluators, name):
-    ev = evaluators[name]
-    problem = TimingProblem(ev, cycle_time=3.0)
+def test_gradients_handed_to_the_solver_match_central_differences(models, name):
+    model = models[name]
+    problem = TimingProblem(model, cycle_time=3.0)
     # A generic timing: the symmetric guesses tie peaks at both ends of a segment, where max() has no derivative.
-    x = initial_guesses(ev, 3.0)["chord"] * np.random.default_rng(5).uniform(0.9, 1.1, ev.num_vars)
+    x = initial_guesses(model, 3.0)["chord"] * np.random.default_rng(5).uniform(0.9, 1.1, model.num_vars)
     cost, d_cost, g, dg = problem.functions(x)
     eps = 1e-6
     fd_cost, fd_g = np.zeros_like(d_cost), np.zeros_like(dg)
@@ -128,15 +137,16 @@ def test_gradients_handed_to_the_solver_match_central_differences(evaluators, na
     np.testing.assert_allclose(value_g, g, rtol=1e-12, atol=1e-14)
 
 
-def test_position_limits_hold_at_their_optimum_and_cost_energy(optima, evaluators):
+def test_position_limits_hold_at_their_optimum_and_cost_energy(optima, models):
     """Without the limits the quill rises past its 0.4 m stroke at T = 3 s; with them it stays within
     (checked on a dense grid of the returned timing), and the energy is no lower."""
-    ev = evaluators["robot_regen_limits"]
+    model = models["robot_regen_limits"]
     free, held = optima["robot_regen"], optima["robot_regen_limits"]
     assert held.success, held.detail
-    lower, upper = ev.cell.position_limits
+    lower, upper = model.cell.position_limits
     t = np.linspace(0.0, 3.0, 60001)
-    q_free, q_held = (ev.profiles(r.x, t)["q"] for r in (free, held))
+    # the joint positions of a timing re-fitted afresh (not the solution's own trajectory)
+    q_free, q_held = (profiles(model, evaluate_vector(model, model.vector(r.timing)), t)["q"] for r in (free, held))
     span = upper - lower
     print(
         f"highest quill: {q_free[:, 2].max():.4f} m free, {q_held[:, 2].max():.4f} m held; "
@@ -147,37 +157,39 @@ def test_position_limits_hold_at_their_optimum_and_cost_energy(optima, evaluator
     assert held.evaluation.energy_total_J >= free.evaluation.energy_total_J * (1 - 1e-9)
 
 
-def test_free_cycle_time_is_no_worse_than_the_sweep(evaluators):
-    ev = evaluators["redundant_regen"]
-    free = optimize(ev, cycle_time_range=(2.0, 7.0))
+def test_free_cycle_time_is_no_worse_than_the_sweep(models):
+    model = models["redundant_regen"]
+    free = optimize_model(model, cycle_time_range=(2.0, 7.0))
     assert free.success, free.detail
-    swept = sweep(ev, 4.0, 2.0, 0.25, progress=False)
+    swept = sweep_model(model, SweepRange(4.0, 2.0, 0.25), progress=False)
     best_T, best = swept.best()
     assert free.evaluation.energy_total_J <= best.evaluation.energy_total_J * (1 + 1e-6)
     assert abs(free.evaluation.cycle_time_s - best_T) <= 0.5
 
 
-def test_sweep_stops_with_a_clear_infeasible_status(evaluators):
-    ev = evaluators["robot_regen"]
-    result = sweep(ev, 3.0, 0.6, 0.2, progress=False)
+def test_sweep_stops_with_a_clear_infeasible_status(models):
+    model = models["robot_regen"]
+    result = sweep_model(model, SweepRange(3.0, 0.6, 0.2), progress=False)
     assert result.stopped_at_s is not None, "the sweep should reach a cycle time the drives cannot follow"
-    last = result.records[-1]
-    assert last.status in ("infeasible", "failed") and not last.success
+    last = result.solutions[-1]
+    assert last.status in (Status.INFEASIBLE, Status.FAILED) and not last.success
+    assert last.status in ("infeasible", "failed")
     assert last.evaluation is None
     assert result.shortest_feasible_s == pytest.approx(result.stopped_at_s + 0.2)
-    assert all(r.success for r in result.records[:-1])
+    assert all(r.success for r in result.solutions[:-1])
 
 
 @pytest.mark.parametrize("name", ["robot_regen", "redundant_non_regen"])
-def test_sweep_has_no_poor_local_optima(evaluators, name):
+def test_sweep_has_no_poor_local_optima(models, name):
     """Each optimum is no worse than a solve started from its shorter neighbour's optimum, scaled."""
-    ev = evaluators[name]
-    result = sweep(ev, 4.0, 2.5, 0.5, progress=False)
+    model = models[name]
+    result = sweep_model(model, SweepRange(4.0, 2.5, 0.5), progress=False)
     pts = result.feasible
     assert len(pts) >= 3
-    nseg = ev.num_via - 1
+    nseg = model.num_segments
     for (T, rec), (_, shorter) in zip(pts[:-1], pts[1:], strict=True):
-        again = TimingProblem(ev, cycle_time=T).solve(scale_to(shorter.x, nseg, T), start="shorter")
+        x0 = scale_to(model.vector(shorter.timing), nseg, T)
+        again = TimingProblem(model, cycle_time=T).solve(x0, start="shorter")
         if again.success:
             assert rec.evaluation.energy_total_J <= again.evaluation.energy_total_J * (1 + 1e-6), T
 
@@ -204,10 +216,13 @@ def test_position_limits_flag_of_optimize():
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert d["case"]["position_limits"] is True
-    upper, lower = d["joint_position_limit"]["upper"], d["joint_position_limit"]["lower"]
+    assert d["status"] == "optimal", d["detail"]
+    e = d["evaluation"]
+    assert e["case"]["position_limits"] is True
+    upper, lower = e["joint_position_limit"]["upper"], e["joint_position_limit"]["lower"]
     for j in range(3):
         tol = 1e-6 * (upper[j] - lower[j])
-        assert lower[j] - tol <= d["joint_range"]["min"][j] and d["joint_range"]["max"][j] <= upper[j] + tol
+        assert lower[j] - tol <= e["joint_range"]["min"][j] and e["joint_range"]["max"][j] <= upper[j] + tol
     bad = subprocess.run(run + ["evaluate", str(PRESET), "--segment-times", "0.6,0.6,0.6,0.6,0.6", "--position-limits"],
                          capture_output=True, text=True, cwd=REPO)  # fmt: skip
     assert bad.returncode == 2 and "--position-limits" in bad.stderr
@@ -223,17 +238,19 @@ def test_optimize_json_evaluates_to_the_same_energy():
         check=True,
     )
     opt = json.loads(out.stdout)
-    assert opt["status"] == "optimal" and opt["cycle_time_s"] == pytest.approx(3.0)
-    times = ",".join(repr(t) for t in opt["segment_times_s"])
+    assert opt["status"] == "optimal" and opt["evaluation"]["cycle_time_s"] == pytest.approx(3.0)
+    assert sum(opt["timing"]["segment_times_s"]) == pytest.approx(3.0)
+    times = ",".join(repr(t) for t in opt["timing"]["segment_times_s"])
+    ta = repr(opt["timing"]["accel_time_s"])
     ev = subprocess.run(
-        run + ["evaluate", str(PRESET), "--segment-times", times, "--accel-time", repr(opt["accel_time_s"]), "--json"],
+        run + ["evaluate", str(PRESET), "--segment-times", times, "--accel-time", ta, "--json"],
         capture_output=True,
         text=True,
         cwd=REPO,
         check=True,
     )
     again = json.loads(ev.stdout)
-    assert again["energy_J"]["total"] == pytest.approx(opt["energy_J"]["total"], rel=1e-9)
+    assert again["energy_J"]["total"] == pytest.approx(opt["evaluation"]["energy_J"]["total"], rel=1e-9)
 
 
 def test_synchronized_optimum_touches_every_via_point_in_the_workpiece_frame(cell):
@@ -241,16 +258,19 @@ def test_synchronized_optimum_touches_every_via_point_in_the_workpiece_frame(cel
     in the table frame, within the reach, and the reach constraint's gradient is exact."""
     from drake_cell.kinematics import forward_kinematics
 
-    ev = Evaluator(cell, Case(via_timing="synchronized"))
-    rec = optimize(ev, cycle_time=3.0)
+    model = CaseModel.build(cell, Case(via_timing="synchronized"))
+    rec = optimize_model(model, cycle_time=3.0)
     assert rec.success, rec.detail
-    x = rec.x
-    r, dr = ev.reach_excess(x, with_gradient=True)
+    x = model.vector(rec.timing)
+    plan = model.plan
+    r, dr = plan.reach_excess(x, gradient=True)
     assert np.all(r <= 1e-9)
     h = 1e-6
-    fd = np.array([(ev.reach_excess(x + h * e)[0] - ev.reach_excess(x - h * e)[0]) / (2 * h) for e in np.eye(x.size)])
+    fd = np.array(
+        [(plan.reach_excess(x + h * e)[0] - plan.reach_excess(x - h * e)[0]) / (2 * h) for e in np.eye(x.size)]
+    )
     np.testing.assert_allclose(dr, fd, atol=1e-6)
     t_via = np.concatenate([[0.0], np.cumsum(x[:-1])])
-    prof = ev.profiles(x, t_via)
-    p_TE = forward_kinematics(prof["q"], cell.link_lengths) - prof["q4"][:, None] * ev.axis_W
-    np.testing.assert_allclose(p_TE, ev.p_T, atol=1e-9)
+    prof = profiles(model, rec.evaluation, t_via)
+    p_TE = forward_kinematics(prof["q"], cell.link_lengths) - prof["q4"][:, None] * plan.axis_W
+    np.testing.assert_allclose(p_TE, plan.p_TV, atol=1e-9)

@@ -17,11 +17,13 @@ import pytest
 from conftest import REPO
 
 from drake_cell.cell import Cell
-from drake_cell.config import load_config
-from drake_cell.evaluate import Evaluator
+from drake_cell.cycle_time_sweep import SweepRange
+from drake_cell.evaluation import evaluate, evaluate_vector, profiles
+from drake_cell.model import CaseModel
 from drake_cell.reproduce import PRESETS, reproduce
-from drake_cell.study import CASES, CONFIGS, SweepRange, case_of
+from drake_cell.study import CASES, CONFIGS, case_of
 from drake_cell.table_motion import table_power
+from drake_cell.timing import Timing
 
 MODELS = REPO / "models"
 COARSE = SweepRange(4.0, 2.0, 0.5)
@@ -44,7 +46,10 @@ def _sweep(out: Path, preset: str, case: str) -> dict[str, dict[float, float]]:
 
 
 def _optimum(out: Path, preset: str, case: str, config: str) -> dict:
-    return json.loads((out / preset / case / f"optimum_{config}.json").read_text())
+    """The optimum's Solution JSON, with its evaluation's numbers (energy_J, cycle_time_s, accel_time_s) at the top."""
+    sol = json.loads((out / preset / case / f"optimum_{config}.json").read_text())
+    assert sol["status"] == "optimal", sol["detail"]
+    return {**sol, **sol["evaluation"]}
 
 
 def _verdict(summary: dict, key: str) -> dict:
@@ -83,8 +88,9 @@ def test_optimum_json_is_the_exact_energy_of_its_timing(reproduced):
     for c, regen in CASES.items():
         for g in CONFIGS:
             opt = _optimum(out, "paper_calibrated", c, g)
-            ev = Evaluator(Cell(load_config(opt["preset"])), case_of(g, regen))
-            again = ev.evaluate(opt["segment_times_s"], opt["accel_time_s"])
+            timing = Timing.from_json(opt["timing"])
+            assert list(timing.segment_times_s) == opt["segment_times_s"] and timing.accel_time_s == opt["accel_time_s"]
+            again = evaluate(Cell.from_dict(opt["preset"]), case_of(g, regen), timing)
             assert again.energy_total_J == pytest.approx(opt["energy_J"]["total"], rel=1e-12)
 
 
@@ -214,12 +220,12 @@ def test_claim_table_regenerates_negligible_energy(reproduced):
     fractions = []
     for c, regen in CASES.items():
         opt = _optimum(out, "paper_calibrated", c, "redundant")
-        ev = Evaluator(Cell(load_config(opt["preset"])), case_of("redundant", regen))
-        x = ev.check_timing(opt["segment_times_s"], opt["accel_time_s"])
+        model = CaseModel.build(Cell.from_dict(opt["preset"]), case_of("redundant", regen))
+        x = model.vector(Timing(tuple(opt["segment_times_s"]), opt["accel_time_s"]))
         t = np.linspace(0, opt["cycle_time_s"], 40001)
-        prof = ev.profiles(x, t)
+        prof = profiles(model, evaluate_vector(model, x), t)
         # the table's power from first principles: F = m a + f_v v + F_c sign(v), P = (R F / k_t + k_b v) F / k_t
-        lu = ev.linear_unit
+        lu = model.linear_unit
         F = lu.mass * prof["q4dd"] + lu.viscous * prof["q4d"] + lu.coulomb * np.sign(prof["q4d"])
         P = (lu.resistance * F / lu.force_constant + lu.back_emf * prof["q4d"]) * F / lu.force_constant
         np.testing.assert_allclose(P, table_power(lu, prof["q4d"], prof["q4dd"]), atol=1e-12)

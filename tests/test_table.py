@@ -8,8 +8,9 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
-from drake_cell.errors import UserError
-from drake_cell.table_motion import DoubleS, LinearUnitModel, check_accel_time, table_energy
+from drake_cell.errors import DrakeCellError
+from drake_cell.table_motion import DoubleS, LinearUnitModel, table_energy
+from drake_cell.timing import check_accel_time
 
 H = 0.8  # stroke, DESIGN.md
 CASES = [(0.8, 2.2, 2.2 / 3), (0.8, 3.0, 1.5), (0.8, 3.0, 0.05), (0.5, 1.0, 0.2), (1.3, 4.0, 0.01)]
@@ -94,7 +95,7 @@ def test_accel_time_bounds():
     check_accel_time(3.0, 1.5)
     check_accel_time(3.0, 1e-3)
     for bad in (0.0, -0.1, 1.6):
-        with pytest.raises(UserError, match="t_a"):
+        with pytest.raises(DrakeCellError, match="t_a"):
             check_accel_time(3.0, bad)
 
 

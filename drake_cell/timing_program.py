@@ -7,28 +7,33 @@ time); T_i >= the preset's minimum; 0 < t_a <= T/2; the peaks of |speed|,
 every motor within their bounds; with synchronized via timing, every via-point
 within the robot's reach; with ``Case.position_limits`` (beyond the paper), every
 joint within the URDF's position limits. Cost and constraints carry exact gradients (the
-evaluator's forward-mode derivatives), handed to the solver through AutoDiffXd.
+motion's forward-mode derivatives), handed to the solver through AutoDiffXd.
 
-The cost is exactly the reported energy (drake_cell.evaluate); the peaks are
-those of drake_cell.peaks on a grid of Gauss-Legendre nodes and the segment ends.
-The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's
-power touches zero): where SNOPT stalls on one, the point is accepted only if no
-small feasible step lowers the energy, and SNOPT restarts from a lower point if
-one does. Every answer is re-checked with the exact model before it is accepted.
+The cost is exactly the reported energy (drake_cell.energy); the peaks are those of
+drake_cell.peaks on a grid of Gauss-Legendre nodes and the segment ends. The exact energy
+has kinks (where a joint's Coulomb sign flips, where a drive's power touches zero): where
+SNOPT stalls on one, the point is accepted only if no small feasible step lowers the energy,
+and SNOPT restarts from a lower point if one does. Every answer is re-checked with the exact
+model before it is accepted. The timing vector x lives only here and in the pipeline's stages;
+the answer is a Solution holding a typed Timing.
 """
 
 from __future__ import annotations
 
-import dataclasses as dc
 import time
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
-from drake_cell.errors import UserError
-from drake_cell.evaluate import FEASIBILITY_TOLERANCE, Evaluation, Evaluator
+from drake_cell.energy import cell_energy
+from drake_cell.errors import DrakeCellError
+from drake_cell.evaluation import evaluate_vector, exact_peaks
+from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel, Peaks
+from drake_cell.motion import every_segment, fit_motion, samples_at
 from drake_cell.peaks import QUANTITIES, peak_nodes
+from drake_cell.ranges import position_excess
+from drake_cell.solution import Solution, Status
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
 SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
@@ -36,72 +41,37 @@ SNOPT_RESTARTS = 4  # from a lower point next to where SNOPT stalled
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
 
 
-@dc.dataclass(frozen=True)
-class SolveRecord:
-    """What one solve did, and the exact evaluation of its answer (None unless it succeeded)."""
-
-    solver: str
-    status: str  # "optimal", "infeasible" or "failed"
-    detail: str
-    iterations: int  # gradient evaluations: Drake's SNOPT/IPOPT bindings expose no iteration count
-    solve_time_s: float
-    max_violation: float  # largest relative constraint violation, re-evaluated with the exact model
-    binding: str  # the limit nearest to (or farthest past) its bound
-    start: str
-    x: np.ndarray
-    evaluation: Evaluation | None
-
-    @property
-    def success(self) -> bool:
-        return self.status == "optimal"
-
-    def to_json_dict(self) -> dict:
-        out = {
-            "status": self.status,
-            "detail": self.detail,
-            "solver": self.solver,
-            "iterations": self.iterations,
-            "solve_time_s": self.solve_time_s,
-            "max_violation": self.max_violation,
-            "binding": self.binding,
-            "start": self.start,
-        }
-        if self.evaluation is not None:
-            out.update(self.evaluation.to_json_dict())
-        else:  # where the solver stopped, for the record (its energy is not a result)
-            out["last_iterate"] = self.x.tolist()
-        return out
-
-
 class TimingProblem:
-    """The program of Eq. 22 for one evaluator and a fixed cycle time T or a range of them."""
+    """The program of Eq. 22 for one case model and a fixed cycle time T or a range of them."""
 
     def __init__(
         self,
-        evaluator: Evaluator,
+        model: CaseModel,
         cycle_time: float | None = None,
         cycle_time_range: tuple[float, float] | None = None,
     ):
         if (cycle_time is None) == (cycle_time_range is None):
-            raise ValueError("give either a cycle time or a cycle-time range")
-        self.ev = ev = evaluator
+            raise DrakeCellError("give either a cycle time or a cycle-time range")
+        self.model = model
         self.cycle_time, self.cycle_time_range = cycle_time, cycle_time_range
-        self.nseg = ev.num_via - 1
-        self.redundant = not ev.case.robot_only
-        self.t_min = ev.cell.config.numerics.min_segment_time_s
+        self.nseg = model.num_segments
+        self.redundant = model.plan.table_moves
+        self.t_min = model.min_segment_time_s
         T_lo = cycle_time if cycle_time is not None else cycle_time_range[0]
         if T_lo < self.nseg * self.t_min:
-            raise UserError(
+            raise DrakeCellError(
                 f"cycle time {T_lo:g} s: expected at least {self.nseg} x the minimum segment "
                 f"time {self.t_min:g} s = {self.nseg * self.t_min:g} s"
             )
         # Grid for the peaks: Gauss-Legendre nodes and the segment ends.
-        self.grid = np.concatenate([[0.0], ev.nodes, [1.0]])
-        lim = ev.limits
-        self.bounds = np.stack([lim.speed, lim.acceleration, lim.jerk, lim.motor_torque_Nm, lim.motor_power_W])
+        self.grid = np.concatenate([[0.0], model.solver_nodes, [1.0]])
+        self.bounds = model.limits.stacked()
+        self.reach_constrained = model.plan.targets_move
         self._cache_key: bytes | None = None
         self._cache = None
+        self._exact: tuple[bytes, Peaks] | None = None
         self.num_evaluations = 0
+        self._preset = model.cell.to_dict()
         self.prog = self._build()
 
     # ---- the functions, with gradients, computed once per x ---------------------
@@ -111,45 +81,35 @@ class TimingProblem:
         if key == self._cache_key:
             return self._cache
         self.num_evaluations += 1
-        self._cache_key, self._cache = key, self._functions(x, with_gradient=True)
+        self._cache_key, self._cache = key, self._functions(x, gradient=True)
         return self._cache
 
     def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """Cost E and constraint values g, as functions() but without any gradient (for finite differences)."""
-        cost, _, g, _ = self._functions(x, with_gradient=False)
+        cost, _, g, _ = self._functions(x, gradient=False)
         return cost, g
 
-    def _functions(self, x: np.ndarray, with_gradient: bool):
-        ev = self.ev
-        ev.spline(x, with_gradient=with_gradient, strict=False)  # fitted once for every sample below
-        where = peak_nodes(ev, x, self.grid, ev.samples(x, self.grid, strict=False), strict=False)
-        cost, d_cost, at = ev.energy_and_samples(x, where.nodes(), with_gradient, strict=False)
-        peak, d_peak = where.peaks(at)
+    def _functions(self, x: np.ndarray, gradient: bool):
+        model = self.model
+        motion = fit_motion(model, x, gradient=gradient, clamp=True)
+        grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.nseg, self.grid))
+        where = peak_nodes(model, motion, self.grid, grid_samples)
+        energy = cell_energy(model, motion, where.nodes())
+        peak, d_peak = where.peaks(energy.extra)
         g_peak = (np.abs(peak) / self.bounds[:, :, None]).reshape(-1)
         dg_peak = None
-        if with_gradient:
+        if gradient:
             dg_peak = (np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]).reshape(len(x), -1)
         parts = [(g_peak, dg_peak)]
-        if ev.case.via_timing == "synchronized" and self.redundant:
-            parts.append(ev.reach_excess(x, with_gradient=with_gradient))
-        if ev.case.position_limits:
-            p, dp = self.position_excess(x, with_gradient=with_gradient)
+        if self.reach_constrained:
+            parts.append(model.plan.reach_excess(x, gradient))
+        if model.case.position_limits:
+            p, dp = position_excess(model, motion)
             parts.append((p.ravel(), None if dp is None else dp.reshape(len(x), -1)))
         g = np.concatenate([v for v, _ in parts])
-        if not with_gradient:
-            return cost, None, g, None
-        return cost, d_cost, g, np.concatenate([d for _, d in parts], axis=1).T
-
-    def position_excess(self, x: np.ndarray, with_gradient: bool = False):
-        """How far each joint's lowest / highest position in each segment lies beyond the URDF's limits,
-        relative to the joint's range (2, 3, nseg; <= 0 within), and d/dx (nvar, 2, 3, nseg)."""
-        lower, upper = self.ev.cell.position_limits
-        span = (upper - lower)[:, None]
-        ext, d_ext = self.ev.position_extremes(x, with_gradient, strict=False)
-        excess = np.stack([(lower[:, None] - ext[0]) / span, (ext[1] - upper[:, None]) / span])
-        if not with_gradient:
-            return excess, None
-        return excess, np.stack([-d_ext[:, 0], d_ext[:, 1]], axis=1) / span[None, None]
+        if not gradient:
+            return energy.total, None, g, None
+        return energy.total, energy.d_total, g, np.concatenate([d for _, d in parts], axis=1).T
 
     def _wrap(self, which: int):
         def f(z):
@@ -167,7 +127,7 @@ class TimingProblem:
 
     def _build(self) -> MathematicalProgram:
         prog = MathematicalProgram()
-        nvar = self.ev.num_vars
+        nvar = self.model.num_vars
         x = prog.NewContinuousVariables(nvar, "x")
         self.vars = x
         Ti = x[: self.nseg]
@@ -181,18 +141,18 @@ class TimingProblem:
             prog.AddBoundingBoxConstraint(self.t_min, np.inf, x[-1])
             prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
         prog.AddCost(self._wrap(0), vars=x)
-        n_g = 15 * self.nseg + (self.ev.num_via if self.ev.case.via_timing == "synchronized" and self.redundant else 0)
-        n_g += 6 * self.nseg if self.ev.case.position_limits else 0
+        n_g = 15 * self.nseg + (self.model.num_via if self.reach_constrained else 0)
+        n_g += 6 * self.nseg if self.model.case.position_limits else 0
         ub = np.ones(n_g)
         ub[15 * self.nseg :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
         return prog
 
     # ---- solving ----------------------------------------------------------------
-    def solve(self, x0: np.ndarray, solver: str = "snopt", start: str = "given") -> SolveRecord:
+    def solve(self, x0: np.ndarray, solver: str = "snopt", start: str = "given") -> Solution:
         """Solves from x0; the answer is re-evaluated with the exact model before it is accepted."""
         if solver not in SOLVERS:
-            raise UserError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
+            raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
         options = SolverOptions()
         if solver == "snopt":
             s = SnoptSolver()
@@ -235,24 +195,37 @@ class TimingProblem:
             x = x + step
         elapsed = time.perf_counter() - t0
         if (result.is_success() or stalled_at_minimum) and feasible:
-            status = "optimal"
+            status = Status.OPTIMAL
         elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and not feasible:
-            status = "infeasible"
+            status = Status.INFEASIBLE
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
-            status = "failed"
+            status = Status.FAILED
         detail = f"{solver}: {outcome}; exact max violation {violation:.3g} ({binding})"
-        evaluation = (
-            self.ev.evaluate(x[: self.nseg], x[-1] if self.redundant else None) if status == "optimal" else None
+        evaluation = evaluate_vector(self.model, x, self._exact_peaks(x)) if status is Status.OPTIMAL else None
+        return Solution(
+            status=status,
+            detail=detail,
+            binding=binding,
+            max_violation=violation,
+            solver=solver,
+            evaluations=self.num_evaluations,
+            solve_time_s=elapsed,
+            start=start,
+            case=self.model.case,
+            timing=self.model.timing(x),
+            evaluation=evaluation,
+            preset=self._preset,
         )
-        return SolveRecord(
-            solver, status, detail, self.num_evaluations, elapsed, violation, binding, start, x, evaluation
-        )
+
+    def energy(self, x: np.ndarray) -> float:
+        """The exact energy of x (IK clamped, as in the solver)."""
+        return cell_energy(self.model, fit_motion(self.model, x, clamp=True)).total
 
     def lowering_step(self, x: np.ndarray, step: float = 1e-4, tol: float = 1e-8) -> np.ndarray | None:
         """A feasible step of +-``step`` s along each timing direction (keeping sum T_i) that lowers
         the exact energy by more than ``tol`` relative, or None: a first-order check of a kink."""
-        e0 = self.ev.energy(x)[0]
-        n = self.ev.num_vars
+        e0 = self.energy(x)
+        n = self.model.num_vars
         nseg = self.nseg
         dirs = []
         for k in range(n):
@@ -263,13 +236,21 @@ class TimingProblem:
             dirs += [d, -d]
         for d in dirs:
             y = x + step * d / np.linalg.norm(d)
-            if self.ev.energy(y, strict=False)[0] < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
+            if self.energy(y) < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
                 return y - x
         return None
 
+    def _exact_peaks(self, x: np.ndarray) -> Peaks:
+        """The exact peaks of x (raises DrakeCellError if a via-point is out of reach); the last one is kept."""
+        key = x.tobytes()
+        if self._exact is None or self._exact[0] != key:
+            self._exact = (key, exact_peaks(self.model, fit_motion(self.model, x)))
+        return self._exact[1]
+
     def exact_violation(self, x: np.ndarray) -> tuple[float, str]:
         """Largest relative violation of every constraint, with the exact model, and which limit it is."""
-        ev, nseg = self.ev, self.nseg
+        model, nseg = self.model, self.nseg
+        names = model.cell.joint_names
         T = x[:nseg]
         viol = {"segment time >= minimum": float(np.max((self.t_min - T) / self.t_min))}
         Tsum = T.sum()
@@ -281,82 +262,29 @@ class TimingProblem:
         if self.redundant:
             viol["t_a <= T/2"] = (x[-1] - Tsum / 2) / Tsum
             viol["t_a > 0"] = -x[-1] / Tsum
-            if ev.case.via_timing == "synchronized":
-                r, _ = ev.reach_excess(x)
+            if self.reach_constrained:
+                r, _ = model.plan.reach_excess(x)
                 k = int(np.argmax(r))
-                viol[f"via-point {k + 1} within reach"] = float(r[k]) / float(np.sum(ev.cell.link_lengths))
-        if ev.case.position_limits:
-            p, _ = self.position_excess(x)
+                viol[f"via-point {k + 1} within reach"] = float(r[k]) / float(np.sum(model.plan.link_lengths))
+        if model.case.position_limits:
+            p, _ = position_excess(model, fit_motion(model, x, clamp=True))
             side, j, i = np.unravel_index(int(np.argmax(p)), p.shape)
-            viol[f"{('lowest', 'highest')[side]} position of j{j + 1} in segment {i + 1} within the URDF's limits"] = (
-                float(p[side, j, i])
-            )
+            where = f"{('lowest', 'highest')[side]} position of {names[j]} in segment {i + 1}"
+            viol[f"{where} within the URDF's limits"] = float(p[side, j, i])
         try:
-            peaks = ev.peaks(x)
-        except UserError as e:
+            peaks = self._exact_peaks(x)
+        except DrakeCellError as e:
             return np.inf, str(e)
-        names = ("speed", "acceleration", "jerk", "motor_torque_Nm", "motor_power_W")
-        for q, name in enumerate(names):
+        fields = ("speed", "acceleration", "jerk", "motor_torque_Nm", "motor_power_W")
+        for q, name in enumerate(fields):
             ratio = getattr(peaks, name) / self.bounds[q] - 1.0
             j = int(np.argmax(ratio))
             unit = ("N m", "W")[q - 3] if q >= 3 else ""
-            viol[
-                f"peak {QUANTITIES[q]} of j{j + 1}: {getattr(peaks, name)[j]:.4g} {unit} against {self.bounds[q, j]:g}"
-            ] = float(ratio[j])
+            value = getattr(peaks, name)[j]
+            viol[f"peak {QUANTITIES[q]} of {names[j]}: {value:.4g} {unit} against {self.bounds[q, j]:g}"] = float(
+                ratio[j]
+            )
         worst = max(viol, key=viol.get)
         if viol[worst] <= 1e-12:  # all met (to rounding): name the limit nearest to its bound
             worst = max((k for k in viol if k.startswith("peak")), key=viol.get)
         return float(max(viol[worst], 0.0)), worst
-
-
-def initial_guesses(ev: Evaluator, cycle_time: float) -> dict[str, np.ndarray]:
-    """Chord-length and centripetal distributions of T over the segments (paper Section 3, ref. 25).
-
-    Distances are those of the end-effector between via-points in the world, as the robot
-    sees them with the table at rest at the start (robot alone) or by the paper's via timing.
-    """
-    nseg = ev.num_via - 1
-    x_mid = ev.check_timing(np.full(nseg, cycle_time / nseg), None if ev.case.robot_only else cycle_time / 3)
-    p_W, _ = ev.via_world_positions(x_mid)
-    d = np.linalg.norm(np.diff(p_W, axis=0), axis=1)
-    t_min = ev.cell.config.numerics.min_segment_time_s
-    out = {}
-    for name, w in (("chord", d), ("centripetal", np.sqrt(d))):
-        w = np.maximum(w, 1e-9)
-        T = np.maximum(cycle_time * w / w.sum(), t_min)
-        T *= cycle_time / T.sum()
-        out[name] = T if ev.case.robot_only else np.append(T, cycle_time / 3)
-    return out
-
-
-def scale_to(x: np.ndarray, nseg: int, cycle_time: float) -> np.ndarray:
-    """A timing scaled to a new cycle time (segment times and t_a in proportion)."""
-    return x * (cycle_time / np.sum(x[:nseg]))
-
-
-def optimize(
-    ev: Evaluator,
-    cycle_time: float | None = None,
-    cycle_time_range: tuple[float, float] | None = None,
-    solver: str = "snopt",
-    starts: dict[str, np.ndarray] | None = None,
-) -> SolveRecord:
-    """The best of the solves from the given starts (default: chord and centripetal guesses).
-
-    For a free cycle time, the guesses are spread over the range. Returns the best
-    successful record, or, when none succeeded, the one nearest to feasibility.
-    """
-    problem = TimingProblem(ev, cycle_time, cycle_time_range)
-    if starts is None:
-        if cycle_time is not None:
-            starts = initial_guesses(ev, cycle_time)
-        else:
-            lo, hi = cycle_time_range
-            starts = {}
-            for T in np.linspace(lo, hi, 5)[1:-1]:
-                starts.update({f"{k}@{T:.2f}s": v for k, v in initial_guesses(ev, T).items()})
-    records = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
-    good = [r for r in records if r.success]
-    if good:
-        return min(good, key=lambda r: r.evaluation.energy_total_J)
-    return min(records, key=lambda r: r.max_violation)

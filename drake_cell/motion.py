@@ -1,0 +1,85 @@
+"""Motion: a timing vector to the robot's 434 spline and the table's double-S, and joint samples of them.
+
+:func:`fit_motion` is the one place that decides whether gradients are carried: a motion fitted
+with ``gradient=True`` holds the derivatives of its spline coefficients with respect to the timing
+vector x, and every later stage (samples, energy, peaks, ranges) returns gradients exactly when its
+motion has them.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_cell.drives import drive_samples
+from drake_cell.model import CaseModel
+from drake_cell.samples import JointSamples, Samples
+from drake_cell.spline434 import Spline434, derivative_bases, fit_434
+from drake_cell.table_motion import DoubleS
+
+
+@dc.dataclass(frozen=True)
+class Motion:
+    """The robot's spline (with d coeffs / dx when fitted with gradients) and the table's motion of one x."""
+
+    x: np.ndarray
+    spline: Spline434
+    table: DoubleS | None
+
+    @property
+    def has_gradient(self) -> bool:
+        return self.spline.d_coeffs is not None
+
+    @property
+    def num_segments(self) -> int:
+        return len(self.spline.durations)
+
+    def without_gradient(self) -> Motion:
+        """The same motion without its gradients (for searches whose result holds no derivative)."""
+        return self if not self.has_gradient else Motion(self.x, dc.replace(self.spline, d_coeffs=None), self.table)
+
+
+def fit_motion(model: CaseModel, x: np.ndarray, gradient: bool = False, clamp: bool = False) -> Motion:
+    """The motion of timing vector x: joint targets by the via plan, the 434 spline through them (Eq. 22's
+    trajectory), the table's double-S (Eqs. 19-20). ``clamp``: the solver's mode, IK clamped at the edge
+    of the reach instead of raising (the solver constrains the reach)."""
+    x = np.asarray(x, dtype=float)
+    if model.fixed_targets is not None:
+        q_via = model.fixed_targets
+        d_q_via = np.zeros((model.num_vars, *q_via.shape)) if gradient else None
+    else:
+        q_via, d_q_via = model.plan.joint_targets(x, gradient, clamp)
+    spline = fit_434(q_via, x[: model.num_segments], d_q_via, with_gradient=gradient)
+    return Motion(x, spline, model.plan.table_motion(x))
+
+
+def every_segment(nseg: int, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (segment, s) of normalised times s ((K,) shared, or (nseg, K)), segment by segment."""
+    s = np.asarray(s, dtype=float)
+    per = s.shape[-1]
+    return np.repeat(np.arange(nseg), per), np.broadcast_to(s, (nseg, per)).ravel()
+
+
+def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSamples:
+    """Position, velocity, acceleration and jerk of every joint at the points (seg[n], s[n])."""
+    sp = motion.spline
+    n, (nc, nj) = s.size, sp.coeffs.shape[1:]
+    T = sp.durations[seg]
+    orders = np.arange(4.0)
+    # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds; batched matmuls beat einsum here
+    basis = derivative_bases(s, nc).transpose(2, 0, 1) * (T[:, None] ** -orders)[:, :, None]
+    by_point = basis @ sp.coeffs[seg]  # (n, 4, nj)
+    flat = np.ascontiguousarray(by_point.transpose(1, 2, 0))  # (4, nj, n)
+    if not motion.has_gradient:
+        return JointSamples(seg, s, flat, None)
+    nvar = sp.d_coeffs.shape[0]
+    d_by_point = (basis @ sp.d_coeffs[:, seg].transpose(1, 2, 0, 3).reshape(n, nc, nvar * nj)).reshape(n, 4, nvar, nj)
+    d_by_point[np.arange(n), :, seg, :] -= orders[None, :, None] / T[:, None, None] * by_point  # T_seg^-d in d/dt^d
+    return JointSamples(seg, s, flat, np.ascontiguousarray(d_by_point.transpose(1, 2, 3, 0)))
+
+
+def samples_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndarray) -> Samples:
+    """Joint motion and motor quantities (Eqs. 1-4) at the points (seg[n], s[n]), with gradients iff the motion
+    has them."""
+    return drive_samples(model.drive, model.dynamics, joint_samples(motion, seg, s))

@@ -1,0 +1,112 @@
+"""Solving Eq. 22 for a cell and case: starting guesses, the best of several starts, the public optimize()."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from drake_cell.case import Case
+from drake_cell.cell import Cell
+from drake_cell.errors import DrakeCellError
+from drake_cell.model import CaseModel
+from drake_cell.solution import Solution
+from drake_cell.timing import Timing
+from drake_cell.timing_program import SOLVERS, TimingProblem
+
+FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time solve starts
+
+
+def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray]:
+    """Chord-length and centripetal distributions of T over the segments (paper Section 3, ref. 25).
+
+    Distances are those of the end-effector between via-points in the world, as the robot
+    sees them with the table at rest at the start (robot alone) or by the paper's via timing.
+    """
+    nseg = model.num_segments
+    x_mid = model.vector(
+        Timing(tuple(np.full(nseg, cycle_time / nseg)), None if model.case.robot_only else cycle_time / 3)
+    )
+    p_W, _ = model.plan.world_positions(x_mid)
+    d = np.linalg.norm(np.diff(p_W, axis=0), axis=1)
+    out = {}
+    for name, w in (("chord", d), ("centripetal", np.sqrt(d))):
+        w = np.maximum(w, 1e-9)
+        T = np.maximum(cycle_time * w / w.sum(), model.min_segment_time_s)
+        T *= cycle_time / T.sum()
+        out[name] = T if model.case.robot_only else np.append(T, cycle_time / 3)
+    return out
+
+
+def scale_to(x: np.ndarray, nseg: int, cycle_time: float) -> np.ndarray:
+    """A timing vector scaled to a new cycle time (segment times and t_a in proportion)."""
+    return x * (cycle_time / np.sum(x[:nseg]))
+
+
+def best_of_starts(problem: TimingProblem, starts: Mapping[str, np.ndarray], solver: str = "snopt") -> Solution:
+    """Solves from every start; the optimal solution of least energy, or, when none is optimal, the one
+    nearest to feasibility."""
+    solutions = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
+    good = [s for s in solutions if s.success]
+    if good:
+        return min(good, key=lambda s: s.evaluation.energy_total_J)
+    return min(solutions, key=lambda s: s.max_violation)
+
+
+def default_starts(model: CaseModel, cycle_time: float | None, cycle_time_range: tuple[float, float] | None):
+    """The chord and centripetal guesses at the cycle time, or spread over the range for a free cycle time."""
+    if cycle_time is not None:
+        return initial_guesses(model, cycle_time)
+    lo, hi = cycle_time_range
+    starts = {}
+    for T in np.linspace(lo, hi, FREE_CYCLE_STARTS + 2)[1:-1]:
+        starts.update({f"{k}@{T:.2f}s": v for k, v in initial_guesses(model, T).items()})
+    return starts
+
+
+def optimize_model(
+    model: CaseModel,
+    cycle_time: float | None = None,
+    cycle_time_range: tuple[float, float] | None = None,
+    solver: str = "snopt",
+    starts: Mapping[str, np.ndarray] | None = None,
+) -> Solution:
+    """optimize() on a built case model, from timing vectors (default: the chord and centripetal guesses)."""
+    problem = TimingProblem(model, cycle_time, cycle_time_range)
+    return best_of_starts(
+        problem, default_starts(model, cycle_time, cycle_time_range) if starts is None else starts, solver
+    )
+
+
+def check_cycle_times(cycle_time: float | None, cycle_time_range: tuple[float, float] | None) -> None:
+    """DrakeCellError unless exactly one of a positive finite cycle time and a range 0 < lo < hi is given."""
+    if (cycle_time is None) == (cycle_time_range is None):
+        raise DrakeCellError("optimize: give either cycle_time or cycle_time_range")
+    if cycle_time is not None and not (np.isfinite(cycle_time) and cycle_time > 0):
+        raise DrakeCellError(f"cycle time: expected a positive, finite time in s, got {cycle_time}")
+    if cycle_time_range is not None:
+        lo, hi = cycle_time_range
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+            raise DrakeCellError(f"cycle time range: expected 0 < lower < upper, finite, in s; got {lo}, {hi}")
+
+
+def optimize(
+    cell: Cell,
+    case: Case = Case(),
+    *,
+    cycle_time: float | None = None,
+    cycle_time_range: tuple[float, float] | None = None,
+    solver: str = "snopt",
+    starts: Mapping[str, Timing] | None = None,
+) -> Solution:
+    """The energy-optimal timing of Eq. 22 at a cycle time, or with the cycle time free in a range.
+
+    The best of several starts (default: the chord-length and centripetal guesses, paper Section 3), each
+    answer re-checked with the exact model. A solve that ends failed or infeasible says so in its status.
+    """
+    check_cycle_times(cycle_time, cycle_time_range)
+    if solver not in SOLVERS:
+        raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
+    model = CaseModel.build(cell, case)
+    x0 = None if starts is None else {k: model.vector(t) for k, t in starts.items()}
+    return optimize_model(model, cycle_time, cycle_time_range, solver, x0)

@@ -1,0 +1,73 @@
+"""The timing of a 434 motion: the spline's segment durations and the table's acceleration time."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_cell.errors import DrakeCellError
+
+
+@dc.dataclass(frozen=True)
+class Timing:
+    """Segment durations T_1..T_{N-1} (s) of the robot's spline and the table's acceleration time t_a (s;
+    None for the robot alone). The cycle time is their sum T = sum T_i (paper Eq. 22)."""
+
+    segment_times_s: tuple[float, ...]
+    accel_time_s: float | None = None
+
+    def __post_init__(self):
+        try:
+            T = tuple(float(t) for t in np.ravel(np.asarray(self.segment_times_s, dtype=float)))
+            ta = None if self.accel_time_s is None else float(self.accel_time_s)
+        except (TypeError, ValueError):
+            raise DrakeCellError(
+                f"timing: expected numbers in s, got {self.segment_times_s!r} and t_a {self.accel_time_s!r}"
+            ) from None
+        object.__setattr__(self, "segment_times_s", T)
+        object.__setattr__(self, "accel_time_s", ta)
+
+    @property
+    def cycle_time_s(self) -> float:
+        return float(np.sum(self.segment_times_s))
+
+    @property
+    def via_times_s(self) -> np.ndarray:
+        """The instants the robot passes its via-points: 0, T_1, T_1 + T_2, ..., T."""
+        return np.concatenate([[0.0], np.cumsum(self.segment_times_s)])
+
+    def check(self, num_via: int, robot_only: bool) -> Timing:
+        """This timing, checked for a task of num_via via-points; t_a defaults to T/3 for the redundant cell.
+
+        Raises DrakeCellError on a wrong count or a non-physical value."""
+        T = np.asarray(self.segment_times_s)
+        if T.size != num_via - 1:
+            raise DrakeCellError(
+                f"segment times: expected {num_via - 1} values (N - 1 for {num_via} via-points), got {T.size}"
+            )
+        if not np.all(np.isfinite(T)) or np.any(T <= 0):
+            raise DrakeCellError(f"segment times: expected positive values in s, got {T.tolist()}")
+        if robot_only:
+            return Timing(self.segment_times_s)
+        ta = self.cycle_time_s / 3 if self.accel_time_s is None else self.accel_time_s
+        check_accel_time(self.cycle_time_s, ta)
+        return Timing(self.segment_times_s, ta)
+
+    def to_json(self) -> dict:
+        return {"segment_times_s": list(self.segment_times_s), "accel_time_s": self.accel_time_s}
+
+    @classmethod
+    def from_json(cls, data: dict) -> Timing:
+        if not isinstance(data, dict) or not isinstance(data.get("segment_times_s"), list):
+            raise DrakeCellError(f"timing: expected an object with a list 'segment_times_s', got {data!r}")
+        ta = data.get("accel_time_s")
+        if ta is not None and (isinstance(ta, bool) or not isinstance(ta, (int, float))):
+            raise DrakeCellError(f"timing: expected 'accel_time_s' as a number or null, got {ta!r}")
+        return cls(tuple(data["segment_times_s"]), ta)
+
+
+def check_accel_time(T: float, ta: float) -> None:
+    """Raises DrakeCellError unless t_a is in (0, T/2]."""
+    if not (0.0 < ta <= T / 2 * (1 + 1e-12)):
+        raise DrakeCellError(f"accel time t_a = {ta:g} s: expected a value in (0, T/2] = (0, {T / 2:g}] s")

@@ -1,0 +1,105 @@
+"""Via plan: where the robot aims at each via-point, given the timing and the via timing.
+
+The via-points are given in the table frame T. The table carries them along its rail
+axis; the robot reaches each one at the world position it has when the robot is due
+there: with the ``paper`` via timing the pick half (the first N/2) with the table at its
+start and the place half at its end; with ``synchronized`` each via-point where the table
+is at that via-point's time (Eqs. 19-20). Inverse kinematics gives the joint targets.
+Every quantity comes with its gradient with respect to the timing vector when asked.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics, reach_excess
+from drake_cell.table_motion import DoubleS
+
+
+@dc.dataclass(frozen=True)
+class ViaPlan:
+    """The task and the geometry that place it: via-points p_TV (N, 3) in the table frame, the rail's axis
+    in the world, the table's stroke H, the SCARA's link lengths and elbow branch, and the via timing.
+
+    The timing vector x holds the segment durations T_1..T_{N-1}, then t_a unless the table stands still.
+    """
+
+    p_TV: np.ndarray
+    axis_W: np.ndarray
+    stroke_m: float
+    link_lengths: np.ndarray
+    elbow_sign: float
+    via_timing: str
+    table_moves: bool
+
+    @property
+    def num_via(self) -> int:
+        return len(self.p_TV)
+
+    @property
+    def num_vars(self) -> int:
+        return self.num_via - 1 + (1 if self.table_moves else 0)
+
+    @property
+    def targets_move(self) -> bool:
+        """Whether the joint targets depend on the timing (the synchronized redundant cell)."""
+        return self.table_moves and self.via_timing == "synchronized"
+
+    def table_motion(self, x: np.ndarray) -> DoubleS | None:
+        """The table's double-S motion over the cycle (None when it stands still)."""
+        if not self.table_moves:
+            return None
+        return DoubleS(self.stroke_m, float(np.sum(x[: self.num_via - 1])), float(x[-1]))
+
+    def table_positions(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """q4 at which each via-point is reached (N,), and d q4 / dx (nvar, N)."""
+        N = self.num_via
+        d = np.zeros((self.num_vars, N))
+        table = self.table_motion(x)
+        if table is None:
+            return np.zeros(N), d
+        if self.via_timing == "paper":  # pick half at the start, place half at the end
+            return np.where(np.arange(N) < N / 2, 0.0, self.stroke_m), d
+        t_via = np.concatenate([[0.0], np.cumsum(x[: N - 1])])
+        q4 = table.evaluate(t_via)
+        if gradient:
+            d_t, d_T, d_ta = table.position_partials(t_via)
+            # t_k = sum_{i<k} T_i; the cycle time T = sum_i T_i
+            d[: N - 1] = d_t[None, :] * (np.arange(N - 1)[:, None] < np.arange(N)[None, :]) + d_T[None, :]
+            d[N - 1] = d_ta
+        return q4, d
+
+    def world_positions(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """p_WV of each via-point when the robot reaches it (N, 3), and d p_WV / dx (nvar, N, 3)."""
+        q4, d_q4 = self.table_positions(x, gradient)
+        return self.p_TV + q4[:, None] * self.axis_W, d_q4[:, :, None] * self.axis_W
+
+    def joint_targets(
+        self, x: np.ndarray, gradient: bool = False, clamp: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The via-points in joint space (N, 3), and d q / dx (nvar, N, 3) if asked.
+
+        Raises DrakeCellError on a via-point out of reach; with ``clamp`` (inside the solver, which
+        constrains the reach) the IK is clamped at the edge of the workspace instead."""
+        p_W, d_p_W = self.world_positions(x, gradient)
+        q = inverse_kinematics(p_W, self.link_lengths, self.elbow_sign, "via-point", strict=not clamp)
+        if not gradient:
+            return q, None
+        if not self.targets_move:
+            return q, np.zeros((self.num_vars, *q.shape))
+        dq_dp = ik_jacobian_inverse(q, self.link_lengths)  # (N, 3, 3)
+        return q, np.einsum("nij,vnj->vni", dq_dp, d_p_W)
+
+    def reach_excess(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable),
+        and its gradient (nvar, N)."""
+        p_W, d_p = self.world_positions(x, gradient)
+        excess = reach_excess(p_W, self.link_lengths)
+        if not gradient:
+            return excess, None
+        r = np.hypot(p_W[:, 0], p_W[:, 1])
+        dr = (p_W[:, 0] * d_p[:, :, 0] + p_W[:, 1] * d_p[:, :, 1]) / np.maximum(r, 1e-12)
+        beyond = r >= np.max(self.link_lengths)  # the outer bound is the nearer one, else the inner
+        return excess, np.where(beyond, dr, -dr)

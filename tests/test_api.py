@@ -1,0 +1,143 @@
+"""The public Python API: the nouns exported, every way of building a cell validated, the Solution a frozen
+result whose JSON round-trips exactly, its trajectories the motion that was evaluated, the quickstart example."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import drake_cell
+from drake_cell import Case, Cell, DrakeCellError, Solution, Status, Timing, evaluate, optimize
+from drake_cell.kinematics import forward_kinematics
+from drake_cell.model import CaseModel
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_package_exports_its_nouns_and_a_version():
+    for name in ("Cell", "Case", "Timing", "Solution", "Status", "optimize", "sweep", "evaluate", "DrakeCellError"):
+        assert name in drake_cell.__all__ and hasattr(drake_cell, name)
+    assert isinstance(drake_cell.__version__, str) and drake_cell.__version__[0].isdigit()
+    assert issubclass(DrakeCellError, ValueError)
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"payload_kg": -5.0}, "payload_kg: expected a value >= 0, got -5.0"),
+        ({"task.elbow_sign": 0.3}, "task.elbow_sign: expected +1 (q2 > 0) or -1 (q2 < 0), got 0.3"),
+        ({"motors[1].torque_constant_Nm_per_A": 0.0}, "motors[1].torque_constant_Nm_per_A: expected a positive value"),
+        ({"linear_unit.stroke_m": "long"}, "linear_unit.stroke_m: expected a number, got 'long'"),
+        ({"no_such_field": 1.0}, "no_such_field: no field 'no_such_field'"),
+    ],
+)
+def test_every_way_of_building_a_cell_gives_the_same_one_line_error(cell, raw_preset, write_preset, changes, message):
+    with pytest.raises(DrakeCellError, match=None) as changed:
+        cell.with_changes(changes)
+    assert str(changed.value).startswith(message) and "\n" not in str(changed.value)
+    if "no_such" in message:
+        return
+    ((path, value),) = changes.items()
+    data = json.loads(json.dumps(raw_preset))
+    node, *rest = path.replace("[", ".").replace("]", "").split(".")
+    target = data
+    keys = [node, *rest]
+    for k in keys[:-1]:
+        target = target[int(k)] if k.isdigit() else target[k]
+    target[int(keys[-1]) if keys[-1].isdigit() else keys[-1]] = value
+    with pytest.raises(DrakeCellError) as from_dict:
+        Cell.from_dict(data)
+    preset = write_preset(lambda raw: raw.update(data))
+    with pytest.raises(DrakeCellError) as from_file:
+        Cell.from_yaml(preset)
+    assert str(from_dict.value) == str(from_file.value) == str(changed.value)
+
+
+def test_a_config_changed_in_code_is_validated_and_the_cell_keeps_its_own_copy(cell):
+    cfg = cell.config
+    cfg.payload_kg = -1.0
+    with pytest.raises(DrakeCellError, match="payload_kg"):
+        Cell(cfg)
+    assert cell.config.payload_kg == 0.0  # changing the copy changed nothing
+    heavier = cell.with_changes(payload_kg=1.0)
+    assert heavier.config.payload_kg == 1.0 and cell.config.payload_kg == 0.0
+
+
+@pytest.fixture(scope="module")
+def solved(cell) -> Solution:
+    return optimize(cell, Case(), cycle_time=3.0)
+
+
+def test_solution_is_frozen_typed_and_round_trips_exactly(solved):
+    assert solved.status is Status.OPTIMAL and solved.success
+    assert isinstance(solved.timing, Timing) and solved.timing.cycle_time_s == pytest.approx(3.0, abs=1e-9)
+    with pytest.raises(dc.FrozenInstanceError):
+        solved.status = Status.FAILED
+    data = solved.to_json()
+    back = Solution.from_json(json.loads(json.dumps(data)))
+    assert back.to_json() == data
+    assert pickle.loads(pickle.dumps(solved)).to_json() == data
+    t = np.linspace(0.0, 3.0, 301).tolist()
+    assert np.array_equal(back.robot_trajectory.vector_values(t), solved.robot_trajectory.vector_values(t))
+    assert np.array_equal(back.table_trajectory.vector_values(t), solved.table_trajectory.vector_values(t))
+    e = solved.evaluation
+    assert solved.energy_total_J == pytest.approx(sum(solved.energy_per_motor_J.values()) + solved.energy_table_J)
+    assert set(solved.energy_per_motor_J) == set(e.joint_names)
+    assert np.all(solved.peaks.motor_torque_Nm <= solved.limits.motor_torque_Nm * (1 + 1e-6))
+
+
+def test_trajectories_pass_the_via_points_and_move_the_table_by_its_stroke(cell, solved):
+    model = CaseModel.build(cell, solved.case)
+    t_via = solved.timing.via_times_s.tolist()
+    q_via = solved.robot_trajectory.vector_values(t_via).T
+    assert np.allclose(q_via, model.fixed_targets, atol=1e-12)
+    p_W = forward_kinematics(q_via, model.plan.link_lengths)
+    q4 = model.plan.table_positions(model.vector(solved.timing))[0]
+    assert np.allclose(p_W - q4[:, None] * model.plan.axis_W, model.plan.p_TV, atol=1e-9)
+    table = solved.table_trajectory
+    T = solved.timing.cycle_time_s
+    assert table.value(0.0)[0, 0] == pytest.approx(0.0, abs=1e-12)
+    assert table.value(T)[0, 0] == pytest.approx(model.plan.stroke_m, abs=1e-12)
+    h = 1e-6  # the velocity is the derivative of the position
+    for s in (0.3, 1.5, 2.8):
+        fd = (table.value(s + h)[0, 0] - table.value(s - h)[0, 0]) / (2 * h)
+        assert table.EvalDerivative(s, 1)[0, 0] == pytest.approx(fd, rel=1e-7)
+
+
+def test_a_failed_solve_has_no_result_and_says_why(cell):
+    failed = optimize(cell, Case(robot_only=True), cycle_time=0.3)  # far below what the torques allow
+    assert failed.status is not Status.OPTIMAL and failed.evaluation is None
+    with pytest.raises(DrakeCellError, match="no result: the solve ended"):
+        _ = failed.energy_total_J
+    assert Solution.from_json(json.loads(failed.dumps())).to_json() == failed.to_json()
+
+
+def test_evaluate_takes_a_typed_timing(cell):
+    e = evaluate(cell, Case(), Timing((0.6,) * 5))
+    assert e.accel_time_s == pytest.approx(1.0)  # T / 3 by default
+    with pytest.raises(DrakeCellError, match="segment times: expected 5 values"):
+        evaluate(cell, Case(), Timing((0.6,) * 4))
+
+
+def test_quickstart_example_runs_and_writes_the_trajectory_at_1_kHz(tmp_path):
+    out = tmp_path / "q.csv"
+    run = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "quickstart.py"), str(out)], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    assert "T = 3 s: optimal" in run.stdout and "free T: optimal" in run.stdout
+    assert len((REPO / "examples" / "quickstart.py").read_text().splitlines()) <= 45
+    header = out.read_text().splitlines()[0]
+    assert header == "t_s,j1,j2,j3"
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.allclose(np.diff(data[:, 0]), 1e-3) and data[-1, 0] == pytest.approx(3.0)
+    heavier = Cell.from_yaml("paper_literal").with_changes(payload_kg=1.0)
+    solution = optimize(heavier, Case(), cycle_time=3.0)
+    assert np.allclose(data[:, 1:], solution.robot_trajectory.vector_values(data[:, 0].tolist()).T, atol=1e-15)
