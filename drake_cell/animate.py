@@ -54,7 +54,6 @@ from drake_cell.cell import Cell
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import Evaluation, evaluate, profiles
 from drake_cell.io import write_atomic
-from drake_cell.kinematics import forward_kinematics
 from drake_cell.model import CaseModel
 from drake_cell.solution import Solution
 
@@ -108,6 +107,7 @@ class Motion:
     joint_names: tuple[str, ...]  # the robot's joints, in the order of q's columns
     table_joint: str  # the rail's joint (q4)
     table_link: str  # the body it moves: the via-points and the path ride on it
+    X_LT: RigidTransform  # the workpiece frame T in that body's frame L
 
 
 @dc.dataclass(frozen=True)
@@ -174,19 +174,19 @@ def sample_motion(cell: Cell, evaluation: Evaluation, frame_times: np.ndarray, l
     model = CaseModel.build(cell, evaluation.case)
     frames = profiles(model, evaluation, np.clip(frame_times, 0.0, T))
     dense = profiles(model, evaluation, np.linspace(0.0, T, max(2, math.ceil(T * PATH_SAMPLES_PER_S) + 1)))
-    p_WE = forward_kinematics(dense["q"], model.plan.link_lengths)
-    p_TE = p_WE - dense["q4"][:, None] * model.plan.axis_W[None, :]
+    p_TE = cell.in_workpiece_frame(cell.tool_positions(dense["q"]), dense["q4"])
     return Motion(
         label=label,
         cycle_time_s=T,
         q=frames["q"],
         q4=frames["q4"],
-        p_TV=model.plan.p_TV.copy(),
+        p_TV=cell.in_workpiece_frame(model.plan.p_WV0, np.zeros(model.num_via)),
         p_TE=p_TE,
         urdf_path=Path(cell.config.urdf_path),
         joint_names=cell.joint_names,
         table_joint=cell.table_joint.name(),
         table_link=cell.table_joint.child_body().name(),
+        X_LT=cell.roles.workpiece_frame.GetFixedPoseInBodyFrame(),
     )
 
 
@@ -310,11 +310,13 @@ def add_cell(plant: MultibodyPlant, motion: Motion, index: int) -> ModelInstance
     X_WM = RigidTransform([0.0, index * CELL_SPACING_M, 0.0])
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(MOUNT, instance), X_WM)
     table: RigidBody = plant.GetBodyByName(motion.table_link, instance)
+    X_LT = motion.X_LT
     for k, p_TV in enumerate(motion.p_TV):
-        plant.RegisterVisualGeometry(table, RigidTransform(p_TV), Sphere(VIA_RADIUS_M), f"via_point_{k + 1}", VIA_RGBA)
+        X_LV = X_LT @ RigidTransform(p_TV)
+        plant.RegisterVisualGeometry(table, X_LV, Sphere(VIA_RADIUS_M), f"via_point_{k + 1}", VIA_RGBA)
     path = InMemoryMesh()
     path.mesh_file = MemoryFile(tube_obj(motion.p_TE, PATH_RADIUS_M), ".obj", "ee_path.obj")
-    plant.RegisterVisualGeometry(table, RigidTransform(), Mesh(path), "ee_path", PATH_RGBA)
+    plant.RegisterVisualGeometry(table, X_LT, Mesh(path), "ee_path", PATH_RGBA)
     mount = plant.GetBodyByName(MOUNT, instance)
     X_MLabel = RigidTransform(RotationMatrix.MakeZRotation(VIEW.label_yaw), VIEW.p_MLabel)
     plant.RegisterVisualGeometry(mount, X_MLabel, label_mesh(motion.label), "label", np.ones(4))

@@ -11,10 +11,12 @@ import math
 import typing
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from drake_cell.errors import DrakeCellError
 
+MAX_ROBOT_JOINTS = 7
 # Field metadata tags for the value checks.
 POSITIVE = {"check": "positive"}
 NONNEGATIVE = {"check": "nonnegative"}
@@ -25,8 +27,16 @@ def _num(check: dict | None = None) -> typing.Any:
 
 
 @dc.dataclass
+class RobotParams:
+    """Which frame of the URDF is the end-effector: ``tool_frame``, a link or frame of the robot's last
+    link, whose origin must pass the via-points (any offset from its link allowed)."""
+
+    tool_frame: str = ""
+
+
+@dc.dataclass
 class MotorParams:
-    """One SCARA drive, motor side (paper Table 1). Gear ratio and rotor inertia are in the URDF."""
+    """One robot drive, motor side (paper Table 1). Gear ratio and rotor inertia are in the URDF."""
 
     joint: str = ""
     viscous_friction_Nms_per_rad: float = _num(NONNEGATIVE)
@@ -53,6 +63,7 @@ class LinearUnitParams:
     """The direct-drive linear unit (paper Table 2). Its moving mass is in the URDF."""
 
     joint: str = ""
+    workpiece_frame: str = ""  # the frame fixed to the table in which the via-points are given
     viscous_friction_Ns_per_m: float = _num(NONNEGATIVE)
     coulomb_friction_N: float = _num(NONNEGATIVE)
     resistance_ohm: float = _num(NONNEGATIVE)
@@ -61,12 +72,22 @@ class LinearUnitParams:
     stroke_m: float = _num(POSITIVE)
 
 
+VIA_POINT_FRAMES = ("workpiece", "robot_base")
+
+
 @dc.dataclass
 class TaskParams:
-    """The via-points, in the table frame T, and the IK branch (paper Table 3)."""
+    """The via-points (paper Table 3), each in the workpiece frame (it travels with the table) or in the
+    robot's base frame (a home pose that does not); how many of the first ones the robot reaches with the
+    table at its start under the paper's via timing (the rest with the table at its end); the IK branch
+    (the elbow's sign); and the direction the tool frame's z axis must point in the world at the
+    via-points ([] for none; a SCARA's tool keeps its orientation anyway)."""
 
     via_points_m: list[list[float]] = dc.field(default_factory=list)
+    via_point_frames: list[str] = dc.field(default_factory=list)
+    via_points_at_table_start: int = 0
     elbow_sign: float = _num()
+    tool_z_direction: list[float] = dc.field(default_factory=list)
 
 
 @dc.dataclass
@@ -98,7 +119,8 @@ class CellConfig:
     name: str = ""
     urdf: str = ""
     gravity_m_per_s2: float = _num(NONNEGATIVE)
-    payload_kg: float = _num(NONNEGATIVE)
+    payload_kg: float = _num(NONNEGATIVE)  # a point mass at the tool frame's origin
+    robot: RobotParams = dc.field(default_factory=RobotParams)
     link_mass_distribution: LinkMassDistribution = dc.field(default_factory=LinkMassDistribution)
     motors: list[MotorParams] = dc.field(default_factory=list)
     joint_limits: list[JointLimits] = dc.field(default_factory=list)
@@ -173,12 +195,36 @@ def _check_cell(cfg: CellConfig) -> None:
     for i, p in enumerate(vias):
         if len(p) != 3 or not all(math.isfinite(c) for c in p):
             raise DrakeCellError(f"task.via_points_m[{i}]: expected 3 finite coordinates [x, y, z], got {p}")
-    if cfg.task.elbow_sign not in (-1.0, 1.0):
-        raise DrakeCellError(f"task.elbow_sign: expected +1 (q2 > 0) or -1 (q2 < 0), got {cfg.task.elbow_sign}")
-    if len(cfg.motors) != 3:
-        raise DrakeCellError(f"motors: expected 3 SCARA drives (j1, j2, j3), got {len(cfg.motors)}")
-    if [m.joint for m in cfg.motors] != [j.joint for j in cfg.joint_limits]:
-        raise DrakeCellError("joint_limits: expected one entry per motor, in the same joint order as motors")
+    task = cfg.task
+    if len(task.via_point_frames) != len(vias):
+        raise DrakeCellError(
+            f"task.via_point_frames: expected one frame per via-point ({len(vias)}), got {len(task.via_point_frames)}"
+        )
+    for i, f in enumerate(task.via_point_frames):
+        if f not in VIA_POINT_FRAMES:
+            raise DrakeCellError(
+                f"task.via_point_frames[{i}]: expected one of {', '.join(VIA_POINT_FRAMES)}, got '{f}'"
+            )
+    if not 0 <= task.via_points_at_table_start <= len(vias):
+        raise DrakeCellError(
+            f"task.via_points_at_table_start: expected 0 to {len(vias)}, got {task.via_points_at_table_start}"
+        )
+    if task.elbow_sign not in (-1.0, 1.0):
+        raise DrakeCellError(f"task.elbow_sign: expected +1 or -1 (the elbow's branch), got {task.elbow_sign}")
+    d = task.tool_z_direction
+    if d and (len(d) != 3 or not all(math.isfinite(c) for c in d) or math.hypot(*d) < 1e-9):
+        raise DrakeCellError(f"task.tool_z_direction: expected [] or a non-zero direction [x, y, z], got {d}")
+    if not 1 <= len(cfg.motors) <= MAX_ROBOT_JOINTS:
+        raise DrakeCellError(f"motors: expected 1 to {MAX_ROBOT_JOINTS} robot drives, got {len(cfg.motors)}")
+    names = [m.joint for m in cfg.motors]
+    if len(set(names)) != len(names):
+        raise DrakeCellError(f"motors: expected each joint once, got {names}")
+    limits = [j.joint for j in cfg.joint_limits]
+    if len(limits) != len(names):
+        raise DrakeCellError(f"joint_limits: expected one entry per entry of motors ({len(names)}), got {len(limits)}")
+    for i, (a, b) in enumerate(zip(names, limits, strict=True)):
+        if a != b:
+            raise DrakeCellError(f"joint_limits[{i}].joint: {b!r} is not motors[{i}].joint {a!r} (the same order)")
     for name in ("quadrature_nodes_per_piece", "solver_nodes_per_segment"):
         if getattr(cfg.numerics, name) < 2:
             raise DrakeCellError(f"numerics.{name}: expected an integer >= 2, got {getattr(cfg.numerics, name)}")
@@ -198,10 +244,12 @@ def _plain(value: typing.Any) -> typing.Any:
 
 
 def config_from_dict(data: typing.Any, base_dir: str | Path = ".") -> CellConfig:
-    """A validated preset from plain data (what its YAML file holds); a relative URDF is found from base_dir.
+    """A validated preset from plain data (what its YAML file holds; numpy numbers and arrays are taken as
+    numbers and lists); a relative URDF is found from base_dir.
 
     Raises DrakeCellError naming the first bad field: missing, unknown, of the wrong type, or not physical.
     """
+    data = _python(data)
     _check_raw(data, CellConfig, "")
     cfg = yaml_load_typed(schema=CellConfig, data=yaml_dump(data))
     cfg.source_dir = str(Path(base_dir).resolve())
@@ -210,6 +258,17 @@ def config_from_dict(data: typing.Any, base_dir: str | Path = ".") -> CellConfig
     if not cfg.urdf_path.is_file():
         raise DrakeCellError(f"urdf: no such file {cfg.urdf_path}")
     return cfg
+
+
+def _python(value: typing.Any) -> typing.Any:
+    """Plain Python data: numpy scalars and arrays turned into numbers and lists, recursively."""
+    if isinstance(value, dict):
+        return {k: _python(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_python(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def load_config(path: str | Path) -> CellConfig:

@@ -89,7 +89,7 @@ def drive_samples(drive: DriveModel, dynamics: RobotDynamics, js: JointSamples) 
         return Samples(js.seg, js.s, flat, motor_samples(drive, tau, flat[1]))
     d_flat = js.d_q
     nvar, nj = d_flat.shape[1], d_flat.shape[2]
-    J = dynamics.jacobians(flat[0], flat[1], flat[2])  # (3 wrt, 3 tau, 3 var, n)
+    J = dynamics.jacobians(flat[0], flat[1], flat[2])  # (3 wrt q, v, a; nj tau; nj var; n)
     # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
     d_tau = (
         J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar)

@@ -22,7 +22,7 @@ from drake_cell.table_motion import table_energy
 
 @dc.dataclass(frozen=True)
 class CellEnergy:
-    """Energy per motor (3,) and of the table (J), with their gradients (nvar, 3) and (nvar,) when asked;
+    """Energy per motor (nj,) and of the table (J), with their gradients (nvar, nj) and (nvar,) when asked;
     and the samples at the extra points that the same pass over the dynamics computed."""
 
     per_motor: np.ndarray
@@ -44,7 +44,7 @@ def velocity_pieces(model: CaseModel, sp: Spline434):
     """The instants (segment, s, joint) where a velocity changes sign, and the quadrature points
     (segment, s, weight) of the pieces they cut the segments into."""
     nseg = len(sp.durations)
-    rest = model.drive.rest_speed * np.broadcast_to(sp.durations[:, None], (nseg, 3))  # d q / ds = T qd
+    rest = model.drive.rest_speed * np.broadcast_to(sp.durations[:, None], sp.coeffs.shape[::2])  # d q / ds = T qd
     roots = velocity_roots(sp.coeffs, rest)
     return roots, nodes_on_pieces(*pieces(nseg, roots[0], roots[1]), model.piece_nodes, model.piece_weights)
 
@@ -106,7 +106,7 @@ def _robot_energy(model: CaseModel, motion: Motion, grid: np.ndarray):
     if not motion.has_gradient:
         return E, None, extra
     at = every.take(slice(n, n + m))
-    dE = (every.motor.d_power[..., :n] * slope_P) @ wT  # (nvar, 3)
+    dE = (every.motor.d_power[..., :n] * slope_P) @ wT  # (nvar, nj)
     np.add.at(dE, (seg,), (P * w).T)  # d/dT_i of the factor T_i
     if m:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
         k = np.arange(m)

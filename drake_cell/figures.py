@@ -27,7 +27,6 @@ from matplotlib.patches import Patch  # noqa: E402
 from drake_cell.cycle_time_sweep import SweepResult  # noqa: E402
 from drake_cell.evaluation import profiles  # noqa: E402
 from drake_cell.io import write_atomic  # noqa: E402
-from drake_cell.kinematics import forward_kinematics  # noqa: E402
 from drake_cell.model import CaseModel  # noqa: E402
 from drake_cell.solution import Solution  # noqa: E402
 
@@ -115,10 +114,14 @@ def sample_times(rec: Solution, with_vias: bool = False) -> np.ndarray:
 
 
 def path_in_table_frame(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
-    """p_TE (n, 3): the end effector in the workpiece (table) frame, p_WE - q4 * axis_W."""
+    """p_TE (n, 3): the tool frame's origin in the workpiece frame T, by the plant's forward kinematics."""
     prof = profiles(model, rec.evaluation, t)
-    p_WE = forward_kinematics(prof["q"], model.plan.link_lengths)
-    return p_WE - prof["q4"][:, None] * model.plan.axis_W
+    return model.cell.in_workpiece_frame(model.cell.tool_positions(prof["q"]), prof["q4"])
+
+
+def via_points_in_table_frame(model: CaseModel) -> np.ndarray:
+    """The via-points (N, 3) in the workpiece frame with the table at its start."""
+    return model.cell.in_workpiece_frame(model.plan.p_WV0, np.zeros(model.num_via))
 
 
 def power_profiles(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
@@ -266,7 +269,7 @@ def path_figure(optima: Optima, title: str) -> Figure:
         p = path_in_table_frame(model, rec, sample_times(rec, with_vias=True))
         top.plot(p[:, 0], p[:, 1], lw=1.7, gid=f"path:{k}:xy", **STYLE[k])
         side.plot(p[:, 0], p[:, 2], lw=1.7, gid=f"path:{k}:xz", **STYLE[k])
-        p_T = model.plan.p_TV
+        p_T = via_points_in_table_frame(model)
     _label_vias(top, p_T[:, [0, 1]], 6)
     _label_vias(side, p_T[:, [0, 2]], 6)
     top.set_aspect("equal", adjustable="datalim")

@@ -1,70 +1,167 @@
-"""Analytic kinematics of the RRP SCARA, with the link lengths read from the plant.
+"""The robot's kinematics, read from the plant: where its tool frame is, and the joints that put it at a point.
 
-Joint 1 turns about z at the world origin, joint 2 about z at L1 along link 1,
-joint 3 slides along +z at L2 along link 2; p_WE = (L1 c1 + L2 c12, L1 s1 + L2 s12, q3).
+A SCARA-type chain (drives R, R, P with the two revolute axes parallel to the prismatic one) gets the
+analytic inverse: its geometry (a point on the first axis, the axis direction, the planar offsets of the
+second axis and of the tool, the axis signs, the vertical offsets) is read off the plant's frames at
+q = 0, so a base placed anywhere, any joint origins and a tool flange offset are honoured. In the frame S
+(z along the common axis, origin on the first axis):
+
+    p_S(q) = Rz(s1 q1) (c1 + Rz(s2 q2) (c2 + s3 q3 z))
+
+with c1 from the first axis to the second and c2 from the second axis to the tool at q = 0.
 """
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, Joint, PrismaticJoint, RevoluteJoint
+from pydrake.systems.framework import Context
 
 from drake_cell.errors import DrakeCellError
 
-
-def forward_kinematics(q: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
-    """p_WE (..., 3) of joint positions q (..., 3)."""
-    L1, L2 = link_lengths
-    q1, q2, q3 = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    return np.stack([L1 * np.cos(q1) + L2 * np.cos(q1 + q2), L1 * np.sin(q1) + L2 * np.sin(q1 + q2), q3], -1)
+PARALLEL_TOLERANCE = 1e-9  # |sin| of the angle between axes that count as parallel
 
 
-def reach_excess(p_WE: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
-    """How far (m) each point lies outside the annulus |L1 - L2| <= r <= L1 + L2 (<= 0 inside)."""
-    L1, L2 = link_lengths
-    r = np.hypot(p_WE[..., 0], p_WE[..., 1])
-    return np.maximum(r - (L1 + L2), abs(L1 - L2) - r)
+def joint_axis_W(plant: MultibodyPlant, context: Context, joint: Joint) -> np.ndarray:
+    """A 1-dof joint's axis in the world at the context's positions (unit vector)."""
+    axis_F = joint.revolute_axis() if isinstance(joint, RevoluteJoint) else joint.translation_axis()
+    R_WF = plant.CalcRelativeTransform(context, plant.world_frame(), joint.frame_on_parent()).rotation()
+    return R_WF @ np.asarray(axis_F, dtype=float)
 
 
-def inverse_kinematics(
-    p_WE: np.ndarray,
-    link_lengths: np.ndarray,
-    elbow_sign: float,
-    label: str = "point",
-    strict: bool = True,
-) -> np.ndarray:
-    """Joint positions (n, 3) reaching the points p_WE (n, 3) on the elbow branch sign(q2) = elbow_sign.
-
-    Raises DrakeCellError naming the first point out of reach and by how many millimetres;
-    with ``strict=False`` (inside the solver, which constrains the reach) it clamps instead.
-    """
-    p_WE = np.atleast_2d(np.asarray(p_WE, dtype=float))
-    L1, L2 = link_lengths
-    excess = reach_excess(p_WE, link_lengths)
-    if strict and np.any(excess > 0):
-        k = int(np.argmax(excess > 0))
-        raise DrakeCellError(
-            f"{label} {k + 1} at {np.round(p_WE[k], 4).tolist()} m is out of the robot's reach "
-            f"by {1e3 * excess[k]:.1f} mm"
-        )
-    x, y, z = p_WE.T
-    c2 = np.clip((x**2 + y**2 - L1**2 - L2**2) / (2 * L1 * L2), -1.0, 1.0)
-    q2 = elbow_sign * np.arccos(c2)
-    q1 = np.arctan2(y, x) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
-    return np.stack([q1, q2, z], -1)
+def is_scara(plant: MultibodyPlant, joints: list[Joint]) -> bool:
+    """Whether the drives are R, R, P with parallel axes (at q = 0; they stay parallel, turning about them)."""
+    kinds = (RevoluteJoint, RevoluteJoint, PrismaticJoint)
+    if len(joints) != 3 or not all(isinstance(j, k) for j, k in zip(joints, kinds, strict=True)):
+        return False
+    context = plant.CreateDefaultContext()
+    axes = [joint_axis_W(plant, context, j) for j in joints]
+    return all(np.linalg.norm(np.cross(axes[0], a)) <= PARALLEL_TOLERANCE for a in axes[1:])
 
 
-def ik_jacobian_inverse(q: np.ndarray, link_lengths: np.ndarray) -> np.ndarray:
-    """dq/dp_WE (n, 3, 3) at joint positions q (n, 3): the inverse of the FK Jacobian.
+def _rotation_to_z(axis: np.ndarray) -> np.ndarray:
+    """R_WS of a frame S whose z is ``axis`` (its x, y: any orthonormal completion; the identity for +z)."""
+    z = axis / np.linalg.norm(axis)
+    if np.allclose(z, [0.0, 0.0, 1.0], atol=0.0, rtol=0.0):
+        return np.eye(3)
+    x = np.cross([0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
 
-    At the edge of the reach (q2 = 0 or pi) the Jacobian is singular: there, where the solver's
-    clamped IK puts a point it has not yet brought back into reach, this is the pseudo-inverse.
-    """
-    L1, L2 = link_lengths
-    q1, q12 = q[:, 0], q[:, 0] + q[:, 1]
-    J = np.zeros((len(q), 3, 3))
-    J[:, 0, 0] = -L1 * np.sin(q1) - L2 * np.sin(q12)
-    J[:, 0, 1] = -L2 * np.sin(q12)
-    J[:, 1, 0] = L1 * np.cos(q1) + L2 * np.cos(q12)
-    J[:, 1, 1] = L2 * np.cos(q12)
-    J[:, 2, 2] = 1.0
-    return np.linalg.pinv(J)
+
+@dc.dataclass(frozen=True)
+class ScaraKinematics:
+    """The analytic kinematics of a SCARA-type chain, with its geometry from the plant (see the module)."""
+
+    p_WO: np.ndarray  # a point on the first axis (the first joint's frame origin)
+    R_WS: np.ndarray  # frame S: z along the first axis
+    c1: np.ndarray  # (3,) in S: first axis point -> second axis point, at q = 0
+    c2: np.ndarray  # (3,) in S: second axis point -> tool, at q = 0
+    signs: np.ndarray  # (3,) +1 or -1: each joint's axis along +z_S or -z_S
+    elbow_sign: float  # the branch of the planar elbow angle (q2 > 0 for the paper's SCARA)
+
+    @classmethod
+    def from_plant(cls, plant: MultibodyPlant, joints: list[Joint], tool: Frame, elbow_sign: float):
+        context = plant.CreateDefaultContext()
+        a1 = joint_axis_W(plant, context, joints[0])
+        R_WS = _rotation_to_z(a1)
+        world = plant.world_frame()
+        p_WO = plant.CalcRelativeTransform(context, world, joints[0].frame_on_parent()).translation()
+        p_W2 = plant.CalcRelativeTransform(context, world, joints[1].frame_on_parent()).translation()
+        p_WT = plant.CalcRelativeTransform(context, world, tool).translation()
+        signs = np.array([float(np.sign(R_WS[:, 2] @ joint_axis_W(plant, context, j))) for j in joints])
+        R_SW = R_WS.T
+        return cls(p_WO, R_WS, R_SW @ (p_W2 - p_WO), R_SW @ (p_WT - p_W2), signs, float(elbow_sign))
+
+    @property
+    def link_lengths(self) -> np.ndarray:
+        """The planar distances: first axis to second, second axis to the tool."""
+        return np.array([np.hypot(*self.c1[:2]), np.hypot(*self.c2[:2])])
+
+    @property
+    def reach_scale_m(self) -> float:
+        """A length to measure reach violations by: the arm's planar reach."""
+        return float(np.sum(self.link_lengths))
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """p_W of the tool (n, 3) at joint positions q (n, 3)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        t1, t2, d3 = self.signs[:, None] * q.T
+        c1, c2 = self.c1, self.c2
+        x2 = np.cos(t2) * c2[0] - np.sin(t2) * c2[1] + c1[0]
+        y2 = np.sin(t2) * c2[0] + np.cos(t2) * c2[1] + c1[1]
+        p_S = np.stack([np.cos(t1) * x2 - np.sin(t1) * y2, np.sin(t1) * x2 + np.cos(t1) * y2, c1[2] + c2[2] + d3], -1)
+        return self.p_WO + p_S @ self.R_WS.T
+
+    def _planar(self, p_W: np.ndarray) -> np.ndarray:
+        """The points in S relative to the first axis (n, 3)."""
+        return (np.atleast_2d(np.asarray(p_W, dtype=float)) - self.p_WO) @ self.R_WS
+
+    def reach_excess(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """How far (m) each point lies outside the annulus |L1 - L2| <= r <= L1 + L2 (<= 0 inside), and its
+        gradient with respect to p_W (n, 3)."""
+        L1, L2 = self.link_lengths
+        d = self._planar(p_W)
+        r = np.hypot(d[:, 0], d[:, 1])
+        excess = np.maximum(r - (L1 + L2), abs(L1 - L2) - r)
+        dr_S = np.zeros_like(d)
+        dr_S[:, :2] = d[:, :2] / np.maximum(r, 1e-12)[:, None]
+        beyond = r >= max(L1, L2)  # the outer bound is the nearer one, else the inner
+        return excess, np.where(beyond[:, None], dr_S, -dr_S) @ self.R_WS.T
+
+    def inverse(self, p_W: np.ndarray, label: str = "point", clamp: bool = False) -> np.ndarray:
+        """Joint positions (n, 3) putting the tool at p_W (n, 3), on the elbow branch.
+
+        Raises DrakeCellError naming the first point out of reach and by how many millimetres; with
+        ``clamp`` (inside the solver, which constrains the reach) the elbow is clamped instead."""
+        p_W = np.atleast_2d(np.asarray(p_W, dtype=float))
+        L1, L2 = self.link_lengths
+        excess, _ = self.reach_excess(p_W)
+        if not clamp and np.any(excess > 0):
+            k = int(np.argmax(excess > 0))
+            raise DrakeCellError(
+                f"{label} {k + 1} at {np.round(p_W[k], 4).tolist()} m is out of the robot's reach "
+                f"by {1e3 * excess[k]:.1f} mm"
+            )
+        x, y, z = self._planar(p_W).T
+        c1, c2 = self.c1, self.c2
+        cos_b = np.clip((x**2 + y**2 - L1**2 - L2**2) / (2 * L1 * L2), -1.0, 1.0)
+        beta = self.elbow_sign * np.arccos(cos_b)
+        alpha = np.arctan2(y, x) - np.arctan2(L2 * np.sin(beta), L1 + L2 * np.cos(beta))
+        phi1, phi2 = np.arctan2(c1[1], c1[0]), np.arctan2(c2[1], c2[0])
+        t1 = alpha - phi1 if phi1 else alpha
+        t2 = beta + phi1 - phi2 if phi1 or phi2 else beta
+        t1, t2 = _wrap(t1), _wrap(t2)
+        d3 = z - c1[2] - c2[2] if c1[2] or c2[2] else z
+        return np.stack([t1, t2, d3], -1) * self.signs
+
+    def vertical_positions(self, p_W: np.ndarray) -> np.ndarray:
+        """The prismatic joint's position (n,) that puts the tool at the height of each point p_W (n, 3)."""
+        z = self._planar(p_W)[:, 2]
+        return (z - self.c1[2] - self.c2[2]) * self.signs[2]
+
+    def inverse_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """dq/dp_W (n, 3, 3) at joint positions q (n, 3): the inverse of the tool's position Jacobian.
+
+        At the edge of the reach (a straight elbow) the Jacobian is singular: there, where the solver's
+        clamped IK puts a point it has not yet brought back into reach, this is the pseudo-inverse."""
+        q = np.atleast_2d(q)
+        t1, t2 = self.signs[0] * q[:, 0], self.signs[1] * q[:, 1]
+        c1, c2 = self.c1, self.c2
+        # planar positions in S: the second axis a = Rz(t1) c1, the tool p = a + Rz(t1 + t2) c2
+        ax, ay = np.cos(t1) * c1[0] - np.sin(t1) * c1[1], np.sin(t1) * c1[0] + np.cos(t1) * c1[1]
+        t12 = t1 + t2
+        bx, by = np.cos(t12) * c2[0] - np.sin(t12) * c2[1], np.sin(t12) * c2[0] + np.cos(t12) * c2[1]
+        J = np.zeros((len(q), 3, 3))
+        J[:, 0, 0], J[:, 1, 0] = -(ay + by) * self.signs[0], (ax + bx) * self.signs[0]
+        J[:, 0, 1], J[:, 1, 1] = -by * self.signs[1], bx * self.signs[1]
+        J[:, 2, 2] = self.signs[2]
+        return np.linalg.pinv(J) @ self.R_WS.T  # dq/dp_S dp_S/dp_W
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles in (-pi, pi] (unchanged where they already are)."""
+    return np.where(np.abs(angle) > np.pi, np.mod(angle + np.pi, 2 * np.pi) - np.pi, angle)

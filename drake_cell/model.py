@@ -61,12 +61,16 @@ class CaseModel:
         """The model of ``cell`` in ``case``; the node counts default to the preset's numerics."""
         cfg = cell.config
         lu = cfg.linear_unit
+        task = cfg.task
+        p_V = np.asarray(task.via_points_m, dtype=float)
+        on_table = np.array([f == "workpiece" for f in task.via_point_frames])
         plan = ViaPlan(
-            p_TV=np.asarray(cfg.task.via_points_m, dtype=float),
-            axis_W=np.asarray(cell.table_joint.translation_axis(), dtype=float),
+            p_WV0=np.where(on_table[:, None], cell.X_WT0.multiply(p_V.T).T, cell.X_WB.multiply(p_V.T).T),
+            on_table=on_table,
+            axis_W=cell.rail_axis_W,
             stroke_m=lu.stroke_m,
-            link_lengths=cell.link_lengths,
-            elbow_sign=cfg.task.elbow_sign,
+            at_table_start=task.via_points_at_table_start,
+            kinematics=cell.kinematics,
             via_timing=case.via_timing,
             table_moves=not case.robot_only,
         )

@@ -26,7 +26,7 @@ LATTICE = 4096  # refined nodes are multiples of 1 / LATTICE of a segment
 
 
 def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
-    """(5, 3, n) speed, acceleration, jerk, motor torque, motor power; and (nvar, 5, 3, n) if sampled so."""
+    """(5, nj, n) speed, acceleration, jerk, motor torque, motor power; and (nvar, 5, nj, n) if sampled so."""
     f = np.stack([sm.q[1], sm.q[2], sm.q[3], sm.motor.torque, sm.motor.power])
     if sm.d_q is None:
         return f, None
@@ -34,38 +34,39 @@ def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 def _own(f: np.ndarray, nseg: int, per: int) -> np.ndarray:
-    """From samples (5, 3, nseg * 15 * per, ...) at the nodes of every (quantity, joint), pick each one's own."""
-    f = f.reshape(NQ, 3, nseg, NQ * 3, per, *f.shape[3:])
-    m = (3 * np.arange(NQ)[:, None] + np.arange(3)[None, :])[:, :, None]
-    return f[np.arange(NQ)[:, None, None], np.arange(3)[None, :, None], np.arange(nseg)[None, None, :], m]
+    """From samples (5, nj, nseg * 5 nj * per, ...) at the nodes of every (quantity, joint), pick each one's own."""
+    nj = f.shape[1]
+    f = f.reshape(NQ, nj, nseg, NQ * nj, per, *f.shape[3:])
+    m = (nj * np.arange(NQ)[:, None] + np.arange(nj)[None, :])[:, :, None]
+    return f[np.arange(NQ)[:, None, None], np.arange(nj)[None, :, None], np.arange(nseg)[None, None, :], m]
 
 
 @dc.dataclass(frozen=True)
 class PeakNodes:
     """Where each peak (quantity, joint, segment) is read: its refined node and its largest grid node."""
 
-    refined: np.ndarray  # (5, 3, nseg) normalised times, on the lattice
-    on_grid: np.ndarray  # (5, 3, nseg) normalised times of the largest grid value
+    refined: np.ndarray  # (5, nj, nseg) normalised times, on the lattice
+    on_grid: np.ndarray  # (5, nj, nseg) normalised times of the largest grid value
 
     def nodes(self) -> np.ndarray:
-        """Both nodes of every (quantity, joint) in each segment, (nseg, 5 * 3 * 2): sample these."""
-        nseg = self.refined.shape[-1]
-        both = np.stack([self.refined, self.on_grid], -1)  # (5, 3, nseg, 2)
-        return both.reshape(NQ * 3, nseg, 2).transpose(1, 0, 2).reshape(nseg, -1)
+        """Both nodes of every (quantity, joint) in each segment, (nseg, 5 * nj * 2): sample these."""
+        _, nj, nseg = self.refined.shape
+        both = np.stack([self.refined, self.on_grid], -1)  # (5, nj, nseg, 2)
+        return both.reshape(NQ * nj, nseg, 2).transpose(1, 0, 2).reshape(nseg, -1)
 
     def peaks(self, sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
-        """Signed value at the peak of |f| (5, 3, nseg), and its gradient if sampled so, from samples at nodes().
+        """Signed value at the peak of |f| (5, nj, nseg), and its gradient if sampled so, from samples at nodes().
 
         Where the grid node is higher than the refined one (a peak at a segment end), it is kept.
         """
         nseg = self.refined.shape[-1]
         f, df = quantities(sm)
-        own = _own(f, nseg, 2)  # (5, 3, nseg, 2): refined, grid
+        own = _own(f, nseg, 2)  # (5, nj, nseg, 2): refined, grid
         use_grid = np.abs(own[..., 1]) > np.abs(own[..., 0])
         peak = np.where(use_grid, own[..., 1], own[..., 0])
         if df is None:
             return peak, None
-        d_own = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 2), -1, 0)  # (nvar, 5, 3, nseg, 2)
+        d_own = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 2), -1, 0)  # (nvar, 5, nj, nseg, 2)
         return peak, np.where(use_grid[None], d_own[..., 1], d_own[..., 0])
 
 
@@ -73,15 +74,16 @@ def peak_nodes(model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples:
     """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes."""
     nseg = motion.num_segments
     g_grid, _ = quantities(grid_samples)
-    a_grid = np.abs(g_grid).reshape(NQ, 3, nseg, len(grid))
+    nj = g_grid.shape[1]
+    a_grid = np.abs(g_grid).reshape(NQ, nj, nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
     k = np.clip(k_max, 1, len(grid) - 2)
     y = [np.take_along_axis(a_grid, (k + o)[..., None], -1)[..., 0] for o in (-1, 0, 1)]
     s1 = parabola_vertex(grid[k - 1], grid[k], grid[k + 1], *y)
     # Second pass: the parabola through s1 -+ a quarter of the local grid spacing.
     delta = 0.25 * np.diff(grid)[k - 1]
-    s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (5, 3, nseg, 3)
-    nodes3 = s3.reshape(NQ * 3, nseg, 3).transpose(1, 0, 2).reshape(nseg, -1)
+    s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (5, nj, nseg, 3)
+    nodes3 = s3.reshape(NQ * nj, nseg, 3).transpose(1, 0, 2).reshape(nseg, -1)
     refine = samples_at(model, motion.without_gradient(), *every_segment(nseg, nodes3))
     f3 = np.abs(_own(quantities(refine)[0], nseg, 3))
     # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is
@@ -91,7 +93,7 @@ def peak_nodes(model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples:
 
 
 def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """Signed value at the peak of |f| of each quantity, joint and segment (5, 3, nseg), and its gradient
+    """Signed value at the peak of |f| of each quantity, joint and segment (5, nj, nseg), and its gradient
     if the motion has them."""
     nseg = motion.num_segments
     where = peak_nodes(model, motion, grid, samples_at(model, motion.without_gradient(), *every_segment(nseg, grid)))

@@ -141,10 +141,11 @@ class TimingProblem:
             prog.AddBoundingBoxConstraint(self.t_min, np.inf, x[-1])
             prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
         prog.AddCost(self._wrap(0), vars=x)
-        n_g = 15 * self.nseg + (self.model.num_via if self.reach_constrained else 0)
-        n_g += 6 * self.nseg if self.model.case.position_limits else 0
+        nj = len(self.model.cell.joint_names)
+        n_g = 5 * nj * self.nseg + (self.model.num_via if self.reach_constrained else 0)
+        n_g += 2 * nj * self.nseg if self.model.case.position_limits else 0
         ub = np.ones(n_g)
-        ub[15 * self.nseg :] = 0.0  # reach excess (m) <= 0, position excess <= 0
+        ub[5 * nj * self.nseg :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
         return prog
 
@@ -265,7 +266,7 @@ class TimingProblem:
             if self.reach_constrained:
                 r, _ = model.plan.reach_excess(x)
                 k = int(np.argmax(r))
-                viol[f"via-point {k + 1} within reach"] = float(r[k]) / float(np.sum(model.plan.link_lengths))
+                viol[f"via-point {k + 1} within reach"] = float(r[k]) / model.plan.kinematics.reach_scale_m
         if model.case.position_limits:
             p, _ = position_excess(model, fit_motion(model, x, clamp=True))
             side, j, i = np.unravel_index(int(np.argmax(p)), p.shape)

@@ -14,29 +14,32 @@ import dataclasses as dc
 
 import numpy as np
 
-from drake_cell.kinematics import ik_jacobian_inverse, inverse_kinematics, reach_excess
+from drake_cell.kinematics import ScaraKinematics
 from drake_cell.table_motion import DoubleS
 
 
 @dc.dataclass(frozen=True)
 class ViaPlan:
-    """The task and the geometry that place it: via-points p_TV (N, 3) in the table frame, the rail's axis
-    in the world, the table's stroke H, the SCARA's link lengths and elbow branch, and the via timing.
+    """The task and the geometry that place it: the via-points' world positions p_WV0 (N, 3) with the table
+    at its start, which of them ride on the table (the workpiece frame's) and which stay (the robot base
+    frame's), the rail's axis in the world, the table's stroke H, how many via-points the paper's via timing
+    reaches with the table at its start, the robot's kinematics, and the via timing.
 
     The timing vector x holds the segment durations T_1..T_{N-1}, then t_a unless the table stands still.
     """
 
-    p_TV: np.ndarray
+    p_WV0: np.ndarray
+    on_table: np.ndarray  # (N,) bool
     axis_W: np.ndarray
     stroke_m: float
-    link_lengths: np.ndarray
-    elbow_sign: float
+    at_table_start: int
+    kinematics: ScaraKinematics
     via_timing: str
     table_moves: bool
 
     @property
     def num_via(self) -> int:
-        return len(self.p_TV)
+        return len(self.p_WV0)
 
     @property
     def num_vars(self) -> int:
@@ -60,8 +63,8 @@ class ViaPlan:
         table = self.table_motion(x)
         if table is None:
             return np.zeros(N), d
-        if self.via_timing == "paper":  # pick half at the start, place half at the end
-            return np.where(np.arange(N) < N / 2, 0.0, self.stroke_m), d
+        if self.via_timing == "paper":  # the first ones with the table at its start, the rest at its end
+            return np.where(np.arange(N) < self.at_table_start, 0.0, self.stroke_m), d
         t_via = np.concatenate([[0.0], np.cumsum(x[: N - 1])])
         q4 = table.evaluate(t_via)
         if gradient:
@@ -74,7 +77,8 @@ class ViaPlan:
     def world_positions(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """p_WV of each via-point when the robot reaches it (N, 3), and d p_WV / dx (nvar, N, 3)."""
         q4, d_q4 = self.table_positions(x, gradient)
-        return self.p_TV + q4[:, None] * self.axis_W, d_q4[:, :, None] * self.axis_W
+        moved = self.on_table[:, None] * self.axis_W  # (N, 3): a via-point on the table moves with it
+        return self.p_WV0 + q4[:, None] * moved, d_q4[:, :, None] * moved
 
     def joint_targets(
         self, x: np.ndarray, gradient: bool = False, clamp: bool = False
@@ -84,22 +88,19 @@ class ViaPlan:
         Raises DrakeCellError on a via-point out of reach; with ``clamp`` (inside the solver, which
         constrains the reach) the IK is clamped at the edge of the workspace instead."""
         p_W, d_p_W = self.world_positions(x, gradient)
-        q = inverse_kinematics(p_W, self.link_lengths, self.elbow_sign, "via-point", strict=not clamp)
+        q = self.kinematics.inverse(p_W, "via-point", clamp)
         if not gradient:
             return q, None
         if not self.targets_move:
             return q, np.zeros((self.num_vars, *q.shape))
-        dq_dp = ik_jacobian_inverse(q, self.link_lengths)  # (N, 3, 3)
+        dq_dp = self.kinematics.inverse_jacobian(q)  # (N, nj, 3)
         return q, np.einsum("nij,vnj->vni", dq_dp, d_p_W)
 
     def reach_excess(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable),
         and its gradient (nvar, N)."""
         p_W, d_p = self.world_positions(x, gradient)
-        excess = reach_excess(p_W, self.link_lengths)
+        excess, d_excess = self.kinematics.reach_excess(p_W)
         if not gradient:
             return excess, None
-        r = np.hypot(p_W[:, 0], p_W[:, 1])
-        dr = (p_W[:, 0] * d_p[:, :, 0] + p_W[:, 1] * d_p[:, :, 1]) / np.maximum(r, 1e-12)
-        beyond = r >= np.max(self.link_lengths)  # the outer bound is the nearer one, else the inner
-        return excess, np.where(beyond, dr, -dr)
+        return excess, np.einsum("nj,vnj->vn", d_excess, d_p)

@@ -6,6 +6,8 @@ name: paper_literal
 urdf: scara_cell.urdf
 gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md frames)
 payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
+robot:
+  tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
 link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
   com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
   inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
@@ -46,6 +48,7 @@ joint_limits:
 
 linear_unit:
   joint: j4
+  workpiece_frame: table                  # assumed: the table frame T = the world frame at q4 = 0 (DESIGN.md)
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
   resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (DESIGN.md)
@@ -61,7 +64,10 @@ task:
     - [-0.2, 0.4, 0.3]
     - [-0.2, 0.4, 0.2]
     - [-0.2, 0.4, 0.0]
+  via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]  # paper Table 3: table frame
+  via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (DESIGN.md)
   elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
+  tool_z_direction: []                    # a SCARA's tool keeps its orientation
 
 numerics:
   quadrature_nodes_per_piece: 8           # Gauss-Legendre nodes per smooth piece (the reported energy)

@@ -15,7 +15,6 @@ import pytest
 
 import drake_cell
 from drake_cell import Case, Cell, DrakeCellError, Solution, Status, Timing, evaluate, optimize
-from drake_cell.kinematics import forward_kinematics
 from drake_cell.model import CaseModel
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,7 +31,7 @@ def test_package_exports_its_nouns_and_a_version():
     "changes, message",
     [
         ({"payload_kg": -5.0}, "payload_kg: expected a value >= 0, got -5.0"),
-        ({"task.elbow_sign": 0.3}, "task.elbow_sign: expected +1 (q2 > 0) or -1 (q2 < 0), got 0.3"),
+        ({"task.elbow_sign": 0.3}, "task.elbow_sign: expected +1 or -1 (the elbow's branch), got 0.3"),
         ({"motors[1].torque_constant_Nm_per_A": 0.0}, "motors[1].torque_constant_Nm_per_A: expected a positive value"),
         ({"linear_unit.stroke_m": "long"}, "linear_unit.stroke_m: expected a number, got 'long'"),
         ({"no_such_field": 1.0}, "no_such_field: no field 'no_such_field'"),
@@ -98,9 +97,9 @@ def test_trajectories_pass_the_via_points_and_move_the_table_by_its_stroke(cell,
     t_via = solved.timing.via_times_s.tolist()
     q_via = solved.robot_trajectory.vector_values(t_via).T
     assert np.allclose(q_via, model.fixed_targets, atol=1e-12)
-    p_W = forward_kinematics(q_via, model.plan.link_lengths)
+    p_W = cell.tool_positions(q_via)  # the plant's forward kinematics
     q4 = model.plan.table_positions(model.vector(solved.timing))[0]
-    assert np.allclose(p_W - q4[:, None] * model.plan.axis_W, model.plan.p_TV, atol=1e-9)
+    assert np.allclose(cell.in_workpiece_frame(p_W, q4), cell.config.task.via_points_m, atol=1e-9)
     table = solved.table_trajectory
     T = solved.timing.cycle_time_s
     assert table.value(0.0)[0, 0] == pytest.approx(0.0, abs=1e-12)

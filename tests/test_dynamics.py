@@ -141,7 +141,7 @@ def test_urdf_is_what_the_plant_holds(cell, hand):
     """The plant's table mass and gear ratios are the URDF's (the hand model below relies on it)."""
     assert cell.table_mass_kg == pytest.approx(hand["m4"], rel=1e-12)
     np.testing.assert_array_equal(cell.gear_ratio, [30.0, 30.0, 30.0])
-    np.testing.assert_allclose(cell.link_lengths, [hand["L1"], hand["L2"]], rtol=1e-14)
+    np.testing.assert_allclose(cell.kinematics.link_lengths, [hand["L1"], hand["L2"]], rtol=1e-14)
 
 
 def test_plant_inverse_dynamics_equals_hand_lagrangian(cell, hand, rng):

@@ -144,7 +144,7 @@ def _table_frame_path(model, rec, t):
     re-fitted to the solution's timing."""
     prof = profiles(model, evaluate_vector(model, model.vector(rec.timing)), t)
     q1, q2, q3 = prof["q"].T
-    L1, L2 = model.cell.link_lengths
+    L1, L2 = 0.45, 0.35  # paper Table 1
     x = L1 * np.cos(q1) + L2 * np.cos(q1 + q2) - prof["q4"]  # the table slides along +X (DESIGN.md)
     y = L1 * np.sin(q1) + L2 * np.sin(q1 + q2)
     return np.column_stack([x, y, q3])
@@ -164,13 +164,14 @@ def test_path(tmp_path, optima):
             t_via = np.concatenate([[0.0], np.cumsum(rec.evaluation.segment_times_s)])
             expected = _table_frame_path(model, rec, np.union1d(np.linspace(0.0, T, figures.SAMPLES), t_via))
             np.testing.assert_allclose(plotted, expected, atol=1e-12)
-            miss = np.linalg.norm(plotted[:, None, :] - model.plan.p_TV[None], axis=-1).min(axis=0)  # (N,) m
+            p_TV = np.asarray(model.cell.config.task.via_points_m)
+            miss = np.linalg.norm(plotted[:, None, :] - p_TV[None], axis=-1).min(axis=0)  # (N,) m
             if cfg == "robot_only":  # the spline interpolates every via-point
                 assert np.all(miss < 1e-3), miss
             else:  # paper via timing: only the first and last are touched (paper, Fig. 5 text)
                 assert np.all(miss[[0, -1]] < 1e-3), miss
                 assert np.all(miss[1:-1] > 0.01), miss
-        p_T = optima["robot_only"][0].plan.p_TV
+        p_T = np.asarray(optima["robot_only"][0].cell.config.task.via_points_m)
         for ax, cols in zip(fig.axes, ([0, 1], [0, 2]), strict=True):  # the numbered via-point markers
             (marks,) = [line for line in ax.lines if line.get_gid() == "via-points"]
             np.testing.assert_array_equal(np.column_stack(marks.get_data()), p_T[:, cols])

@@ -1,4 +1,5 @@
-"""Analytic inverse kinematics against the plant's forward kinematics, and the reach errors."""
+"""Analytic inverse kinematics (its geometry read off the plant) against the plant's forward kinematics, and the
+reach errors."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 from drake_cell.case import Case
 from drake_cell.errors import DrakeCellError
-from drake_cell.kinematics import forward_kinematics, ik_jacobian_inverse, inverse_kinematics
+from drake_cell.kinematics import ScaraKinematics
 from drake_cell.model import CaseModel
 from drake_cell.timing import Timing
 
@@ -24,7 +25,7 @@ def random_reachable(rng, n):
 
 def plant_fk(cell, q: np.ndarray, q4: float) -> np.ndarray:
     context = cell.context.Clone()
-    frame = cell.plant.GetFrameByName("link3")
+    frame = cell.plant.GetFrameByName(cell.config.robot.tool_frame)
     out = []
     for qk in q:
         full = np.zeros(cell.plant.num_positions())
@@ -35,24 +36,36 @@ def plant_fk(cell, q: np.ndarray, q4: float) -> np.ndarray:
     return np.array(out)
 
 
+def kinematics(cell, elbow: float) -> ScaraKinematics:
+    return ScaraKinematics.from_plant(cell.plant, cell.robot_joints, cell.roles.tool_frame, elbow)
+
+
+def test_geometry_read_off_the_plant_is_the_papers(cell):
+    k = cell.kinematics
+    np.testing.assert_allclose(k.link_lengths, [L1, L2], rtol=1e-14)
+    np.testing.assert_array_equal(k.signs, [1.0, 1.0, 1.0])
+
+
 @pytest.mark.parametrize("elbow", [1.0, -1.0])
 def test_ik_then_plant_fk_returns_the_point(cell, rng, elbow):
     p = random_reachable(rng, 200)
-    q = inverse_kinematics(p, cell.link_lengths, elbow)
+    k = kinematics(cell, elbow)
+    q = k.inverse(p)
     assert np.all(np.sign(q[:, 1]) == elbow)
     np.testing.assert_allclose(plant_fk(cell, q, rng.uniform(0, 0.8)), p, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(forward_kinematics(q, cell.link_lengths), p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(k.forward(q), p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cell.tool_positions(q), p, rtol=0, atol=1e-12)
 
 
 def test_ik_jacobian_inverse_matches_finite_differences(cell, rng):
     p = random_reachable(rng, 20)
-    q = inverse_kinematics(p, cell.link_lengths, 1.0)
-    Jinv = ik_jacobian_inverse(q, cell.link_lengths)
+    k = kinematics(cell, 1.0)
+    Jinv = k.inverse_jacobian(k.inverse(p))
     h = 1e-7
     for j in range(3):
         dp = np.zeros(3)
         dp[j] = h
-        fd = inverse_kinematics(p + dp, cell.link_lengths, 1.0) - inverse_kinematics(p - dp, cell.link_lengths, 1.0)
+        fd = k.inverse(p + dp) - k.inverse(p - dp)
         np.testing.assert_allclose(Jinv[:, :, j], fd / (2 * h), rtol=1e-5, atol=1e-6)
 
 
@@ -73,7 +86,7 @@ def _mm(message: str) -> float:
 def test_unreachable_point_names_the_label_and_millimetres(cell, point, excess_mm):
     pts = np.array([[0.5, 0.1, 0.0], point])
     with pytest.raises(DrakeCellError) as info:
-        inverse_kinematics(pts, cell.link_lengths, 1.0, label="target")
+        kinematics(cell, 1.0).inverse(pts, label="target")
     msg = str(info.value)
     print(msg)
     assert "\n" not in msg

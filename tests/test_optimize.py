@@ -256,8 +256,6 @@ def test_optimize_json_evaluates_to_the_same_energy():
 def test_synchronized_optimum_touches_every_via_point_in_the_workpiece_frame(cell):
     """With synchronized via timing the table may not run ahead of the robot: every via-point is reached
     in the table frame, within the reach, and the reach constraint's gradient is exact."""
-    from drake_cell.kinematics import forward_kinematics
-
     model = CaseModel.build(cell, Case(via_timing="synchronized"))
     rec = optimize_model(model, cycle_time=3.0)
     assert rec.success, rec.detail
@@ -272,5 +270,5 @@ def test_synchronized_optimum_touches_every_via_point_in_the_workpiece_frame(cel
     np.testing.assert_allclose(dr, fd, atol=1e-6)
     t_via = np.concatenate([[0.0], np.cumsum(x[:-1])])
     prof = profiles(model, rec.evaluation, t_via)
-    p_TE = forward_kinematics(prof["q"], cell.link_lengths) - prof["q4"][:, None] * plan.axis_W
-    np.testing.assert_allclose(p_TE, plan.p_TV, atol=1e-9)
+    p_TE = cell.in_workpiece_frame(cell.tool_positions(prof["q"]), prof["q4"])  # the plant's kinematics
+    np.testing.assert_allclose(p_TE, cell.config.task.via_points_m, atol=1e-9)

@@ -1,0 +1,75 @@
+# The paper's SCARA and linear unit in a real layout (drake-cell's shipped cell): the rail along world Y,
+# turned by an rpy in the URDF, and the workpiece frame offset from the robot base (scara_layout.urdf).
+# Electrics, limits, task and numerics as the paper read literally (paper_literal.yaml, DESIGN.md).
+name: scara_layout
+urdf: scara_layout.urdf
+gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md frames)
+payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
+robot:
+  tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
+link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
+  com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
+  inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
+
+motors:                         # motor-side values, paper Table 1
+  - joint: j1
+    viscous_friction_Nms_per_rad: 0.001   # paper Table 1
+    coulomb_friction_Nm: 0.002            # paper Table 1
+    resistance_ohm: 3.0                   # paper Table 1
+    back_emf_Vs_per_rad: 0.6              # paper Table 1
+    torque_constant_Nm_per_A: 0.6         # paper Table 1
+    peak_torque_Nm: 2.5                   # paper Table 1 (printed "N": a torque)
+    peak_power_W: 75.0                    # paper Table 1
+  - joint: j2
+    viscous_friction_Nms_per_rad: 0.001   # paper Table 1
+    coulomb_friction_Nm: 0.002            # paper Table 1
+    resistance_ohm: 3.0                   # paper Table 1
+    back_emf_Vs_per_rad: 0.6              # paper Table 1
+    torque_constant_Nm_per_A: 0.6         # paper Table 1
+    peak_torque_Nm: 2.5                   # paper Table 1
+    peak_power_W: 75.0                    # paper Table 1
+  - joint: j3
+    viscous_friction_Nms_per_rad: 0.001   # paper Table 1
+    coulomb_friction_Nm: 0.002            # paper Table 1
+    resistance_ohm: 3.5                   # paper Table 1
+    back_emf_Vs_per_rad: 0.6              # paper Table 1
+    torque_constant_Nm_per_A: 0.6         # paper Table 1
+    peak_torque_Nm: 1.5                   # paper Table 1
+    peak_power_W: 50.0                    # paper Table 1
+
+# Joint-side kinematic bounds (rad/s, rad/s^2, rad/s^3 for j1, j2; m/s, m/s^2,
+# m/s^3 for j3). assumed: the paper gives none and says its optima stay
+# "comfortably within" them; chosen wide so that torque and power bind first.
+joint_limits:
+  - {joint: j1, max_speed: 5.0, max_acceleration: 50.0, max_jerk: 2000.0}   # assumed
+  - {joint: j2, max_speed: 5.0, max_acceleration: 50.0, max_jerk: 2000.0}   # assumed
+  - {joint: j3, max_speed: 2.0, max_acceleration: 30.0, max_jerk: 2000.0}   # assumed
+
+linear_unit:
+  joint: j4
+  workpiece_frame: workpiece              # assumed: a frame on the table, offset from the robot base (scara_layout.urdf)
+  viscous_friction_Ns_per_m: 0.001        # paper Table 2
+  coulomb_friction_N: 0.02                # paper Table 2
+  resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (DESIGN.md)
+  back_emf_Vs_per_m: 3.1                  # paper Table 2
+  force_constant_N_per_A: 3.12            # paper Table 2
+  stroke_m: 0.8                           # assumed: the X distance from pick to place, paper Table 3 (DESIGN.md)
+
+task:
+  via_points_m:                           # in the table frame T, paper Table 3
+    - [0.6, 0.2, 0.0]
+    - [0.6, 0.2, 0.2]
+    - [0.6, 0.2, 0.3]
+    - [-0.2, 0.4, 0.3]
+    - [-0.2, 0.4, 0.2]
+    - [-0.2, 0.4, 0.0]
+  via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]  # paper Table 3: table frame
+  via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (DESIGN.md)
+  elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
+  tool_z_direction: []                    # a SCARA's tool keeps its orientation
+
+numerics:
+  quadrature_nodes_per_piece: 8           # Gauss-Legendre nodes per smooth piece (the reported energy)
+  solver_nodes_per_segment: 16            # grid of the peaks in the solver: Gauss-Legendre nodes and the ends
+  min_segment_time_s: 0.05                # lower bound on each T_i in the optimiser
+  rest_speed: 1.0e-9                      # |qd| (rad/s, m/s) at or below this is rest: no Coulomb term (rounding)
