@@ -1,5 +1,6 @@
-"""Evaluations per second of one full evaluation (robot and table energy of one timing, paper task,
-redundant cell, regenerative drives, at the default quadrature).
+"""Evaluations per second of one full evaluation (robot and table energy of one timing, redundant cell,
+regenerative drives, at the default quadrature): the paper's SCARA task, and the 6-axis arm on the rail
+(irb120_rail) as evaluate_per_s_6axis.
 
 Baseline, in the same run: a plain loop of the plant's CalcInverseDynamics over the
 same samples (what the energy integral would cost without the compiled dynamics).
@@ -19,6 +20,7 @@ from drake_cell.motion import fit_motion, samples_at
 from drake_cell.presets import MODELS_DIR
 
 PRESET = MODELS_DIR / "paper_literal.yaml"
+PRESET_6AXIS = MODELS_DIR / "irb120_rail.yaml"  # a 6-axis arm on the rail, the same evaluation
 
 
 def _rate(fn, min_time: float = 1.0) -> float:
@@ -29,10 +31,12 @@ def _rate(fn, min_time: float = 1.0) -> float:
     return n / elapsed
 
 
-def run() -> dict:
-    cell = Cell.from_yaml(PRESET)
+def rates(preset: str) -> tuple[float, float, int]:
+    """Evaluations per second of one preset (redundant cell, regenerative, equal segments of 0.6 s, t_a = T/3),
+    of the baseline over the same samples, and the number of samples."""
+    cell = Cell.from_yaml(preset)
     model = CaseModel.build(cell, Case())  # compiles the dynamics
-    x = model.vector(Timing((0.6,) * 5))
+    x = model.vector(Timing((0.6,) * (model.num_via - 1)))
 
     def energy():
         return cell_energy(model, fit_motion(model, x)).total
@@ -54,11 +58,19 @@ def run() -> dict:
             plant.CalcForceElementsContribution(context, forces)
             plant.CalcInverseDynamics(context, a, forces)
 
-    ours = _rate(energy)
-    base = _rate(baseline)
+    return _rate(energy), _rate(baseline), int(sm.q.shape[-1])
+
+
+def run() -> dict:
+    ours, base, samples = rates(PRESET)
+    ours6, base6, samples6 = rates(PRESET_6AXIS)
     return {
         "evaluate_per_s": ours,
         "evaluate_baseline_per_s": base,
         "evaluate_speedup": ours / base,
-        "evaluate_samples": int(sm.q.shape[-1]),
+        "evaluate_samples": samples,
+        "evaluate_per_s_6axis": ours6,
+        "evaluate_baseline_per_s_6axis": base6,
+        "evaluate_speedup_6axis": ours6 / base6,
+        "evaluate_samples_6axis": samples6,
     }

@@ -20,27 +20,27 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
     BodyIndex,
     Frame,
     Joint,
-    MultibodyForces_,
     PrismaticJoint,
     RevoluteJoint,
     RigidBody,
     RotationalInertia,
     SpatialInertia,
 )
-from pydrake.symbolic import Expression, Jacobian, MakeVectorVariable
+from pydrake.symbolic import Jacobian
 from pydrake.systems.framework import Context
 
 from drake_cell.config import CellConfig, config_from_dict, config_to_dict, load_config, validated, with_changes
 from drake_cell.errors import DrakeCellError
-from drake_cell.kinematics import ScaraKinematics, is_scara, joint_axis_W
+from drake_cell.kinematics import ScaraKinematics, SerialKinematics, is_scara, joint_axis_W
 from drake_cell.presets import preset_path
-from drake_cell.symbolic_numpy import compile_expressions
+from drake_cell.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
 
 
 @dc.dataclass(frozen=True)
@@ -348,21 +348,23 @@ class Cell:
         return {**config_to_dict(self._config), "urdf": str(self._config.urdf_path)}
 
     @cached_property
-    def kinematics(self) -> ScaraKinematics:
-        """The robot's inverse kinematics: analytic for a SCARA-type chain (geometry from the plant)."""
+    def kinematics(self) -> ScaraKinematics | SerialKinematics:
+        """The robot's inverse kinematics: analytic for a SCARA-type chain (geometry from the plant), else
+        Drake's InverseKinematics with Newton's method (kinematics.SerialKinematics)."""
+        cfg = self._config
         if is_scara(self.plant, self.robot_joints):
-            return ScaraKinematics.from_plant(
-                self.plant, self.robot_joints, self.roles.tool_frame, self._config.task.elbow_sign
-            )
-        raise DrakeCellError(
-            "motors: the robot is not a SCARA-type chain (R, R, P drives with parallel axes), "
-            "and no other inverse kinematics is available"
-        )
+            return ScaraKinematics.from_plant(self.plant, self.robot_joints, self.roles.tool_frame, cfg.task.elbow_sign)
+        R = RotationMatrix(RollPitchYaw(cfg.task.tool_rpy)) if cfg.task.tool_rpy else None
+        seed = cfg.robot.ik_seed or np.zeros(len(self.robot_joints))
+        return SerialKinematics(self.plant, self.robot_joints, self.roles.tool_frame, R, seed)
 
     def check_task_heights(self) -> None:
-        """Every via-point's height within the vertical joint's range; DrakeCellError naming the first one that is
-        not (the height does not depend on where the table is, its rail being horizontal)."""
+        """For a SCARA-type chain, every via-point's height within the vertical joint's range; DrakeCellError
+        naming the first one that is not (the height does not depend on where the table is, its rail being
+        horizontal). Any other chain's joint limits are constraints of its numerical IK."""
         cfg, k = self._config, self.kinematics
+        if not isinstance(k, ScaraKinematics):
+            return
         p_V = np.asarray(cfg.task.via_points_m, dtype=float)
         on_table = np.array([f == "workpiece" for f in cfg.task.via_point_frames])
         p_W = np.where(on_table[:, None], self.X_WT0.multiply(p_V.T).T, self.X_WB.multiply(p_V.T).T)
@@ -414,23 +416,21 @@ class Cell:
 
     @cached_property
     def dynamics(self) -> RobotDynamics:
-        """The plant's inverse dynamics of the robot joints, compiled once for all samples."""
-        plant_sym = self.plant.ToSymbolic()
-        context = plant_sym.CreateDefaultContext()
-        context.SetTimeStateAndParametersFrom(self.context)
-        n, nj = plant_sym.num_positions(), len(self.robot_joints)
-        q, v, a = (MakeVectorVariable(nj, name) for name in ("q", "v", "a"))
-        idx = self.robot_q_index
-        q_full, v_full, a_full = (np.full(n, Expression(0.0), dtype=object) for _ in range(3))
-        q_full[idx], v_full[idx], a_full[idx] = q, v, a
-        if self.base_turns_about_gravity:  # the dynamics do not depend on j1's angle: set it to 0
-            q_full[idx[0]] = Expression(0.0)  # (about half the operations; checked against the plant in tests)
-        plant_sym.SetPositions(context, q_full)
-        plant_sym.SetVelocities(context, v_full)
-        forces = MultibodyForces_[Expression](plant_sym)
-        plant_sym.CalcForceElementsContribution(context, forces)  # gravity
-        tau = plant_sym.CalcInverseDynamics(context, a_full, forces)[idx]
-        jac = np.stack([Jacobian(tau, x) for x in (q, v, a)])  # (3 wrt, nj tau, nj var)
-        tau_f, _ = compile_expressions(tau, [q, v, a])
-        jac_f, _ = compile_expressions(jac, [q, v, a])
+        """The plant's inverse dynamics of the robot joints and their Jacobians, compiled once for all samples.
+
+        The Jacobians of a chain of up to 3 joints (a SCARA) are compiled from the symbolic Jacobian, whose code
+        evaluates faster; those of a longer chain by forward-mode derivatives of tau's code (the symbolic Jacobian
+        of the IRB 120's first 4 joints takes 2 s, of 5 a minute, of a 6-axis arm more than 14 minutes).
+        """
+        # j1 about gravity: the dynamics do not depend on its angle, set to 0 (about half the operations)
+        tau, qva = symbolic_inverse_dynamics(self.plant, self.context, self.robot_joints, self.base_turns_about_gravity)
+        tau_f, _ = compile_expressions(tau, qva)
+        if len(self.robot_joints) <= 3:
+            jac_f, _ = compile_expressions(np.stack([Jacobian(tau, x) for x in qva]), qva)  # (3 wrt, nj tau, nj var)
+            return RobotDynamics(tau_f, jac_f)
+        tau_and_jac, _ = compile_with_derivatives(tau, qva)
+
+        def jac_f(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+            return tau_and_jac(q, v, a)[1]
+
         return RobotDynamics(tau_f, jac_f)

@@ -29,9 +29,12 @@ def _num(check: dict | None = None) -> typing.Any:
 @dc.dataclass
 class RobotParams:
     """Which frame of the URDF is the end-effector: ``tool_frame``, a link or frame of the robot's last
-    link, whose origin must pass the via-points (any offset from its link allowed)."""
+    link, whose origin must pass the via-points (any offset from its link allowed); and, for a chain without
+    an analytic inverse, the joint positions (rad or m) its numerical IK starts from at the first via-point
+    (``ik_seed``, one per drive; [] for a SCARA-type chain, whose IK is analytic)."""
 
     tool_frame: str = ""
+    ik_seed: list[float] = dc.field(default_factory=list)
 
 
 @dc.dataclass
@@ -80,14 +83,15 @@ class TaskParams:
     """The via-points (paper Table 3), each in the workpiece frame (it travels with the table) or in the
     robot's base frame (a home pose that does not); how many of the first ones the robot reaches with the
     table at its start under the paper's via timing (the rest with the table at its end); the IK branch
-    (the elbow's sign); and the direction the tool frame's z axis must point in the world at the
-    via-points ([] for none; a SCARA's tool keeps its orientation anyway)."""
+    of a SCARA-type chain (the elbow's sign); and the tool frame's orientation in the world at every
+    via-point, roll-pitch-yaw in rad ([] for none: a SCARA's tool keeps its orientation anyway; e.g.
+    [3.14159, 0, 0] for a tool pointing down)."""
 
     via_points_m: list[list[float]] = dc.field(default_factory=list)
     via_point_frames: list[str] = dc.field(default_factory=list)
     via_points_at_table_start: int = 0
     elbow_sign: float = _num()
-    tool_z_direction: list[float] = dc.field(default_factory=list)
+    tool_rpy: list[float] = dc.field(default_factory=list)
 
 
 @dc.dataclass
@@ -211,9 +215,12 @@ def _check_cell(cfg: CellConfig) -> None:
         )
     if task.elbow_sign not in (-1.0, 1.0):
         raise DrakeCellError(f"task.elbow_sign: expected +1 or -1 (the elbow's branch), got {task.elbow_sign}")
-    d = task.tool_z_direction
-    if d and (len(d) != 3 or not all(math.isfinite(c) for c in d) or math.hypot(*d) < 1e-9):
-        raise DrakeCellError(f"task.tool_z_direction: expected [] or a non-zero direction [x, y, z], got {d}")
+    if task.tool_rpy and len(task.tool_rpy) != 3:
+        raise DrakeCellError(f"task.tool_rpy: expected [] or [roll, pitch, yaw] in rad, got {task.tool_rpy}")
+    if cfg.robot.ik_seed and len(cfg.robot.ik_seed) != len(cfg.motors):
+        raise DrakeCellError(
+            f"robot.ik_seed: expected [] or one position per drive ({len(cfg.motors)}), got {len(cfg.robot.ik_seed)}"
+        )
     if not 1 <= len(cfg.motors) <= MAX_ROBOT_JOINTS:
         raise DrakeCellError(f"motors: expected 1 to {MAX_ROBOT_JOINTS} robot drives, got {len(cfg.motors)}")
     names = [m.joint for m in cfg.motors]

@@ -1,5 +1,8 @@
 """The robot's kinematics, read from the plant: where its tool frame is, and the joints that put it at a point.
 
+Two kinds, with one interface (inverse, inverse_jacobian, reach_excess, reach_scale_m): ScaraKinematics,
+analytic; SerialKinematics, numerical, for any other serial chain.
+
 A SCARA-type chain (drives R, R, P with the two revolute axes parallel to the prismatic one) gets the
 analytic inverse: its geometry (a point on the first axis, the axis direction, the planar offsets of the
 second axis and of the tool, the axis signs, the vertical offsets) is read off the plant's frames at
@@ -16,8 +19,11 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+from pydrake.math import RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, Joint, PrismaticJoint, RevoluteJoint
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, PrismaticJoint, RevoluteJoint
+from pydrake.solvers import Solve
 from pydrake.systems.framework import Context
 
 from drake_cell.errors import DrakeCellError
@@ -165,3 +171,123 @@ class ScaraKinematics:
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Angles in (-pi, pi] (unchanged where they already are)."""
     return np.where(np.abs(angle) > np.pi, np.mod(angle + np.pi, 2 * np.pi) - np.pi, angle)
+
+
+IK_TOLERANCE = 1e-12  # m and rad: the pose error at which a numerical IK solution is exact
+NEWTON_ITERATIONS = 30
+
+
+class SerialKinematics:
+    """The kinematics of any other serial chain, by the plant: Drake's InverseKinematics finds each via-point's
+    joints (the tool's position, and its orientation when the task gives one), seeded along the via-points so
+    that consecutive solutions stay on one branch; Newton's method on the square pose equations then follows
+    a via-point that moves with the table, and the implicit function theorem gives dq/dp exactly.
+
+    The pose equations are square: 3 position equations for a 3-joint chain, 3 position and 3 orientation
+    equations for a 6-joint one. The reach bound is a sphere about the second joint's origin whose radius
+    is the chain's length beyond it (an outer bound: a point inside it the arm cannot reach is an IK error).
+    """
+
+    def __init__(self, plant: MultibodyPlant, joints: list[Joint], tool: Frame, R_WTool, seed: np.ndarray):
+        nj = len(joints)
+        if nj != (3 if R_WTool is None else 6):
+            need = "a tool orientation (task.tool_rpy) and 6 joints" if nj == 6 else "3 joints, or 6 with task.tool_rpy"
+            raise DrakeCellError(f"motors: a {nj}-joint chain's IK is not square here (expected {need})")
+        self.plant, self.joints, self.tool, self.R_WTool = plant, joints, tool, R_WTool
+        self.context = plant.CreateDefaultContext()
+        self.q_index = np.array([j.position_start() for j in joints])
+        self.seed = np.asarray(seed, dtype=float)
+        home = plant.CreateDefaultContext()
+        world = plant.world_frame()
+        points = [plant.CalcRelativeTransform(home, world, j.frame_on_parent()).translation() for j in joints[1:]]
+        points.append(plant.CalcRelativeTransform(home, world, tool).translation())
+        self.p_W2 = points[0]  # the second joint's origin (on the first axis for an arm like the IRB 120)
+        self.reach_scale_m = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+        self._last: dict[int, np.ndarray] = {}  # the last solution per via-point count: Newton's next start
+
+    def _set(self, q: np.ndarray) -> None:
+        full = np.zeros(self.plant.num_positions())
+        full[self.q_index] = q
+        self.plant.SetPositions(self.context, full)
+
+    def _error_and_jacobian(self, q: np.ndarray, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tool's pose error (position; then orientation as a rotation vector in W) and its Jacobian."""
+        self._set(q)
+        plant, world = self.plant, self.plant.world_frame()
+        X = plant.CalcRelativeTransform(self.context, world, self.tool)
+        J = plant.CalcJacobianSpatialVelocity(
+            self.context, JacobianWrtVariable.kQDot, self.tool, np.zeros(3), world, world
+        )[:, self.q_index]  # rows: angular, then translational
+        err = X.translation() - p_W
+        if self.R_WTool is None:
+            return err, J[3:]
+        aa = (self.R_WTool.inverse() @ X.rotation()).ToAngleAxis()
+        rot = self.R_WTool.matrix() @ (aa.angle() * aa.axis())
+        return np.concatenate([err, rot]), np.vstack([J[3:], J[:3]])
+
+    def _newton(self, q: np.ndarray, p_W: np.ndarray) -> tuple[np.ndarray, float]:
+        for _ in range(NEWTON_ITERATIONS):
+            err, J = self._error_and_jacobian(q, p_W)
+            if np.max(np.abs(err)) <= IK_TOLERANCE:
+                break
+            q = q - np.linalg.lstsq(J, err, rcond=None)[0]
+        err, _ = self._error_and_jacobian(q, p_W)
+        return q, float(np.max(np.abs(err)))
+
+    def _drake_ik(self, seed: np.ndarray, p_W: np.ndarray) -> np.ndarray:
+        """Drake's InverseKinematics for one point, from a seed, the joints nearest to it on the limits."""
+        ik = InverseKinematics(self.plant, with_joint_limits=True)
+        world = self.plant.world_frame()
+        ik.AddPositionConstraint(self.tool, np.zeros(3), world, p_W, p_W)
+        if self.R_WTool is not None:
+            ik.AddOrientationConstraint(world, self.R_WTool, self.tool, RotationMatrix(), 0.0)
+        q = ik.q()
+        others = np.setdiff1d(np.arange(self.plant.num_positions()), self.q_index)
+        full_seed = np.zeros(self.plant.num_positions())
+        full_seed[self.q_index] = seed
+        prog = ik.get_mutable_prog()
+        if others.size:
+            prog.AddBoundingBoxConstraint(0.0, 0.0, q[others])
+        prog.AddQuadraticErrorCost(np.eye(len(self.q_index)), seed, q[self.q_index])
+        result = Solve(prog, full_seed)
+        return np.asarray(result.GetSolution(q))[self.q_index]
+
+    def inverse(self, p_W: np.ndarray, label: str = "point", clamp: bool = False) -> np.ndarray:
+        """Joint positions (n, nj) putting the tool at p_W (n, 3) (with the task's orientation), each point
+        started from the last solution for it, or from the previous point's (the first from the preset's
+        ik_seed) by Drake's InverseKinematics. DrakeCellError on a point it cannot reach, unless ``clamp``."""
+        p_W = np.atleast_2d(np.asarray(p_W, dtype=float))
+        last = self._last.get(len(p_W))
+        out = np.empty((len(p_W), len(self.joints)))
+        previous = self.seed
+        for k, p in enumerate(p_W):
+            start = last[k] if last is not None else self._drake_ik(previous, p)
+            q, residual = self._newton(start, p)
+            if residual > 1e-9 and last is not None:  # far from the last solution: a global search again
+                q, residual = self._newton(self._drake_ik(previous, p), p)
+            if residual > 1e-9 and not clamp:
+                what = "position and orientation" if self.R_WTool is not None else "position"
+                raise DrakeCellError(
+                    f"{label} {k + 1} at {np.round(p, 4).tolist()} m is out of the robot's reach "
+                    f"(the IK's {what} error stays {1e3 * residual:.1f} mm or mrad)"
+                )
+            out[k] = previous = q
+        self._last[len(p_W)] = out.copy()
+        return out
+
+    def inverse_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """dq/dp_W (n, nj, 3): the pose equations' Jacobian inverted, the orientation held (the implicit
+        function theorem at a solution)."""
+        out = []
+        for q_k in np.atleast_2d(q):
+            self._set(q_k)
+            _, J = self._error_and_jacobian(q_k, np.zeros(3))
+            out.append(np.linalg.pinv(J)[:, :3])
+        return np.array(out)
+
+    def reach_excess(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """How far (m) each point lies outside the sphere of the chain's length about its second joint (<= 0
+        inside), and its gradient with respect to p_W (n, 3)."""
+        d = np.atleast_2d(np.asarray(p_W, dtype=float)) - self.p_W2
+        r = np.linalg.norm(d, axis=1)
+        return r - self.reach_scale_m, d / np.maximum(r, 1e-12)[:, None]

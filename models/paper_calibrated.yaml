@@ -18,6 +18,7 @@ gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md 
 payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
 robot:
   tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
+  ik_seed: []                   # the SCARA's IK is analytic
 link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
   com_shift_fraction: 0.3   # identified by drake-cell calibrate (range -0.25 to 0.3: each link carries the next joint's motor at its far end: COM between 0.25 and 0.8 of the link)
   inertia_scale: 3   # identified by drake-cell calibrate (range 0.5 to 3: hollow cast links spread their mass: radius of gyration 0.7 to 1.7 times a slender rod's)
@@ -77,7 +78,7 @@ task:
   via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]  # paper Table 3: table frame
   via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (DESIGN.md)
   elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
-  tool_z_direction: []                    # a SCARA's tool keeps its orientation
+  tool_rpy: []                            # a SCARA's tool keeps its orientation
 
 numerics:
   quadrature_nodes_per_piece: 8           # Gauss-Legendre nodes per smooth piece (the reported energy)

@@ -7,6 +7,7 @@ gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md 
 payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
 robot:
   tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
+  ik_seed: []                   # the SCARA's IK is analytic
 link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
   com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
   inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
@@ -66,7 +67,7 @@ task:
   via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]  # paper Table 3: table frame
   via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (DESIGN.md)
   elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
-  tool_z_direction: []                    # a SCARA's tool keeps its orientation
+  tool_rpy: []                            # a SCARA's tool keeps its orientation
 
 numerics:
   quadrature_nodes_per_piece: 8           # Gauss-Legendre nodes per smooth piece (the reported energy)
