@@ -166,7 +166,7 @@ def test_analytic_ik_puts_the_tool_frame_on_the_point_in_the_plants_kinematics(r
     np.testing.assert_allclose(cell.in_workpiece_frame(p, np.zeros(len(t))), cell.config.task.via_points_m, atol=1e-9)
 
 
-@pytest.mark.parametrize("preset", ["paper_literal", "paper_calibrated", "scara_layout"])
+@pytest.mark.parametrize("preset", ["paper_literal", "paper_calibrated", "scara_layout", "irb120_rail"])
 @pytest.mark.parametrize("regenerative", [True, False])
 def test_every_shipped_cell_passes_every_via_point_at_its_synchronized_optimum(preset, regenerative):
     cell = Cell.from_yaml(preset)
