@@ -8,20 +8,26 @@ from drake_cell.errors import DrakeCellError
 
 VIA_TIMINGS = ("paper", "synchronized")
 TABLE_FORMULAS = ("corrected", "printed")
+DRIVES = ("regenerative", "per-drive", "shared-bus")
 
 
 @dc.dataclass(frozen=True)
 class Case:
-    """Robot alone or redundant cell (robot + moving table), regenerative drives or not, the via timing
-    (``paper``: the pick half with the table at its start, the place half at its end; ``synchronized``:
-    each via-point where the table is at its time), the table's Eq. 21 (``corrected`` or ``printed``),
-    and whether the URDF's joint position limits are constraints (beyond the paper's Eq. 22)."""
+    """Robot alone or redundant cell (robot + moving table); the drives: regenerative (E = the integral of
+    the sum of every drive's power), per-drive braking resistors (``regenerative=False``: each drive burns its
+    own braking energy, E = the integral of sum_j max(P_j, 0)) or, beyond the paper, a shared DC bus
+    (``regenerative=False, shared_bus=True``: one axis's braking feeds the others before the resistor, E =
+    the integral of max(sum_j P_j + P_table, 0)); the via timing (``paper``: the first via-points with the
+    table at its start, the rest at its end; ``synchronized``: each via-point where the table is at its
+    time); the table's Eq. 21 (``corrected`` or ``printed``); and whether the URDF's joint position limits
+    are constraints (beyond the paper's Eq. 22)."""
 
     robot_only: bool = False
     regenerative: bool = True
     via_timing: str = "paper"
     table_formula: str = "corrected"
     position_limits: bool = False
+    shared_bus: bool = False
 
     def __post_init__(self):
         for f in dc.fields(self):
@@ -32,6 +38,22 @@ class Case:
             raise DrakeCellError(f"via timing '{self.via_timing}': expected one of {', '.join(VIA_TIMINGS)}")
         if self.table_formula not in TABLE_FORMULAS:
             raise DrakeCellError(f"table formula '{self.table_formula}': expected one of {', '.join(TABLE_FORMULAS)}")
+        if self.shared_bus and self.regenerative:
+            raise DrakeCellError("case: a shared DC bus is a kind of non-regenerative drive (regenerative=False)")
+        if self.shared_bus and self.table_formula == "printed":
+            raise DrakeCellError("case: on a shared DC bus the table's power is integrated, not Eq. 21 (printed)")
+
+    @classmethod
+    def of_drives(cls, drives: str, **fields) -> Case:
+        """The case of a drive kind's name: regenerative, per-drive or shared-bus."""
+        if drives not in DRIVES:
+            raise DrakeCellError(f"drives '{drives}': expected one of {', '.join(DRIVES)}")
+        return cls(regenerative=drives == "regenerative", shared_bus=drives == "shared-bus", **fields)
+
+    @property
+    def drives(self) -> str:
+        """regenerative, per-drive or shared-bus."""
+        return "regenerative" if self.regenerative else "shared-bus" if self.shared_bus else "per-drive"
 
     @property
     def configuration(self) -> str:
@@ -40,7 +62,8 @@ class Case:
 
     @property
     def label(self) -> str:
-        return f"{self.configuration}, {'regen' if self.regenerative else 'non_regen'}"
+        drives = {"regenerative": "regen", "per-drive": "non_regen", "shared-bus": "shared_bus"}[self.drives]
+        return f"{self.configuration}, {drives}"
 
     def to_json(self) -> dict:
         return dc.asdict(self)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_cell.case import TABLE_FORMULAS, VIA_TIMINGS, Case
+from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case
 from drake_cell.cell import Cell
 from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.errors import DrakeCellError
@@ -47,7 +47,11 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
     """The flags that choose the study case, shared by every command that evaluates a timing."""
     p.add_argument("config", help="preset YAML, or a packaged preset's name: paper_literal, paper_calibrated")
     p.add_argument("--robot-only", action="store_true", help="the SCARA alone; the table stays at q4 = 0")
-    p.add_argument("--no-regen", action="store_true", help="non-regenerative SCARA drives")
+    p.add_argument("--no-regen", action="store_true", help="non-regenerative drives with braking resistors (per-drive)")
+    p.add_argument(
+        "--drives", choices=DRIVES, default=None,
+        help="regenerative (default), per-drive braking resistors (as --no-regen) or a shared DC bus",
+    )  # fmt: skip
     p.add_argument("--via-timing", choices=VIA_TIMINGS, default="paper")
     p.add_argument(
         "--table-formula", choices=TABLE_FORMULAS, default="corrected",
@@ -57,9 +61,12 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def case_from_args(args: argparse.Namespace) -> Case:
-    return Case(
+    if args.no_regen and args.drives not in (None, "per-drive"):
+        raise DrakeCellError(f"--no-regen: means --drives per-drive, not --drives {args.drives}")
+    drives = args.drives or ("per-drive" if args.no_regen else "regenerative")
+    return Case.of_drives(
+        drives,
         robot_only=args.robot_only,
-        regenerative=not args.no_regen,
         via_timing=args.via_timing,
         table_formula=args.table_formula,
         position_limits=getattr(args, "position_limits", False),  # a flag of optimize and sweep
@@ -73,7 +80,8 @@ def format_evaluation(e: Evaluation) -> str:
     p, lim, names = e.peaks, e.limits, e.joint_names
     ta = e.accel_time_s
     lines = [
-        f"case: {e.case.label}, via timing {e.case.via_timing}, table formula {e.case.table_formula}",
+        f"case: {e.case.configuration}, {e.case.drives} drives, via timing {e.case.via_timing}, "
+        f"table formula {e.case.table_formula}",
         f"cycle time T = {e.cycle_time_s:.4f} s; segment times "
         + ", ".join(f"{t:.4f}" for t in e.segment_times_s)
         + (f" s; t_a = {ta:.4f} s (t_a/T = {ta / e.cycle_time_s:.3f})" if ta is not None else " s"),

@@ -13,11 +13,11 @@ import dataclasses as dc
 import numpy as np
 
 from drake_cell.model import CaseModel
-from drake_cell.motion import Motion, every_segment, samples_at
+from drake_cell.motion import Motion, absolute_times, every_segment, samples_at
 from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_change_roots, velocity_roots
 from drake_cell.samples import Samples
 from drake_cell.spline434 import Spline434
-from drake_cell.table_motion import table_energy
+from drake_cell.table_motion import table_energy, table_power_partials
 
 
 @dc.dataclass(frozen=True)
@@ -50,9 +50,15 @@ def velocity_pieces(model: CaseModel, sp: Spline434):
 
 
 def cell_energy(model: CaseModel, motion: Motion, extra: np.ndarray | None = None) -> CellEnergy:
-    """E_robot per motor (Eq. 5, regenerative or not) and E_table (Eq. 21) of a motion, with gradients iff the
-    motion has them; and the samples at the normalised times ``extra`` ((K,) or (nseg, K)) of every segment."""
-    E_m, dE_m, extra_samples = _robot_energy(model, motion, np.zeros(0) if extra is None else extra)
+    """E_robot per motor (Eq. 5) and E_table (Eq. 21) of a motion, with gradients iff the motion has them; and the
+    samples at the normalised times ``extra`` ((K,) or (nseg, K)) of every segment.
+
+    On a shared DC bus the table's power is integrated with the robot's, E = the integral of max(sum_j P_j +
+    P_table, 0): the parts are then each drive's power while the bus draws from the supply (their sum is E;
+    only the sum's gradient is the energy's, the parts' hold no term for the cuts where the bus turns)."""
+    E_m, dE_m, bus_table, extra_samples = _robot_energy(model, motion, np.zeros(0) if extra is None else extra)
+    if bus_table is not None:
+        return CellEnergy(E_m, bus_table[0], dE_m, bus_table[1], extra_samples)
     tab = table_energy_of(model, motion.x)
     d_tab = None
     if motion.has_gradient:
@@ -61,6 +67,26 @@ def cell_energy(model: CaseModel, motion: Motion, extra: np.ndarray | None = Non
             d_tab[: model.num_segments] = tab[1]
             d_tab[-1] = tab[2]
     return CellEnergy(E_m, float(tab[0]), dE_m, d_tab, extra_samples)
+
+
+def table_power_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndarray):
+    """The table's power (Eq. 7) at the points (seg, s), and its gradient (nvar, n) if the motion has them."""
+    t, dt = absolute_times(motion, seg, s)
+    P, dP = table_power_partials(model.linear_unit, motion.table, t)
+    if dt is None:
+        return P, None
+    d = dP[0] * dt  # through t = t_i + s T_i
+    d[: model.num_segments] += dP[1]  # T = sum of the durations
+    d[-1] += dP[2]  # t_a
+    return P, d
+
+
+def _table_phase_cuts(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """Where the table's acceleration phase ends and its deceleration begins, as points (segment, s)."""
+    table, breaks = motion.table, motion.spline.breaks
+    t = np.array([table.accel_time, table.duration - table.accel_time])
+    seg = np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, len(breaks) - 2)
+    return seg, (t - breaks[seg]) / (breaks[seg + 1] - breaks[seg])
 
 
 def table_energy_of(model: CaseModel, x: np.ndarray) -> np.ndarray:
@@ -73,41 +99,59 @@ def table_energy_of(model: CaseModel, x: np.ndarray) -> np.ndarray:
 
 
 def _robot_energy(model: CaseModel, motion: Motion, grid: np.ndarray):
+    """Per-motor energies and gradients, the table's share on a shared bus ((E, dE) or None), the grid samples."""
     sp = motion.spline
     nseg = motion.num_segments
     (root_seg, root_s, root_joint), (seg, s, w) = velocity_pieces(model, sp)
-    burns = not model.case.regenerative
-    if burns:  # cut where a motor's power changes sign too, then sample the final pieces
+    drives = model.case.drives
+    bus = drives == "shared-bus" and motion.table is not None  # the table's power on the robot's bus
+    on_bus = drives == "shared-bus"
+    if drives != "regenerative":  # cut where a drive's (or the bus's) power changes sign too
         values = motion.without_gradient()
 
         def power_at(rs, ms):
-            return samples_at(model, values, rs, ms).motor.power
+            P = samples_at(model, values, rs, ms).motor.power
+            if not on_bus:
+                return P
+            return P.sum(axis=0, keepdims=True) + (table_power_at(model, values, rs, ms)[0] if bus else 0.0)
 
+        cut_seg, cut_s = root_seg, root_s
+        if bus:  # the table's power is smooth within its phases only
+            phase_seg, phase_s = _table_phase_cuts(motion)
+            cut_seg, cut_s = np.concatenate([cut_seg, phase_seg]), np.concatenate([cut_s, phase_s])
+            seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), model.piece_nodes, model.piece_weights)
         # The search sees the nodes and the pieces' ends (segment ends, velocity roots): a sign
         # change between a segment's last node and its end is a root too.
-        probe_seg, probe_s = piece_ends(nseg, np.concatenate([seg, root_seg]), np.concatenate([s, root_s]))
+        probe_seg, probe_s = piece_ends(nseg, np.concatenate([seg, cut_seg]), np.concatenate([s, cut_s]))
         more_seg, more_s, _ = sign_change_roots(probe_seg, probe_s, power_at(probe_seg, probe_s), power_at)
-        cut_seg, cut_s = np.concatenate([root_seg, more_seg]), np.concatenate([root_s, more_s])
+        cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
         seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), model.piece_nodes, model.piece_weights)
     # One pass over the dynamics: the quadrature nodes, the velocity roots, the grid.
     grid_seg, grid_s = every_segment(nseg, grid)
     n, m = seg.size, root_seg.size
     every = samples_at(model, motion, np.concatenate([seg, root_seg, grid_seg]), np.concatenate([s, root_s, grid_s]))
     extra = every.take(slice(n + m, None))
-
-    def drawn(p):  # the power a drive draws from the supply, and its slope in p
-        if not burns:
-            return p, np.ones_like(p)
-        return np.maximum(p, 0.0), (p > 0).astype(float)
-
-    P, slope_P = drawn(every.motor.power[:, :n])
+    P = every.motor.power[:, :n]
+    if bus:
+        P_tab, d_tab = table_power_at(model, motion, np.concatenate([seg, root_seg]), np.concatenate([s, root_s]))
+    if drives == "regenerative":
+        drawn = np.ones_like(P)
+    elif on_bus:  # every drive's share while the bus draws from the supply
+        drawn = np.broadcast_to((P.sum(axis=0) + (P_tab[:n] if bus else 0.0)) > 0, P.shape).astype(float)
+    else:
+        drawn = (P > 0).astype(float)
     wT = w * sp.durations[seg]
-    E = P @ wT
+    E = (P * drawn) @ wT
+    table_part = None if not bus else (float((P_tab[:n] * drawn[0]) @ wT), None)
     if not motion.has_gradient:
-        return E, None, extra
+        return E, None, table_part, extra
     at = every.take(slice(n, n + m))
-    dE = (every.motor.d_power[..., :n] * slope_P) @ wT  # (nvar, nj)
-    np.add.at(dE, (seg,), (P * w).T)  # d/dT_i of the factor T_i
+    dE = (every.motor.d_power[..., :n] * drawn) @ wT  # (nvar, nj)
+    np.add.at(dE, (seg,), (P * drawn * w).T)  # d/dT_i of the factor T_i
+    if bus:
+        dE_tab = (d_tab[:, :n] * drawn[0]) @ wT
+        np.add.at(dE_tab, seg, P_tab[:n] * drawn[0] * w)
+        table_part = (table_part[0], dE_tab)
     if m:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
         k = np.arange(m)
         slope = at.q[2][root_joint, k] * sp.durations[root_seg]  # d qd / ds at the root
@@ -115,7 +159,14 @@ def _robot_energy(model: CaseModel, motion: Motion, grid: np.ndarray):
         tau_c = at.motor.torque[root_joint, k]  # sign(0) = 0: the torque without the Coulomb term
         d = model.drive
         R, kt, Fc = (v[root_joint, 0] for v in (d.resistance, d.torque_constant, d.coulomb))
-        before = -np.sign(slope)  # sign(qd) just before the root; qd = 0 there, so P = R I^2
-        jump = drawn(R * ((tau_c + Fc * before) / kt) ** 2)[0] - drawn(R * ((tau_c - Fc * before) / kt) ** 2)[0]
+        before = -np.sign(slope)  # sign(qd) just before the root; qd = 0 there, so P_j = R I^2
+        P_before, P_after = R * ((tau_c + Fc * before) / kt) ** 2, R * ((tau_c - Fc * before) / kt) ** 2
+        if drives == "regenerative":
+            jump = P_before - P_after
+        elif on_bus:  # the bus's power jumps by joint j's jump; what it draws is its positive part
+            rest = at.motor.power.sum(axis=0) - at.motor.power[root_joint, k] + (P_tab[n:] if bus else 0.0)
+            jump = np.maximum(rest + P_before, 0.0) - np.maximum(rest + P_after, 0.0)
+        else:
+            jump = np.maximum(P_before, 0.0) - np.maximum(P_after, 0.0)
         np.add.at(dE.T, (root_joint,), (sp.durations[root_seg] * jump * ds_dx).T)
-    return E, dE, extra
+    return E, dE, table_part, extra

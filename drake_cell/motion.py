@@ -79,6 +79,19 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
     return JointSamples(seg, s, flat, np.ascontiguousarray(d_by_point.transpose(1, 2, 3, 0)))
 
 
+def absolute_times(motion: Motion, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The times t = t_i + s T_i of the points (seg, s), and dt/dx (nvar, n) if the motion has gradients
+    (t_i = sum of the durations before segment i; x starts with the durations)."""
+    T = motion.spline.durations
+    t = np.concatenate([[0.0], np.cumsum(T)])[seg] + s * T[seg]
+    if not motion.has_gradient:
+        return t, None
+    nvar = motion.spline.d_coeffs.shape[0]
+    d = (np.arange(nvar)[:, None] < seg[None, :]).astype(float)  # d t_i / d T_k = 1 for k < i
+    d[seg, np.arange(seg.size)] = s
+    return t, d
+
+
 def samples_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndarray) -> Samples:
     """Joint motion and motor quantities (Eqs. 1-4) at the points (seg[n], s[n]), with gradients iff the motion
     has them."""

@@ -151,3 +151,36 @@ class DoubleSTrajectory(Trajectory):
 
     def DoClone(self) -> DoubleSTrajectory:
         return DoubleSTrajectory(self.motion)
+
+
+def table_power_partials(lu: LinearUnitModel, m: DoubleS, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The linear unit's electric power P(t) (Eq. 7) of the double-S motion at times t, and its partial
+    derivatives (3, n) with respect to (t, T, t_a) at fixed stroke; for a shared DC bus, whose energy
+    integrates the table's power together with the robot's."""
+    T, ta, v0 = m.duration, m.accel_time, m.cruise_speed
+    t = np.asarray(t, dtype=float)
+    w = np.pi / ta
+    dv0 = np.array([0.0, -v0 / (T - ta), v0 / (T - ta)])  # d v0 / d(t, T, t_a)
+    # Acceleration phase at u = t, deceleration phase mirrored at u = T - t; du/d(t, T, t_a) per phase.
+    decel = t > T - ta
+    u = np.where(t < ta, t, np.where(decel, T - t, 0.0))
+    du = np.where(decel, np.array([[-1.0], [1.0], [0.0]]), np.array([[1.0], [0.0], [0.0]]))
+    mirror = np.where(decel, -1.0, 1.0)  # the acceleration's sign
+    ramp = (t < ta) | decel
+    sin, cos = np.sin(w * u), np.cos(w * u)
+    g = (1 - cos) / 2
+    v = np.where(ramp, v0 * g, v0)
+    a = np.where(ramp, mirror * v0 * w * sin / 2, 0.0)
+    dw = np.array([0.0, 0.0, -w / ta])[:, None]
+    # v = v0 g(w u): dv = dv0 g + v0 sin(w u) / 2 (w du + u dw); a = mirror v0 w sin(w u) / 2
+    dv = np.where(ramp, dv0[:, None] * g + v0 * sin / 2 * (w * du + u * dw), dv0[:, None])
+    da = np.where(
+        ramp,
+        mirror * (dv0[:, None] * w * sin / 2 + v0 / 2 * (dw * sin + w * cos * (w * du + u * dw))),
+        0.0,
+    )
+    current = (lu.mass * a + lu.viscous * v + lu.coulomb * np.sign(v)) / lu.force_constant
+    power = (lu.resistance * current + lu.back_emf * v) * current
+    d_current = (lu.mass * da + lu.viscous * dv) / lu.force_constant
+    d_power = (2 * lu.resistance * current + lu.back_emf * v) * d_current + lu.back_emf * current * dv
+    return power, d_power

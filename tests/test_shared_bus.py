@@ -1,0 +1,108 @@
+"""Non-regenerative drives on a shared DC bus (beyond the paper): E = the integral of max(sum_j P_j + P_table, 0).
+
+Checked against a dense trapezoid integral of the profiles' powers (an independent computation), motor by motor;
+between the regenerative and the per-drive energy; its gradient against finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_cell import Case, DrakeCellError, Timing
+from drake_cell.cli import main
+from drake_cell.energy import cell_energy
+from drake_cell.evaluation import evaluate_vector, profiles
+from drake_cell.model import CaseModel
+from drake_cell.motion import fit_motion
+from drake_cell.table_motion import DoubleS, LinearUnitModel, table_power, table_power_partials
+
+TIMINGS = [Timing((0.5, 0.4, 1.2, 0.4, 0.5), 1.0), Timing((0.3, 0.3, 0.9, 0.3, 0.4), 0.6)]
+
+
+def dense(model: CaseModel, x: np.ndarray, samples: int = 200_001) -> tuple[np.ndarray, float]:
+    """Each drive's and the table's energy drawn from the bus by the trapezoid rule on a dense grid."""
+    evaluation = evaluate_vector(model, x)
+    t = np.linspace(0.0, evaluation.cycle_time_s, samples)
+    p = profiles(model, evaluation, t)
+    draws = (p["motor_power"].sum(axis=1) + p["table_power"]) > 0
+    parts = np.trapezoid(p["motor_power"] * draws[:, None], t, axis=0)
+    return parts, float(np.trapezoid(p["table_power"] * draws, t))
+
+
+@pytest.mark.parametrize("robot_only", [False, True])
+@pytest.mark.parametrize("timing", TIMINGS)
+def test_bus_energy_is_the_integral_of_what_the_bus_draws_motor_by_motor(cell, robot_only, timing):
+    model = CaseModel.build(cell, Case.of_drives("shared-bus", robot_only=robot_only))
+    x = model.vector(timing)
+    e = cell_energy(model, fit_motion(model, x))
+    parts, table = dense(model, x)
+    np.testing.assert_allclose(e.per_motor, parts, rtol=2e-5, atol=1e-6)  # the trapezoid's error at the cuts
+    assert e.table == pytest.approx(table, rel=2e-5, abs=1e-6)
+    assert e.total == pytest.approx(parts.sum() + table, rel=1e-6)
+
+
+@pytest.mark.parametrize("robot_only", [False, True])
+@pytest.mark.parametrize("timing", TIMINGS)
+def test_bus_energy_lies_between_regenerative_and_per_drive(cell, robot_only, timing):
+    totals = {}
+    for drives in ("regenerative", "shared-bus", "per-drive"):
+        model = CaseModel.build(cell, Case.of_drives(drives, robot_only=robot_only))
+        totals[drives] = cell_energy(model, fit_motion(model, model.vector(timing))).total
+    print(totals)
+    assert totals["regenerative"] < totals["shared-bus"] < totals["per-drive"]
+
+
+@pytest.mark.parametrize("timing", TIMINGS)
+def test_bus_energy_gradient_matches_finite_differences(cell, timing):
+    model = CaseModel.build(cell, Case.of_drives("shared-bus", via_timing="synchronized"))
+    x = model.vector(timing)
+    g = cell_energy(model, fit_motion(model, x, gradient=True)).d_total
+    h = 1e-6
+    fd = [
+        (
+            cell_energy(model, fit_motion(model, x + h * e)).total
+            - cell_energy(model, fit_motion(model, x - h * e)).total
+        )
+        / (2 * h)
+        for e in np.eye(x.size)
+    ]
+    np.testing.assert_allclose(g, fd, rtol=1e-6, atol=1e-7)
+
+
+def test_table_power_partials_are_eq7_and_its_derivatives():
+    lu = LinearUnitModel(5.18, 0.001, 0.02, 3.0, 3.12, 3.1)
+    m = DoubleS(0.8, 3.0, 1.0)
+    t = np.array([0.2, 0.7, 1.5, 2.3, 2.8])
+    P, dP = table_power_partials(lu, m, t)
+    np.testing.assert_allclose(P, table_power(lu, m.evaluate(t, 1), m.evaluate(t, 2)), rtol=1e-14)
+    h = 1e-6
+    fd = [
+        (table_power_partials(lu, m, t + h)[0] - table_power_partials(lu, m, t - h)[0]) / (2 * h),
+        (
+            table_power_partials(lu, DoubleS(0.8, 3 + h, 1.0), t)[0]
+            - table_power_partials(lu, DoubleS(0.8, 3 - h, 1.0), t)[0]
+        )
+        / (2 * h),
+        (
+            table_power_partials(lu, DoubleS(0.8, 3, 1 + h), t)[0]
+            - table_power_partials(lu, DoubleS(0.8, 3, 1 - h), t)[0]
+        )
+        / (2 * h),
+    ]
+    np.testing.assert_allclose(dP, fd, rtol=1e-6, atol=1e-8)
+
+
+def test_drives_choices_are_checked():
+    with pytest.raises(DrakeCellError, match="a shared DC bus is a kind of non-regenerative drive"):
+        Case(shared_bus=True)
+    with pytest.raises(DrakeCellError, match="drives 'solar'"):
+        Case.of_drives("solar")
+    assert Case.of_drives("per-drive") == Case(regenerative=False)
+
+
+def test_cli_takes_drives_and_refuses_a_contradiction(capsys):
+    args = ["evaluate", "paper_literal", "--segment-times", "0.5,0.4,1.2,0.4,0.5"]
+    assert main([*args, "--drives", "shared-bus"]) == 0
+    assert "shared-bus drives" in capsys.readouterr().out
+    assert main([*args, "--drives", "shared-bus", "--no-regen"]) == 2
+    assert "--no-regen: means --drives per-drive" in capsys.readouterr().err
