@@ -186,7 +186,7 @@ def sample_motion(cell: Cell, evaluation: Evaluation, frame_times: np.ndarray, l
         joint_names=cell.joint_names,
         table_joint=cell.table_joint.name(),
         table_link=cell.table_joint.child_body().name(),
-        X_LT=cell.roles.workpiece_frame.GetFixedPoseInBodyFrame(),
+        X_LT=cell.X_LT,
     )
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from drake_cell.cell import Cell
-from drake_cell.config import CellConfig
+from drake_cell.config import CellConfig, get_field
 from drake_cell.model import CaseModel
 from drake_cell.paper import PAPER_OPTIMA
 from drake_cell.solve import optimize_model
@@ -38,13 +38,40 @@ class Unknown:
 
 
 UNKNOWNS = (
-    Unknown("linear_unit.resistance_ohm", 0.5, 10.0,
-            "linear motors with k_t of about 3 N/A have windings of roughly 1 to 10 ohm"),
-    Unknown("link_mass_distribution.com_shift_fraction", -0.25, 0.3,
-            "each link carries the next joint's motor at its far end: COM between 0.25 and 0.8 of the link"),
-    Unknown("link_mass_distribution.inertia_scale", 0.5, 3.0,
-            "hollow cast links spread their mass: radius of gyration 0.7 to 1.7 times a slender rod's"),
+    Unknown("linear_unit.resistance_ohm", 0.3, 10.0,
+            "direct-drive linear motors with a force constant of about 3 N/A have windings of 0.3 to 10 ohm"),
+    Unknown("linear_unit.workpiece_offset_m[0]", -0.35, 0.35,
+            "the paper's Figure 1 places the workpiece beside the robot without coordinates: x within +-0.35 m, "
+            "where the pick and the place stay in the SCARA's reach"),
+    Unknown("linear_unit.workpiece_offset_m[1]", -0.35, 0.35,
+            "as x: y within +-0.35 m of the literal layout"),
 )  # fmt: skip
+AT_BOUND = 1e-3  # a value this close to its bound (relative to its range) is at the bound
+
+
+@dc.dataclass(frozen=True)
+class Fit:
+    """What the least squares found: each unknown's value and its standard error from the fit's Jacobian
+    (s^2 (J^T J)^-1 with s^2 the residuals' variance), whether it is at a bound, the eight residuals, and the
+    Jacobian's singular values relative to its largest (a small one: a direction the eight numbers do not
+    identify)."""
+
+    values: tuple[float, ...]
+    standard_errors: tuple[float, ...]
+    at_bound: tuple[bool, ...]
+    residuals: tuple[float, ...]
+    singular_values: tuple[float, ...]
+
+    def to_json(self) -> dict:
+        return {
+            "unknowns": [
+                {"field": u.field, "value": v, "standard_error": e, "lower": u.lower, "upper": u.upper,
+                 "at_bound": b, "reason": u.reason}
+                for u, v, e, b in zip(UNKNOWNS, self.values, self.standard_errors, self.at_bound, strict=True)
+            ],
+            "residuals": list(self.residuals),
+            "relative_singular_values": list(self.singular_values),
+        }  # fmt: skip
 
 
 def headline_optima(cell: Cell, starts: dict | None = None, table_formula: str = "corrected") -> tuple[dict, dict]:
@@ -76,8 +103,8 @@ def relative_errors(optima: dict) -> np.ndarray:
     return np.array(err)
 
 
-def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple[CellConfig, np.ndarray, np.ndarray]:
-    """Least squares over UNKNOWNS from the literal preset's values; returns (config, values, residuals)."""
+def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple[CellConfig, Fit]:
+    """Least squares over UNKNOWNS from the literal preset's values; returns the calibrated config and the fit."""
     base = Cell.from_yaml(literal)
     warm: dict = {}
 
@@ -91,7 +118,7 @@ def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple
         progress(f"calibrate: {np.round(v, 4).tolist()} -> rms relative error {np.sqrt(np.mean(e**2)):.4f}")
         return e
 
-    x0 = np.array([field_value(base.config, u.field) for u in UNKNOWNS])
+    x0 = np.array([float(get_field(base.config, u.field)) for u in UNKNOWNS])
     x0 = np.clip(x0, [u.lower for u in UNKNOWNS], [u.upper for u in UNKNOWNS])
     res = least_squares(
         residuals,
@@ -101,35 +128,52 @@ def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple
         max_nfev=max_evaluations,
         x_scale=[u.upper - u.lower for u in UNKNOWNS],
     )
-    return changed(res.x).config, res.x, residuals(res.x)
+    r = residuals(res.x)
+    J = np.asarray(res.jac)
+    dof = max(len(r) - len(res.x), 1)
+    covariance = np.linalg.pinv(J.T @ J) * float(r @ r) / dof
+    span = np.array([u.upper - u.lower for u in UNKNOWNS])
+    lo, hi = np.array([u.lower for u in UNKNOWNS]), np.array([u.upper for u in UNKNOWNS])
+    singular = np.linalg.svd(J * span, compute_uv=False)  # in units of each range
+    fit = Fit(
+        values=tuple(res.x.tolist()),
+        standard_errors=tuple(np.sqrt(np.maximum(np.diag(covariance), 0.0)).tolist()),
+        at_bound=tuple(bool(b) for b in np.minimum(res.x - lo, hi - res.x) <= AT_BOUND * span),
+        residuals=tuple(r.tolist()),
+        singular_values=tuple((singular / max(singular[0], 1e-300)).tolist()),
+    )
+    return changed(res.x).config, fit
 
 
-def field_value(cfg: CellConfig, field: str) -> float:
-    """The preset field at a dotted path."""
-    obj = cfg
-    for p in field.split("."):
-        obj = getattr(obj, p)
-    return float(obj)
-
-
-def calibrated_yaml(literal_text: str, values: np.ndarray, residuals: np.ndarray) -> str:
-    """The literal preset's text with the identified values, their source, and the residuals."""
+def calibrated_yaml(literal_text: str, config: CellConfig, fit: Fit) -> str:
+    """The literal preset's text with the identified values (from the calibrated config), their source and
+    the residuals."""
     text = literal_text.replace("name: paper_literal", "name: paper_calibrated", 1)
-    for u, value in zip(UNKNOWNS, values, strict=True):
-        section, key = u.field.split(".")
+    fields = dict.fromkeys(u.field.split("[")[0] for u in UNKNOWNS)  # a list is written whole
+    for field in fields:
+        section, key = field.split(".")
         start = re.search(rf"^{section}:", text, flags=re.M)
-        line = re.compile(rf"^(\s+{key}:)\s*[-0-9.eE+]+\s*#.*$", flags=re.M)
+        line = re.compile(rf"^(\s+{key}:)[^#\n]*#.*$", flags=re.M)
         found = line.search(text, start.end()) if start else None
         if found is None:
-            raise RuntimeError(f"calibrate: field {u.field} not found in the literal preset")
-        source = f"identified by drake-cell calibrate (range {u.lower:g} to {u.upper:g}: {u.reason})"
-        new = f"{found.group(1)} {value:.6g}   # {source}"
+            raise RuntimeError(f"calibrate: field {field} not found in the literal preset")
+        value = get_field(config, field)
+        shown = f"[{', '.join(f'{v:.6g}' for v in value)}]" if isinstance(value, list) else f"{value:.6g}"
+        ranges = "; ".join(f"{u.field} in {u.lower:g} to {u.upper:g}" for u in UNKNOWNS if u.field.startswith(field))
+        new = f"{found.group(1)} {shown}   # identified by drake-cell calibrate ({ranges})"
         text = text[: found.start()] + new + text[found.end() :]
     names = [f"{k[1]} {k[0]} {q}" for k in PAPER_OPTIMA for q in ("energy", "cycle time")]
-    lines = [f"#   {n:<34} {100 * r:+7.2f} %" for n, r in zip(names, residuals, strict=True)]
+    lines = [f"#   {n:<34} {100 * r:+7.2f} %" for n, r in zip(names, fit.residuals, strict=True)]
+    values = [
+        f"#   {u.field} = {v:.4g} +- {e:.2g}" + (" (at its bound)" if b else "")
+        for u, v, e, b in zip(UNKNOWNS, fit.values, fit.standard_errors, fit.at_bound, strict=True)
+    ]
     head = (
         "# The paper's cell with the values the paper does not report identified by `drake-cell calibrate`\n"
-        "# (least squares on the relative errors of the eight headline numbers). Residuals (model vs paper):\n"
+        "# (least squares on the relative errors of the eight headline numbers; the fit's record is in\n"
+        "# paper_calibrated.fit.json). Identified values, with the standard error from the fit's Jacobian:\n"
+        + "\n".join(values)
+        + "\n# Residuals (model vs paper):\n"
         + "\n".join(lines)
         + "\n"
     )

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
@@ -303,7 +303,10 @@ class Cell:
         )
         world = plant.world_frame()
         home = plant.CreateDefaultContext()  # every joint at 0: the rail's start
-        self.X_WT0 = plant.CalcRelativeTransform(home, world, roles.workpiece_frame)  # workpiece frame at q4 = 0
+        X_offset = RigidTransform(np.asarray(cfg.linear_unit.workpiece_offset_m, dtype=float))
+        # The workpiece frame T in its table link L, and in the world with the table at the rail's start.
+        self.X_LT = roles.workpiece_frame.GetFixedPoseInBodyFrame() @ X_offset
+        self.X_WT0 = plant.CalcRelativeTransform(home, world, roles.workpiece_frame) @ X_offset
         self.X_WB = plant.CalcRelativeTransform(home, world, roles.base_body.body_frame())  # the robot's base
         self.rail_axis_W = joint_axis_W(plant, home, self.table_joint)
         self.check_task_heights()

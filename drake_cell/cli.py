@@ -19,7 +19,7 @@ from drake_cell.cell import Cell
 from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import Evaluation, evaluate
-from drake_cell.presets import MODELS_DIR
+from drake_cell.presets import MODELS_DIR, preset_path
 from drake_cell.solution import Solution
 from drake_cell.solve import optimize
 from drake_cell.timing import Timing
@@ -221,12 +221,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     if args.max_evaluations < 1:
         raise DrakeCellError(f"--max-evaluations: expected at least 1, got {args.max_evaluations}")
-    literal = Path(args.literal)
-    _, values, residuals = calibrate(literal, args.max_evaluations)
+    literal = preset_path(args.literal)
+    config, fit = calibrate(literal, args.max_evaluations)
     out = Path(args.output)
-    write_atomic(out, calibrated_yaml(literal.read_text(), values, residuals))
-    print(f"wrote {out}: " + ", ".join(f"{u.field} = {v:.4g}" for u, v in zip(UNKNOWNS, values, strict=True)))
-    print(f"largest relative error {100 * np.max(np.abs(residuals)):.1f} %")
+    write_atomic(out, calibrated_yaml(literal.read_text(), config, fit))
+    record = out.with_suffix(".fit.json")
+    write_atomic(record, json.dumps(fit.to_json(), indent=2, allow_nan=False) + "\n")
+    print(f"wrote {out} and {record}: " + ", ".join(
+        f"{u.field} = {v:.4g} +- {e:.2g}" for u, v, e in zip(UNKNOWNS, fit.values, fit.standard_errors, strict=True)
+    ))  # fmt: skip
+    print(f"largest relative error {100 * np.max(np.abs(fit.residuals)):.1f} %")
     return 0
 
 

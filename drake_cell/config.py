@@ -67,6 +67,9 @@ class LinearUnitParams:
 
     joint: str = ""
     workpiece_frame: str = ""  # the frame fixed to the table in which the via-points are given
+    # The workpiece frame's origin moved by this vector from the URDF's placement, along the frame's own axes:
+    # the knob of a layout study or a calibration ([0, 0, 0]: the URDF's own placement).
+    workpiece_offset_m: list[float] = dc.field(default_factory=list)
     viscous_friction_Ns_per_m: float = _num(NONNEGATIVE)
     coulomb_friction_N: float = _num(NONNEGATIVE)
     resistance_ohm: float = _num(NONNEGATIVE)
@@ -199,6 +202,9 @@ def _check_cell(cfg: CellConfig) -> None:
     for i, p in enumerate(vias):
         if len(p) != 3 or not all(math.isfinite(c) for c in p):
             raise DrakeCellError(f"task.via_points_m[{i}]: expected 3 finite coordinates [x, y, z], got {p}")
+    offset = cfg.linear_unit.workpiece_offset_m
+    if len(offset) != 3 or not all(math.isfinite(c) for c in offset):
+        raise DrakeCellError(f"linear_unit.workpiece_offset_m: expected 3 finite coordinates [x, y, z], got {offset}")
     task = cfg.task
     if len(task.via_point_frames) != len(vias):
         raise DrakeCellError(
@@ -307,6 +313,14 @@ def with_changes(cfg: CellConfig, changes: typing.Mapping[str, typing.Any]) -> C
         _child(node, last, path)  # the field must exist
         node[last] = value
     return config_from_dict(data, cfg.source_dir or ".")
+
+
+def get_field(cfg: CellConfig, path: str) -> typing.Any:
+    """The preset's value at a dotted path such as "linear_unit.workpiece_offset_m[0]"."""
+    node = config_to_dict(cfg)
+    for step in _steps(path):
+        node = _child(node, step, path)
+    return node
 
 
 def _steps(path: str) -> list[str | int]:

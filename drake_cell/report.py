@@ -7,11 +7,12 @@ summary.json); nothing is typed in but the paper's own published numbers.
 from __future__ import annotations
 
 import html
+import json
 from pathlib import Path
 
-from drake_cell.calibrate import UNKNOWNS, field_value
+from drake_cell.calibrate import UNKNOWNS
 from drake_cell.claims import all_claims
-from drake_cell.config import load_config
+from drake_cell.config import get_field, load_config
 from drake_cell.io import write_atomic, write_json
 from drake_cell.paper import PAPER_OPTIMA
 from drake_cell.study import CASES, CONFIGS, CaseResult
@@ -52,6 +53,15 @@ def _entry(rec) -> dict:
         "joint_range": {"min": e.joint_range[0].tolist(), "max": e.joint_range[1].tolist()},
         "beyond_position_limits": e.outside_position_limits.tolist(),
     }
+
+
+def _identified(relative_error: float) -> str:
+    """How well a fit identifies an unknown whose standard error is this fraction of its range."""
+    if relative_error < 0.1:
+        return f"identified (+- {100 * relative_error:.0f} % of its range)"
+    if relative_error < 0.3:
+        return f"weakly identified (+- {100 * relative_error:.0f} % of its range)"
+    return f"not identified (+- {100 * relative_error:.0f} % of its range)"
 
 
 def _pct(ours: float | None, paper: float) -> str:
@@ -207,10 +217,32 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
             "errors of the eight numbers above), differs from the literal preset in:",
             "",
         ]
-        lines += [
-            f"- `{u.field}` = {field_value(cfg, u.field):.4g} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
-            for u in UNKNOWNS
-        ]
+        record = Path(cal).with_suffix(".fit.json")
+        fit = json.loads(record.read_text()) if record.is_file() else None
+        errors = {u["field"]: u for u in fit["unknowns"]} if fit else {}
+        for u in UNKNOWNS:
+            value = float(get_field(cfg, u.field))
+            e = errors.get(u.field)
+            spread = f" +- {e['standard_error']:.2g}" if e else ""
+            bound = " **at its bound**" if e and e["at_bound"] else ""
+            lines.append(
+                f"- `{u.field}` = {value:.4g}{spread}{bound} (bounded to {u.lower:g}..{u.upper:g}: {u.reason})"
+            )
+        if fit:
+            lines += [
+                "",
+                "The +- is the standard error from the fit's Jacobian (the residuals' variance times (J^T J)^-1). "
+                "What the eight numbers identify, by the standard error against each range: "
+                + "; ".join(
+                    f"`{u['field']}` {_identified(u['standard_error'] / (u['upper'] - u['lower']))}"
+                    for u in fit["unknowns"]
+                )
+                + ". The Jacobian's singular values, each unknown in units of its range, relative to the largest: "
+                + ", ".join(f"{v:.3g}" for v in fit["relative_singular_values"])
+                + " (the smallest is the combination of unknowns the eight numbers see least)."
+                + (" A value at its bound says the unknown that matters is another one." if any(
+                    u["at_bound"] for u in fit["unknowns"]) else " No value is at its bound."),
+            ]  # fmt: skip
         worst = max(
             abs(summary["paper_calibrated"][c][g]["energy_J"] / E - 1)
             if summary["paper_calibrated"][c][g]["energy_J"]

@@ -33,6 +33,7 @@ joint_limits:
 linear_unit:
   joint: rail
   workpiece_frame: workpiece              # on the table (irb120_rail.urdf)
+  workpiece_offset_m: [0.0, 0.0, 0.0]      # the URDF's own placement
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
   resistance_ohm: 3.0                     # assumed: as paper_literal (DESIGN.md)

@@ -1,13 +1,18 @@
 # The paper's cell with the values the paper does not report identified by `drake-cell calibrate`
-# (least squares on the relative errors of the eight headline numbers). Residuals (model vs paper):
-#   robot_only regen energy             -13.00 %
-#   robot_only regen cycle time          -9.44 %
-#   redundant regen energy               -5.89 %
-#   redundant regen cycle time           -3.02 %
-#   robot_only non_regen energy          -2.85 %
-#   robot_only non_regen cycle time      -3.08 %
-#   redundant non_regen energy           -0.59 %
-#   redundant non_regen cycle time       +7.59 %
+# (least squares on the relative errors of the eight headline numbers; the fit's record is in
+# paper_calibrated.fit.json). Identified values, with the standard error from the fit's Jacobian:
+#   linear_unit.resistance_ohm = 0.7762 +- 0.21
+#   linear_unit.workpiece_offset_m[0] = -0.1907 +- 0.16
+#   linear_unit.workpiece_offset_m[1] = -0.2241 +- 0.13
+# Residuals (model vs paper):
+#   robot_only regen energy              -2.75 %
+#   robot_only regen cycle time          -7.39 %
+#   redundant regen energy               -5.93 %
+#   redundant regen cycle time           -1.92 %
+#   robot_only non_regen energy          +6.35 %
+#   robot_only non_regen cycle time      +2.78 %
+#   redundant non_regen energy           -3.75 %
+#   redundant non_regen cycle time       +9.38 %
 # The paper's cell, read literally (Boscariol & Richiedei 2019; DESIGN.md,
 # "The paper preset"). The mechanics (link masses, lengths, inertias, gear
 # ratios, rotor inertias, the table's moving mass) are in the URDF named below.
@@ -20,8 +25,8 @@ robot:
   tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
   ik_seed: []                   # the SCARA's IK is analytic
 link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
-  com_shift_fraction: 0.3   # identified by drake-cell calibrate (range -0.25 to 0.3: each link carries the next joint's motor at its far end: COM between 0.25 and 0.8 of the link)
-  inertia_scale: 3   # identified by drake-cell calibrate (range 0.5 to 3: hollow cast links spread their mass: radius of gyration 0.7 to 1.7 times a slender rod's)
+  com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
+  inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
 
 motors:                         # motor-side values, paper Table 1
   - joint: j1
@@ -60,9 +65,10 @@ joint_limits:
 linear_unit:
   joint: j4
   workpiece_frame: table                  # assumed: the table frame T = the world frame at q4 = 0 (DESIGN.md)
+  workpiece_offset_m: [-0.190654, -0.224055, 0]   # identified by drake-cell calibrate (linear_unit.workpiece_offset_m[0] in -0.35 to 0.35; linear_unit.workpiece_offset_m[1] in -0.35 to 0.35)
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
-  resistance_ohm: 0.543575   # identified by drake-cell calibrate (range 0.5 to 10: linear motors with k_t of about 3 N/A have windings of roughly 1 to 10 ohm)
+  resistance_ohm: 0.776233   # identified by drake-cell calibrate (linear_unit.resistance_ohm in 0.3 to 10)
   back_emf_Vs_per_m: 3.1                  # paper Table 2
   force_constant_N_per_A: 3.12            # paper Table 2
   stroke_m: 0.8                           # assumed: the X distance from pick to place, paper Table 3 (DESIGN.md)

@@ -49,6 +49,7 @@ joint_limits:
 linear_unit:
   joint: j4
   workpiece_frame: workpiece              # assumed: a frame on the table, offset from the robot base (scara_layout.urdf)
+  workpiece_offset_m: [0.0, 0.0, 0.0]      # the URDF's own placement
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
   resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (DESIGN.md)

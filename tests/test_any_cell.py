@@ -121,6 +121,13 @@ def test_moving_the_workpiece_frame_is_moving_the_via_points(raw_preset, tmp_pat
 
     shifted = cell_with(raw_preset, tmp_path, edit_preset=shift)
     np.testing.assert_allclose(energies(offset), energies(shifted), rtol=1e-9)
+
+    def offset_in_preset(data):  # the preset's own knob for the same placement
+        data["linear_unit"]["workpiece_offset_m"] = list(d)
+
+    np.testing.assert_allclose(
+        energies(cell_with(raw_preset, tmp_path, edit_preset=offset_in_preset)), energies(shifted), rtol=1e-9
+    )
     assert not np.allclose(energies(offset), energies(cell_with(raw_preset, tmp_path)), rtol=1e-6)  # it matters
 
 

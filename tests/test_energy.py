@@ -3,8 +3,6 @@ drives, convergence of the quadrature of Eq. 5, and the exact gradient used by t
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -268,7 +266,21 @@ def test_joint_range_equals_dense_grid_extremes(cell, cname, times):
 
 # ---- power sign changes that the nodes alone do not bracket -----------------------------------------
 
-# Timings of the calibrated preset, robot alone, non-regenerative drives, where SNOPT went:
+# The cell these timings came from: the literal preset with an earlier calibration's values (the links' mass
+# moved out and their inertia tripled, a 0.54 ohm table winding), kept here so that the timings stay where SNOPT
+# went whatever the current calibration is.
+EARLIER_CALIBRATION = {
+    "link_mass_distribution.com_shift_fraction": 0.3,
+    "link_mass_distribution.inertia_scale": 3.0,
+    "linear_unit.resistance_ohm": 0.543575,
+}
+
+
+def earlier_calibrated_cell() -> Cell:
+    return Cell.from_yaml("paper_literal").with_changes(EARLIER_CALIBRATION)
+
+
+# Timings of that cell, robot alone, non-regenerative drives, where SNOPT went:
 # at END j1's power turns positive between the last node of segment 3 and the segment's end;
 # at DIP j3's power dips just below zero in segment 3 (two roots next to a tangency).
 END = [0.269398, 0.130013, 1.696747, 0.179758, 0.224084]
@@ -279,7 +291,7 @@ DIP = [0.32535157, 0.14792559, 2.69658435, 0.32018923, 0.50994926]
 def test_power_roots_next_to_segment_ends_and_tangencies(times):
     """The default quadrature equals 64 nodes a piece, and its gradient equals central differences, where
     the power changes sign between a segment's last node and its end or dips just through zero."""
-    cell = Cell(load_config(Path(__file__).resolve().parent.parent / "models" / "paper_calibrated.yaml"))
+    cell = earlier_calibrated_cell()
     case = Case(robot_only=True, regenerative=False)
     model = CaseModel.build(cell, case)
     x = vector(model, times)
@@ -294,11 +306,10 @@ def test_power_roots_next_to_segment_ends_and_tangencies(times):
 
 
 def test_energy_has_no_jump_where_a_shallow_power_dip_crosses_zero():
-    """At this timing (calibrated preset, redundant cell, non-regenerative) the quill's power dips to
+    """At this timing (the earlier calibration, redundant cell, non-regenerative) the quill's power dips to
     -2.5e-4 W over 0.75 % of segment 3. When only dips that the parabola through the probes predicted
     were searched, this dip was cut or not as the timing moved by 1e-7 s and E jumped by 2e-6 J."""
-    cell = Cell(load_config(Path(__file__).resolve().parent.parent / "models" / "paper_calibrated.yaml"))
-    model = CaseModel.build(cell, Case(robot_only=False, regenerative=False))
+    model = CaseModel.build(earlier_calibrated_cell(), Case(robot_only=False, regenerative=False))
     x = np.array([0.44778839, 0.16531778, 1.60974006, 0.5209332, 1.55622057, 1.43319765])
     d = np.append(np.array([4.0, -1, -1, -1, -1]) / np.sqrt(20), 0.0)  # T_1 up, the others down, T kept
     h = np.linspace(-2e-5, 2e-5, 81)
