@@ -130,6 +130,14 @@ class Recording:
 
 # ---- the optimum -----------------------------------------------------------------------
 MAX_FRAMES = 20_000  # frames of one page: at 30 fps about 11 minutes of cycle (each frame is a scene update)
+MAX_FPS = 240.0  # frames per second of trajectory time: beyond any display's refresh rate
+
+
+def check_frame_rate(fps: float) -> float:
+    """``fps`` if it is a frame rate in (0, MAX_FPS]; DrakeCellError otherwise."""
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise DrakeCellError(f"animate: expected a frame rate in (0, {MAX_FPS:g}] frames per second, got {fps}")
+    return fps
 
 
 def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
@@ -202,8 +210,7 @@ def motions_of(optima: Sequence[tuple[Cell, Evaluation]], labels: Sequence[str] 
         raise DrakeCellError("animate: expected at least one optimum")
     if labels is not None and len(labels) != len(optima):
         raise DrakeCellError(f"animate: {len(labels)} labels for {len(optima)} optima")
-    if not (math.isfinite(fps) and fps > 0):
-        raise DrakeCellError(f"animate: expected a positive frame rate, got {fps}")
+    check_frame_rate(fps)
     longest = max(e.cycle_time_s for _, e in optima)
     if (longest + HOLD_S) * fps > MAX_FRAMES:
         raise DrakeCellError(

@@ -19,6 +19,7 @@ from scipy.optimize import least_squares
 
 from drake_cell.cell import Cell
 from drake_cell.config import CellConfig, get_field
+from drake_cell.errors import DrakeCellError
 from drake_cell.model import CaseModel
 from drake_cell.paper import PAPER_OPTIMA
 from drake_cell.solve import optimize_model
@@ -105,6 +106,8 @@ def relative_errors(optima: dict) -> np.ndarray:
 
 def calibrate(literal: Path, max_evaluations: int = 40, progress=print) -> tuple[CellConfig, Fit]:
     """Least squares over UNKNOWNS from the literal preset's values; returns the calibrated config and the fit."""
+    if not (isinstance(max_evaluations, int) and max_evaluations >= 1):
+        raise DrakeCellError(f"max evaluations: expected at least 1, got {max_evaluations}")
     base = Cell.from_yaml(literal)
     warm: dict = {}
 

@@ -15,6 +15,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from drake_cell.errors import DrakeCellError
+from drake_cell.timing import MAX_DURATION_S
 
 MAX_ROBOT_JOINTS = 7
 # Field metadata tags for the value checks.
@@ -24,6 +25,11 @@ NONNEGATIVE = {"check": "nonnegative"}
 
 def _num(check: dict | None = None) -> typing.Any:
     return dc.field(default=math.nan, metadata=check or {})
+
+
+def _within(lower: float, upper: float, default: float = math.nan) -> typing.Any:
+    """A number that must lie in [lower, upper]: a value beyond is a typo that would only cost time or memory."""
+    return dc.field(default=default, metadata={"range": (lower, upper)})
 
 
 @dc.dataclass
@@ -101,9 +107,12 @@ class TaskParams:
 class NumericsParams:
     """Resolution of the energy integral and of the solver's peak grid; the shortest segment."""
 
-    quadrature_nodes_per_piece: int = 0
-    solver_nodes_per_segment: int = 0
-    min_segment_time_s: float = _num(POSITIVE)
+    # Gauss-Legendre with 64 nodes is exact to degree 127 on each smooth piece: more only costs time.
+    quadrature_nodes_per_piece: int = _within(2, 64, default=0)
+    # The peaks are refined between the grid's nodes: a grid finer than 64 nodes a segment only costs time.
+    solver_nodes_per_segment: int = _within(2, 64, default=0)
+    # At least 10 ms, so that the starting guesses stay above Timing's 1 ms floor; at most a cycle's cap.
+    min_segment_time_s: float = _within(0.01, MAX_DURATION_S)
     rest_speed: float = _num(POSITIVE)
 
 
@@ -185,7 +194,7 @@ def _check_values(obj: typing.Any, where: str) -> None:
         elif isinstance(value, list) and value and dc.is_dataclass(value[0]):
             for i, v in enumerate(value):
                 _check_values(v, f"{path}[{i}]")
-        elif isinstance(value, float) and not f.metadata.get("internal"):
+        elif isinstance(value, (int, float)) and not f.metadata.get("internal"):
             if not math.isfinite(value):
                 raise DrakeCellError(f"{path}: expected a finite number, got {value}")
             check = f.metadata.get("check")
@@ -193,6 +202,9 @@ def _check_values(obj: typing.Any, where: str) -> None:
                 raise DrakeCellError(f"{path}: expected a positive value, got {value}")
             if check == "nonnegative" and not value >= 0:
                 raise DrakeCellError(f"{path}: expected a value >= 0, got {value}")
+            lower, upper = f.metadata.get("range", (-math.inf, math.inf))
+            if not lower <= value <= upper:
+                raise DrakeCellError(f"{path}: expected a value from {lower:g} to {upper:g}, got {value:g}")
 
 
 def _check_cell(cfg: CellConfig) -> None:
@@ -238,9 +250,6 @@ def _check_cell(cfg: CellConfig) -> None:
     for i, (a, b) in enumerate(zip(names, limits, strict=True)):
         if a != b:
             raise DrakeCellError(f"joint_limits[{i}].joint: {b!r} is not motors[{i}].joint {a!r} (the same order)")
-    for name in ("quadrature_nodes_per_piece", "solver_nodes_per_segment"):
-        if getattr(cfg.numerics, name) < 2:
-            raise DrakeCellError(f"numerics.{name}: expected an integer >= 2, got {getattr(cfg.numerics, name)}")
 
 
 def config_to_dict(cfg: CellConfig) -> dict:

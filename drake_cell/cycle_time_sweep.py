@@ -21,6 +21,7 @@ from drake_cell.model import CaseModel
 from drake_cell.paper import PAPER_SWEEP_S
 from drake_cell.solution import Solution
 from drake_cell.solve import best_of_starts, initial_guesses, scale_to
+from drake_cell.timing import MAX_DURATION_S
 from drake_cell.timing_program import TimingProblem
 
 
@@ -66,8 +67,10 @@ class SweepRange:
         values = (self.t_from, self.t_to, self.step)
         if not all(isinstance(v, (int, float)) and np.isfinite(v) for v in values):
             raise DrakeCellError(f"sweep range: expected finite numbers in s, got {values}")
-        if not (self.step > 0 and self.t_to > 0 and self.t_from >= self.t_to):
-            raise DrakeCellError(f"sweep range: expected from >= to > 0 and step > 0, got {values}")
+        if not (self.step > 0 and self.t_to > 0 and MAX_DURATION_S >= self.t_from >= self.t_to):
+            raise DrakeCellError(
+                f"sweep range: expected {MAX_DURATION_S:g} s >= from >= to > 0 and step > 0, got {values}"
+            )
         if (self.t_from - self.t_to) / self.step + 1 > MAX_SWEEP_POINTS:
             raise DrakeCellError(
                 f"sweep range: {(self.t_from - self.t_to) / self.step + 1:.3g} cycle times, expected at most "

@@ -11,7 +11,7 @@ from drake_cell.cell import Cell
 from drake_cell.errors import DrakeCellError
 from drake_cell.model import CaseModel
 from drake_cell.solution import Solution
-from drake_cell.timing import Timing
+from drake_cell.timing import MAX_DURATION_S, Timing
 from drake_cell.timing_program import SOLVERS, TimingProblem
 
 FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time solve starts
@@ -79,15 +79,18 @@ def optimize_model(
 
 
 def check_cycle_times(cycle_time: float | None, cycle_time_range: tuple[float, float] | None) -> None:
-    """DrakeCellError unless exactly one of a positive finite cycle time and a range 0 < lo < hi is given."""
+    """DrakeCellError unless exactly one of a cycle time in (0, MAX_DURATION_S] and a range 0 < lo < hi <=
+    MAX_DURATION_S is given."""
     if (cycle_time is None) == (cycle_time_range is None):
         raise DrakeCellError("optimize: give either cycle_time or cycle_time_range")
-    if cycle_time is not None and not (np.isfinite(cycle_time) and cycle_time > 0):
-        raise DrakeCellError(f"cycle time: expected a positive, finite time in s, got {cycle_time}")
+    if cycle_time is not None and not (np.isfinite(cycle_time) and 0 < cycle_time <= MAX_DURATION_S):
+        raise DrakeCellError(f"cycle time: expected a positive time of at most {MAX_DURATION_S:g} s, got {cycle_time}")
     if cycle_time_range is not None:
         lo, hi = cycle_time_range
-        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-            raise DrakeCellError(f"cycle time range: expected 0 < lower < upper, finite, in s; got {lo}, {hi}")
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi <= MAX_DURATION_S):
+            raise DrakeCellError(
+                f"cycle time range: expected 0 < lower < upper <= {MAX_DURATION_S:g} s, got {lo}, {hi}"
+            )
 
 
 def optimize(

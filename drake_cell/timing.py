@@ -8,6 +8,11 @@ import numpy as np
 
 from drake_cell.errors import DrakeCellError
 
+# Every duration of a timing (a segment, t_a, a cycle time) lies in [MIN_DURATION_S, MAX_DURATION_S]: shorter
+# or longer is a typo, not a motion (the dynamics scale with 1/T^3 and the samples with T).
+MIN_DURATION_S = 1e-3
+MAX_DURATION_S = 1e4
+
 
 @dc.dataclass(frozen=True)
 class Timing:
@@ -48,6 +53,10 @@ class Timing:
             )
         if not np.all(np.isfinite(T)) or np.any(T <= 0):
             raise DrakeCellError(f"segment times: expected positive values in s, got {T.tolist()}")
+        if np.any(T < MIN_DURATION_S) or np.any(T > MAX_DURATION_S):
+            raise DrakeCellError(
+                f"segment times: expected values from {MIN_DURATION_S:g} to {MAX_DURATION_S:g} s, got {T.tolist()}"
+            )
         if robot_only:
             return Timing(self.segment_times_s)
         ta = self.cycle_time_s / 3 if self.accel_time_s is None else self.accel_time_s
@@ -68,6 +77,8 @@ class Timing:
 
 
 def check_accel_time(T: float, ta: float) -> None:
-    """Raises DrakeCellError unless t_a is in (0, T/2]."""
-    if not (0.0 < ta <= T / 2 * (1 + 1e-12)):
-        raise DrakeCellError(f"accel time t_a = {ta:g} s: expected a value in (0, T/2] = (0, {T / 2:g}] s")
+    """Raises DrakeCellError unless t_a is in [MIN_DURATION_S, T/2] (the paper's (0, T/2], less a typo's 0)."""
+    if not (MIN_DURATION_S <= ta <= T / 2 * (1 + 1e-12)):
+        raise DrakeCellError(
+            f"accel time t_a = {ta:g} s: expected a value in (0, T/2] = (0, {T / 2:g}] s, at least {MIN_DURATION_S:g} s"
+        )

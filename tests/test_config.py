@@ -81,6 +81,12 @@ BROKEN = [
     ("bad_elbow", _set(["task", "elbow_sign"], 0.5), ["task.elbow_sign"]),
     ("two_motors", lambda raw: raw["motors"].pop(), ["motors"]),
     ("one_node", _set(["numerics", "quadrature_nodes_per_piece"], 1), ["numerics.quadrature_nodes_per_piece"]),
+    ("a_billion_nodes", _set(["numerics", "quadrature_nodes_per_piece"], 10**9),
+     ["numerics.quadrature_nodes_per_piece", "2 to 64"]),
+    ("65_solver_nodes", _set(["numerics", "solver_nodes_per_segment"], 65),
+     ["numerics.solver_nodes_per_segment", "2 to 64"]),
+    ("float_nodes", _set(["numerics", "solver_nodes_per_segment"], 1e30), ["numerics.solver_nodes_per_segment"]),
+    ("tiny_min_segment", _set(["numerics", "min_segment_time_s"], 1e-300), ["numerics.min_segment_time_s"]),
     ("no_urdf", _set(["urdf"], "/nonexistent/robot.urdf"), ["urdf", "/nonexistent/robot.urdf"]),
 ]  # fmt: skip
 
