@@ -3,12 +3,16 @@
 A thin layer over the library: it parses options, calls the public functions, and prints. A
 user's mistake (a bad preset, a wrong number of segment times, an infeasible request) ends
 with one line on stderr and exit code 2, never a traceback; Ctrl-C with one line and code 130.
+Every option and output path is checked before any work starts.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
+import signal
 import sys
 from pathlib import Path
 
@@ -19,6 +23,7 @@ from drake_cell.cell import Cell
 from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import Evaluation, evaluate
+from drake_cell.io import check_writable
 from drake_cell.presets import MODELS_DIR, preset_path
 from drake_cell.solution import Solution
 from drake_cell.solve import optimize
@@ -156,6 +161,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     rng = SweepRange.from_arguments(args)
+    check_writable(args.output)
     result = sweep(Cell.from_yaml(args.config), case_from_args(args), rng, args.solver, progress=sys.stderr.isatty())
     write_sweep_csv({case_from_args(args).label: result}, args.output)
     best = result.best()
@@ -186,8 +192,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 # ---- animate, reproduce, calibrate -------------------------------------------------------
 def cmd_animate(args: argparse.Namespace) -> int:
     """``drake-cell animate OPTIMUM.json [...] -o FILE.html``: the optima side by side in one page."""
-    from drake_cell.animate import export_animation, load_optimum
+    from drake_cell.animate import check_frame_rate, export_animation, load_optimum
 
+    check_frame_rate(args.fps)
+    check_writable(args.output)
     optima = [load_optimum(p) for p in args.optimum]
     try:
         out = export_animation(optima, Path(args.output), args.label or None, args.fps)
@@ -206,10 +214,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise DrakeCellError(
             f"preset {missing[0]} is missing (models/paper_calibrated.yaml comes from `drake-cell calibrate`)"
         )
-    if args.workers < 1:
-        raise DrakeCellError(f"--workers: expected at least 1, got {args.workers}")
     summary = reproduce(
-        Path(args.output), presets, SweepRange.from_arguments(args), args.workers, not args.no_animation
+        Path(args.output),
+        presets,
+        SweepRange.from_arguments(args),
+        args.workers,
+        not args.no_animation,
+        progress=sys.stderr.isatty(),
     )
     print(f"wrote {args.output}/REPORT.md, summary.json, index.html in {summary['reproduce_wall_s']:.1f} s")
     return 0
@@ -221,11 +232,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     if args.max_evaluations < 1:
         raise DrakeCellError(f"--max-evaluations: expected at least 1, got {args.max_evaluations}")
-    literal = preset_path(args.literal)
+    out, literal = check_writable(args.output), preset_path(args.literal)
+    record = check_writable(Path(args.output).with_suffix(".fit.json"))
     config, fit = calibrate(literal, args.max_evaluations)
-    out = Path(args.output)
     write_atomic(out, calibrated_yaml(literal.read_text(), config, fit))
-    record = out.with_suffix(".fit.json")
     write_atomic(record, json.dumps(fit.to_json(), indent=2, allow_nan=False) + "\n")
     print(f"wrote {out} and {record}: " + ", ".join(
         f"{u.field} = {v:.4g} +- {e:.2g}" for u, v, e in zip(UNKNOWNS, fit.values, fit.standard_errors, strict=True)
@@ -299,18 +309,52 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    interrupts = []
+
+    def interrupt(signum, frame):
+        interrupts.append(signum)
+        raise KeyboardInterrupt
+
+    # Ctrl-C raises KeyboardInterrupt (also where the shell started us ignoring it); Drake's log keeps its
+    # warnings but not the internal Meshcat server's "listening" line.
+    previous_handler = signal.signal(signal.SIGINT, interrupt)
+    drake_log = logging.getLogger("drake")
+    previous_level = drake_log.level
+    drake_log.setLevel(logging.WARNING)
     try:
-        return args.func(args)
-    except DrakeCellError as e:
-        print(f"drake-cell {args.command}: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"drake-cell {args.command}: interrupted", file=sys.stderr)
-        return 130
+        with np.errstate(all="ignore"):  # an overflow in an absurd model is no warning here: its result is checked
+            code = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's flush at exit
+        return code
     except BrokenPipeError:  # the reader of stdout went away (e.g. `| head -1`): end quietly
-        sys.stderr.close()
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the flush at exit writes nowhere
         return 0
+    except BaseException as e:
+        if isinstance(e, KeyboardInterrupt) or interrupts:  # a solver may wrap the interrupt in its own error
+            print(f"drake-cell {args.command}: interrupted", file=sys.stderr)
+            return 130
+        if isinstance(e, DrakeCellError):
+            print(f"drake-cell {args.command}: error: {e}", file=sys.stderr)
+            return 2
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous_handler)
+        drake_log.setLevel(previous_level)
+
+
+def run() -> None:
+    """The ``drake-cell`` program: main() on the command line's arguments, its prints on standard output.
+
+    What native code writes into the process's standard output itself (SNOPT's "XXX Singular basis" lines,
+    which its Fortran runtime may flush as late as the process's exit) goes to /dev/null instead, so that
+    ``--json`` prints one JSON object and nothing else."""
+    stdout = sys.stdout
+    own = os.dup(stdout.fileno())
+    os.dup2(os.open(os.devnull, os.O_WRONLY), stdout.fileno())
+    buffering = 1 if stdout.line_buffering else -1  # as Python's own: by line on a terminal
+    sys.stdout = open(own, "w", buffering=buffering, encoding=stdout.encoding, errors=stdout.errors)
+    sys.exit(main())
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

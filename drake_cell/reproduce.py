@@ -4,60 +4,103 @@ reproduce: both cases (regenerative, non-regenerative) for both presets
 (paper_literal, paper_calibrated): the sweeps in a process pool, then the
 free-cycle-time optima, files, figures and animations of each case; then
 results/summary.json, results/REPORT.md and results/index.html.
+
+The study is written into a new folder beside the results folder, which takes its place
+in one step at the end: an interrupted or failed run leaves the earlier results as they
+were. On Ctrl-C (or any error) the pool's workers are terminated at once.
 """
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
+import queue
+import signal
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from tqdm import tqdm
 
 from drake_cell.cycle_time_sweep import SweepRange
+from drake_cell.errors import DrakeCellError
+from drake_cell.io import replaced_folder
 from drake_cell.report import write_outputs
 from drake_cell.study import CASES, CONFIGS, CaseResult, printed_eq21_optima, run_sweep, solve_case, write_case
 
 PRESETS = ("paper_literal", "paper_calibrated")
 
 
-def reproduce(out: Path, presets: dict[str, Path], rng: SweepRange, workers: int = 2, animate: bool = True) -> dict:
-    """Runs the study into ``out``; returns the summary (also written as summary.json).
+def reproduce(
+    out: Path, presets: dict[str, Path], rng: SweepRange, workers: int = 2, animate: bool = True, progress: bool = False
+) -> dict:
+    """Runs the study into ``out`` (replaced as a whole, at the end); returns the summary (also summary.json).
 
     The sweeps go to the pool longest first (non-regenerative, about three times the
     regenerative ones); each case is finished as soon as both of its sweeps are in.
     """
+    if not (isinstance(workers, int) and workers >= 1):
+        raise DrakeCellError(f"workers: expected at least 1, got {workers}")
     t0 = time.perf_counter()
-    ctx = multiprocessing.get_context("spawn")
     cases = sorted(CASES, key=lambda c: CASES[c])  # non-regenerative first
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        swept = {
-            pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng): (p, c, g)
-            for c in cases for p in presets for g in CONFIGS
-        }  # fmt: skip
-        printed = (
-            {c: pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng) for c in cases}
-            if ("paper_literal" in presets)
-            else {}
-        )
-        bar = tqdm(total=len(swept) + len(presets) * len(CASES), desc="reproduce", unit="step")
-        sweeps, finishing = {}, {}
-        for f in as_completed(swept):
-            p, c, g = swept[f]
-            sweeps[(p, c, g)] = f.result()
-            bar.update()
-            if all((p, c, h) in sweeps for h in CONFIGS):
-                by_config = {h: sweeps[(p, c, h)] for h in CONFIGS}
-                finishing[pool.submit(finish_case, str(presets[p]), c, by_config, out / p / c, rng, animate)] = (p, c)
-        results = {}
-        for f in as_completed(finishing):
-            results[finishing[f]] = f.result()
-            bar.update()
-        bar.close()
-        printed = {c: printed[c].result() for c in CASES if c in printed}
-    results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
-    return write_outputs(out, results, printed, time.perf_counter() - t0)
+    with replaced_folder(out, "summary.json") as new, _pool(workers) as pool:
+        done: queue.SimpleQueue = queue.SimpleQueue()
+
+        def submit(key, fn, *args) -> None:  # its result or its exception comes back in ``done``, tagged with key
+            pool.apply_async(
+                fn, args, callback=lambda r: done.put((key, r)), error_callback=lambda e: done.put((key, e))
+            )
+
+        for c in cases:
+            for p in presets:
+                for g in CONFIGS:
+                    submit(("sweep", p, c, g), run_sweep, str(presets[p]), g, CASES[c], rng)
+        if "paper_literal" in presets:
+            for c in cases:
+                submit(("printed", c), printed_eq21_optima, str(presets["paper_literal"]), c, rng)
+        steps = len(presets) * len(CASES) * (len(CONFIGS) + 1) + ("paper_literal" in presets) * len(CASES)
+        sweeps, results, printed = {}, {}, {}
+        with tqdm(total=steps, desc="reproduce", unit="step", disable=not progress, leave=False) as bar:
+            for _ in range(steps):
+                (kind, *key), value = done.get()
+                if isinstance(value, BaseException):
+                    raise value
+                bar.update()
+                if kind == "printed":
+                    printed[key[0]] = value
+                elif kind == "case":
+                    results[tuple(key)] = value
+                else:
+                    p, c, g = key
+                    sweeps[(p, c, g)] = value
+                    if all((p, c, h) in sweeps for h in CONFIGS):
+                        by_config = {h: sweeps[(p, c, h)] for h in CONFIGS}
+                        submit(("case", p, c), finish_case, str(presets[p]), c, by_config, new / p / c, rng, animate)
+        results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
+        printed = {c: printed[c] for c in CASES if c in printed}
+        return write_outputs(new, results, printed, time.perf_counter() - t0)
+
+
+def _pool(workers: int) -> multiprocessing.pool.Pool:
+    """A pool of fresh interpreters that ignore Ctrl-C (the parent terminates them) and log like this one.
+
+    SIGINT is ignored while the workers are started, and an ignored signal stays ignored across fork and
+    exec: a Ctrl-C sent to the whole process group reaches only the parent, even while a worker imports."""
+    main_thread = threading.current_thread() is threading.main_thread()  # only it may set a handler
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    try:
+        ctx = multiprocessing.get_context("spawn")
+        return ctx.Pool(workers, initializer=_worker_init, initargs=(logging.getLogger("drake").level,))
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _worker_init(drake_level: int) -> None:
+    """Logs like the parent (e.g. the command line's: no Meshcat "listening" line); tqdm's lock (bars are off
+    here) a thread lock, not its default process-shared semaphore, which a terminated worker would leak."""
+    logging.getLogger("drake").setLevel(drake_level)
+    tqdm.set_lock(threading.RLock())
 
 
 def finish_case(preset: str, case: str, sweeps: dict, out_dir: Path, rng: SweepRange, animate: bool) -> CaseResult:

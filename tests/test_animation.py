@@ -393,7 +393,7 @@ def test_cli_unwritable_output_is_one_line(tmp_path, capsys):
     path.write_text(json.dumps(optimum_json(True)))
     (tmp_path / "taken").mkdir()
     code, _, err = run_cli(capsys, str(path), "-o", str(tmp_path / "taken"))
-    assert code == 2 and err.count("\n") == 1 and "cannot write the page" in err, err
+    assert code == 2 and err.count("\n") == 1 and f"{tmp_path / 'taken'}: expected a file name" in err, err
 
 
 def test_cli_label_count_must_match(tmp_path, capsys):

@@ -1,0 +1,368 @@
+"""Reliability of the command line: Ctrl-C, output folders swapped whole, inputs checked before any work, clean output.
+
+The interruptions are real: each command runs in its own process group and gets SIGINT (to the group, as a
+terminal's Ctrl-C sends it, or to the process alone); it must end within 2 s with one line and exit code 130,
+leaving no process of its group behind and the earlier results as they were.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import pty
+import shlex
+import signal
+import struct
+import subprocess
+import sys
+import termios
+import time
+from pathlib import Path
+
+import pytest
+from conftest import PRESET, REPO
+
+import drake_cell.cli as cli
+import drake_cell.io as dio
+from drake_cell.errors import DrakeCellError
+
+TIMES = "0.4,0.4,0.6,0.4,0.4"
+STOP_WITHIN_S = 2.0
+
+
+def _command(*argv: str) -> list[str]:
+    return [sys.executable, "-m", "drake_cell.cli", *argv]
+
+
+def _env() -> dict:
+    """The environment of a user's shell: Python's output buffered (no PYTHONUNBUFFERED), this checkout first."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])])
+    return env
+
+
+def _group(pgid: int) -> list[str]:
+    """The live processes of a process group (from /proc), as 'pid command'."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:  # gone meanwhile
+            continue
+        state, _, group = stat.rsplit(")", 1)[1].split()[:3]
+        if int(group) == pgid and state != "Z":
+            found.append(f"{entry.name} {cmdline[:120]}")
+    return found
+
+
+def _interrupt(argv: list[str], after_s: float, to_group: bool = True, ignored: bool = False, cwd=REPO):
+    """Runs the command in a new process group, sends SIGINT after ``after_s``; returns (exit code, seconds from
+    the signal to the exit, stdout, stderr, the group's processes left 0.5 s later)."""
+
+    def child_setup():  # a script's `cmd &` starts it with SIGINT ignored: it must stop all the same
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    p = subprocess.Popen(
+        _command(*argv), cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True, preexec_fn=child_setup,
+    )  # fmt: skip
+    time.sleep(after_s)
+    assert p.poll() is None, f"the command ended before the interrupt: {p.communicate()}"
+    t0 = time.monotonic()
+    (os.killpg if to_group else os.kill)(p.pid, signal.SIGINT)
+    try:
+        out, err = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, err = p.communicate()
+        pytest.fail(f"still running 30 s after SIGINT: {err[-2000:]}")
+    elapsed = time.monotonic() - t0
+    time.sleep(0.5)
+    left = _group(p.pid)
+    if left:
+        os.killpg(p.pid, signal.SIGKILL)
+    return p.returncode, elapsed, out, err, left
+
+
+def _earlier_results(folder: Path) -> dict[str, bytes]:
+    """A results folder as an earlier run left it; returns its files and contents."""
+    (folder / "paper_literal" / "regen").mkdir(parents=True)
+    files = {
+        "summary.json": b'{"earlier": true}\n',
+        "REPORT.md": b"# earlier\n",
+        "paper_literal/regen/sweep.csv": b"x\n",
+    }
+    for name, data in files.items():
+        (folder / name).write_bytes(data)
+    return files
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+# ---- Ctrl-C ---------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "after_s, to_group",
+    [(1.0, True), (4.0, True), (4.0, False)],
+    ids=["group_while_workers_start", "group_while_workers_solve", "parent_alone"],
+)
+def test_ctrl_c_stops_reproduce_and_keeps_the_earlier_results(tmp_path, after_s, to_group):
+    out = tmp_path / "results"
+    earlier = _earlier_results(out)
+    code, elapsed, stdout, err, left = _interrupt(
+        ["reproduce", "-o", str(out), "--from", "7", "--to", "2", "--step", "0.1", "--no-animation"], after_s, to_group
+    )
+    print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
+    assert code == 130 and err == "drake-cell reproduce: interrupted\n" and stdout == ""
+    assert elapsed < STOP_WITHIN_S
+    assert left == [], "the pool's workers outlived the interrupt"
+    assert _files(out) == earlier  # the earlier folder, untouched
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]  # no half-written folder beside it
+
+
+@pytest.mark.parametrize("ignored", [False, True], ids=["interactive", "started_ignoring_sigint"])
+def test_ctrl_c_stops_a_sweep_inside_the_solver_with_one_line(tmp_path, ignored):
+    """SNOPT turns the KeyboardInterrupt raised in its callback into its own RuntimeError: still one line, 130."""
+    csv = tmp_path / "sweep.csv"
+    code, elapsed, stdout, err, left = _interrupt(
+        ["sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(csv)], 3.0, ignored=ignored
+    )
+    print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
+    assert code == 130 and err == "drake-cell sweep: interrupted\n" and stdout == ""
+    assert elapsed < STOP_WITHIN_S and left == []
+    assert list(tmp_path.iterdir()) == []  # no CSV, no temporary file
+
+
+def test_ctrl_c_clears_the_progress_bar_before_its_line(tmp_path):
+    """On a terminal the sweep shows a progress bar; the interrupt's line must not be appended to it."""
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 24 x 100: room for a bar
+    p = subprocess.Popen(
+        _command("sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(tmp_path / "s.csv")),
+        cwd=REPO, env=_env(), stdout=subprocess.DEVNULL, stderr=follower, start_new_session=True,
+    )  # fmt: skip
+    os.close(follower)
+    time.sleep(3.0)
+    os.killpg(p.pid, signal.SIGINT)
+    assert p.wait(timeout=30) == 130
+    screen = b""
+    while True:
+        try:
+            chunk = os.read(leader, 65536)
+        except OSError:  # the terminal's other end is closed
+            break
+        if not chunk:
+            break
+        screen += chunk
+    os.close(leader)
+    # what stays on each line of the screen: the text after its last carriage return (the terminal adds one
+    # before every newline)
+    lines = [line.rstrip("\r").rsplit("\r", 1)[-1].strip() for line in screen.decode(errors="replace").split("\n")]
+    assert "sweep" in screen.decode(errors="replace") and "|" in screen.decode(errors="replace"), "no progress bar"
+    assert [line for line in lines if line] == ["drake-cell sweep: interrupted"], screen[-400:]
+
+
+# ---- a results folder is replaced whole -----------------------------------------------------
+@pytest.fixture(params=["exchange", "two_renames"])
+def swap(request, monkeypatch):
+    """Both ways of swapping the folder in: Linux's atomic exchange, and the fallback of two renames."""
+    if request.param == "two_renames":
+        monkeypatch.setattr(dio, "_exchange", lambda a, b: False)
+    return request.param
+
+
+def test_a_finished_run_replaces_the_earlier_folder_whole(tmp_path, swap):
+    out = tmp_path / "results"
+    _earlier_results(out)
+    (out / "bench.json").write_text("{}\n")  # another tool's file beside the results: kept
+    with dio.replaced_folder(out, "summary.json") as new:
+        (new / "paper_literal").mkdir()
+        (new / "paper_literal" / "new.csv").write_text("new\n")
+        (new / "summary.json").write_text("{}\n")
+        assert _files(out)["REPORT.md"] == b"# earlier\n"  # the earlier folder stays until the end
+    assert _files(out) == {"paper_literal/new.csv": b"new\n", "summary.json": b"{}\n", "REPORT.md": b"# earlier\n",
+                           "bench.json": b"{}\n"}  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+    assert oct(out.stat().st_mode & 0o777) == "0o755"
+
+
+@pytest.mark.parametrize("error", [KeyboardInterrupt, DrakeCellError], ids=["interrupt", "error"])
+def test_an_interrupted_run_leaves_the_earlier_folder_untouched(tmp_path, swap, error):
+    out = tmp_path / "results"
+    earlier = _earlier_results(out)
+    with pytest.raises(error), dio.replaced_folder(out, "summary.json") as new:
+        (new / "summary.json").write_text("{}\n")
+        raise error("stop")
+    assert _files(out) == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+
+
+def test_a_new_folder_is_made_and_foreign_folders_are_refused(tmp_path):
+    with dio.replaced_folder(tmp_path / "a" / "results", "summary.json") as new:
+        (new / "summary.json").write_text("{}\n")
+    assert _files(tmp_path / "a" / "results") == {"summary.json": b"{}\n"}
+    home = tmp_path / "home"
+    (home / "projects").mkdir(parents=True)
+    ran = []
+    with pytest.raises(DrakeCellError, match="home: a folder with subfolders but no summary.json"):
+        with dio.replaced_folder(home, "summary.json"):
+            ran.append(True)
+    assert not ran and (home / "projects").is_dir()
+
+
+# ---- every input checked before any work ----------------------------------------------------
+@pytest.fixture
+def no_work(monkeypatch):
+    """Fails the test if a command starts its work: a solve, a sweep, the pool, the least squares, an export."""
+
+    def work(*args, **kwargs):
+        raise AssertionError("the work started before the input was checked")
+
+    import drake_cell.animate
+    import drake_cell.calibrate
+    import drake_cell.evaluation
+    import drake_cell.reproduce
+    import drake_cell.solve
+
+    monkeypatch.setattr(drake_cell.evaluation, "evaluate_vector", work)
+    monkeypatch.setattr(drake_cell.solve, "optimize_model", work)
+    monkeypatch.setattr(cli, "sweep", work)
+    monkeypatch.setattr(drake_cell.reproduce, "_pool", work)
+    monkeypatch.setattr(drake_cell.calibrate, "least_squares", work)
+    monkeypatch.setattr(drake_cell.animate, "load_optimum", work)
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+BAD_OPTIONS = [
+    ("evaluate_huge_segment", ["evaluate", "P", "--segment-times", "1e300,0.4,0.6,0.4,0.4"],
+     ["segment times", "10000"]),
+    ("evaluate_tiny_segment", ["evaluate", "P", "--segment-times", "1e-300,0.4,0.6,0.4,0.4"], ["segment times"]),
+    ("evaluate_long_segment", ["evaluate", "P", "--segment-times", "1e5,0.4,0.6,0.4,0.4"], ["segment times"]),
+    ("evaluate_tiny_accel", ["evaluate", "P", "--segment-times", TIMES, "--accel-time", "1e-300"], ["t_a"]),
+    ("optimize_inf", ["optimize", "P", "--cycle-time", "inf"], ["cycle time"]),
+    ("optimize_huge", ["optimize", "P", "--cycle-time", "1e9"], ["cycle time", "10000"]),
+    ("optimize_nan_range", ["optimize", "P", "--free-cycle-time", "--t-min", "nan"], ["cycle time range"]),
+    ("optimize_huge_range", ["optimize", "P", "--free-cycle-time", "--t-max", "1e9"], ["cycle time range"]),
+    ("optimize_inverted_range", ["optimize", "P", "--free-cycle-time", "--t-min", "5", "--t-max", "3"],
+     ["cycle time range"]),
+    ("sweep_nan_step", ["sweep", "P", "--step", "nan", "-o", "s.csv"], ["sweep range"]),
+    ("sweep_inf_from", ["sweep", "P", "--from", "inf", "-o", "s.csv"], ["sweep range"]),
+    ("sweep_tiny_step", ["sweep", "P", "--step", "1e-12", "-o", "s.csv"], ["sweep range", "at most 10000"]),
+    ("sweep_huge_from", ["sweep", "P", "--from", "1e9", "--to", "1e9", "-o", "s.csv"], ["sweep range"]),
+    ("animate_huge_fps", ["animate", "opt.json", "--fps", "1e6", "-o", "a.html"], ["frame rate", "240"]),
+    ("animate_zero_fps", ["animate", "opt.json", "--fps", "0", "-o", "a.html"], ["frame rate"]),
+    ("animate_nan_fps", ["animate", "opt.json", "--fps", "nan", "-o", "a.html"], ["frame rate"]),
+    ("calibrate_zero_evaluations", ["calibrate", "--max-evaluations", "0", "-o", "c.yaml"], ["max evaluations"]),
+    ("reproduce_zero_workers", ["reproduce", "--workers", "0", "-o", "r"], ["workers"]),
+    ("reproduce_nan_step", ["reproduce", "--step", "nan", "-o", "r"], ["sweep range"]),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("argv, words", [pytest.param(a, w, id=i) for i, a, w in BAD_OPTIONS])
+def test_bad_options_are_one_line_before_any_work(tmp_path, monkeypatch, capsys, no_work, argv, words):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = _run(capsys, *[str(PRESET) if a == "P" else a for a in argv])
+    print(err)
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith(f"drake-cell {argv[0]}: error: ")
+    for w in words:
+        assert w in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def _unwritable(tmp_path: Path) -> dict[str, Path]:
+    """Output paths that cannot be written: a folder, below a file, in a folder of /proc."""
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "file").write_text("")
+    return {"folder": tmp_path / "folder", "below_a_file": tmp_path / "file" / "sub" / "out", "proc": Path("/proc/out")}
+
+
+@pytest.mark.parametrize("where", ["folder", "below_a_file", "proc"])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["sweep", str(PRESET), "--from", "3", "--to", "2.9", "-o"],
+        ["animate", "opt.json", "-o"],
+        ["calibrate", "--max-evaluations", "1", "-o"],
+        ["reproduce", "-o"],
+    ],
+    ids=lambda c: c[0],
+)
+def test_unwritable_output_paths_are_one_line_before_any_work(tmp_path, capsys, no_work, command, where):
+    path = _unwritable(tmp_path)[where]
+    if command[0] == "reproduce" and where == "folder":
+        path = tmp_path / "file"  # a folder is what reproduce writes: a file is the mistake
+    code, out, err = _run(capsys, *command, str(path))
+    print(err)
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith(f"drake-cell {command[0]}: error: {path}: ")
+
+
+# ---- clean output -------------------------------------------------------------------------
+@pytest.mark.parametrize("json_flag", [["--json"], []], ids=["json", "text"])
+def test_a_closed_pipe_ends_quietly(json_flag):
+    """The reader is gone before anything is written (as `| head -1` may be): no "Exception ignored", exit 0."""
+    p = subprocess.Popen(
+        _command("evaluate", "paper_literal", "--segment-times", TIMES, *json_flag),
+        cwd=REPO, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=60) == 0 and err == ""
+
+
+def test_json_into_head_ends_quietly():
+    command = shlex.join(_command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"))
+    r = subprocess.run(
+        ["bash", "-o", "pipefail", "-c", f"{command} | head -1"],
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 0 and r.stdout == "{\n" and r.stderr == ""
+
+
+def test_native_writes_to_stdout_stay_out_of_the_json(tmp_path):
+    """What native code prints into the process's stdout (SNOPT's "XXX ..." lines, flushed by its runtime at
+    exit) must not follow the JSON: here C's printf, buffered until exit, from inside the command."""
+    script = (
+        "import ctypes, sys, drake_cell.cli as cli\n"
+        "evaluate = cli.cmd_evaluate\n"
+        "def noisy(args):\n"
+        "    ctypes.CDLL(None).printf(b' XXX Singular basis after 40 factorization attempts\\n')\n"
+        "    return evaluate(args)\n"
+        "cli.cmd_evaluate = noisy\n"
+        f"sys.argv = ['drake-cell', 'evaluate', 'paper_literal', '--segment-times', '{TIMES}', '--json']\n"
+        "cli.run()\n"
+    )
+    r = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=_env(), capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["cycle_time_s"] == pytest.approx(2.2)  # the JSON and nothing else
+    assert b"XXX" not in r.stdout + r.stderr
+
+
+def test_animate_prints_no_meshcat_log(tmp_path, capsys):
+    assert cli.main(["optimize", "paper_literal", "--cycle-time", "3", "--json"]) == 0
+    (tmp_path / "opt.json").write_text(capsys.readouterr().out)
+    r = subprocess.run(
+        _command("animate", str(tmp_path / "opt.json"), "--fps", "5", "-o", str(tmp_path / "a.html")),
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0 and r.stderr == "" and r.stdout == f"written: {tmp_path / 'a.html'}\n"
+
+
+def test_main_gives_back_the_sigint_handler_and_the_log_level(capsys):
+    import logging
+
+    before = signal.getsignal(signal.SIGINT), logging.getLogger("drake").level
+    assert cli.main(["evaluate", "paper_literal", "--segment-times", TIMES, "--json"]) == 0
+    assert (signal.getsignal(signal.SIGINT), logging.getLogger("drake").level) == before
