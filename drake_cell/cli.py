@@ -230,8 +230,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from drake_cell.calibrate import UNKNOWNS, calibrate, calibrated_yaml
     from drake_cell.io import write_atomic
 
-    if args.max_evaluations < 1:
-        raise DrakeCellError(f"--max-evaluations: expected at least 1, got {args.max_evaluations}")
     out, literal = check_writable(args.output), preset_path(args.literal)
     record = check_writable(Path(args.output).with_suffix(".fit.json"))
     config, fit = calibrate(literal, args.max_evaluations)
