@@ -36,7 +36,7 @@ def parse_floats(text: str, what: str) -> list[float]:
     try:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise DrakeCellError(f"{what}: expected comma-separated numbers, got '{text}'") from None
+        raise DrakeCellError(f"{what}: expected comma-separated numbers, got {text!r}") from None
 
 
 def print_json(data: dict) -> None:
@@ -331,8 +331,8 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(e, KeyboardInterrupt) or interrupts:  # a solver may wrap the interrupt in its own error
             print(f"drake-cell {args.command}: interrupted", file=sys.stderr)
             return 130
-        if isinstance(e, DrakeCellError):
-            print(f"drake-cell {args.command}: error: {e}", file=sys.stderr)
+        if isinstance(e, DrakeCellError):  # one line, whatever text of the user's it quotes
+            print(f"drake-cell {args.command}: error: " + str(e).replace("\n", "\\n"), file=sys.stderr)
             return 2
         raise
     finally:

@@ -227,7 +227,7 @@ def _function(num_args: int, body: list[str], returns: str) -> tuple[Callable[..
             f"    return {returns}",
         ]
     )
-    scope: dict = {"np": np}
+    scope: dict = {"np": np, "inf": np.inf, "nan": np.nan}  # what repr() writes for non-finite constants
     exec(compile(src, "<drake_cell.symbolic_numpy>", "exec"), scope)
     return scope["f"], src
 

@@ -97,7 +97,10 @@ def table_energy(lu: LinearUnitModel, H: float, T: float, ta: float, printed: bo
           + R F_c^2 T / k_t^2 + (R pi^2 / t_a) (m v0 / (2 k_t))^2.
     With ``printed``, the paper's Eq. 21 as printed (f_v for f_v^2, F_c for F_c^2, no pi^2).
     """
-    m, fv, Fc, R, kt, kb = lu.mass, lu.viscous, lu.coulomb, lu.resistance, lu.force_constant, lu.back_emf
+    # numpy scalars: an extreme preset (k_t = 1e-300) gives inf, reported as not finite, not a ZeroDivisionError
+    m, fv, Fc, R, kt, kb = map(
+        np.float64, (lu.mass, lu.viscous, lu.coulomb, lu.resistance, lu.force_constant, lu.back_emf)
+    )
     v0 = H / (T - ta)
     dv0_dT, dv0_dta = -v0 / (T - ta), v0 / (T - ta)
     fv_term = (R / kt**2 * fv + kb / kt) * fv if not printed else fv * (R / kt**2 + kb / kt)

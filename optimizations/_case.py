@@ -34,5 +34,5 @@ def main(case: str, description: str) -> int:
             f"{config}: {rec.status.value}"
             + ("" if e is None else f", {e.energy_total_J:.3f} J at T = {e.cycle_time_s:.3f} s")
         )
-    print(f"wrote {res.out_dir}")
+    print(f"wrote {Path(args.output) / Path(args.preset).stem / case}")  # run_case's folder
     return 0

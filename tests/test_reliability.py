@@ -366,3 +366,14 @@ def test_main_gives_back_the_sigint_handler_and_the_log_level(capsys):
     before = signal.getsignal(signal.SIGINT), logging.getLogger("drake").level
     assert cli.main(["evaluate", "paper_literal", "--segment-times", TIMES, "--json"]) == 0
     assert (signal.getsignal(signal.SIGINT), logging.getLogger("drake").level) == before
+
+
+def test_a_case_script_ends_with_the_folder_it_wrote(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "optimizations/regen.py", "paper_literal", "--from", "3", "--to", "2.9", "--no-animation",
+         "-o", str(tmp_path)],
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.stdout.endswith(f"wrote {tmp_path / 'paper_literal' / 'regen'}\n")
+    assert (tmp_path / "paper_literal" / "regen" / "sweep.csv").is_file()
