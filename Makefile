@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: reproduce test bench lint format clean
+.PHONY: reproduce test fuzz bench lint format clean
 
 # (Re)create the venv and install the project when it is missing or older than pyproject.toml.
 $(STAMP): pyproject.toml
@@ -18,6 +18,10 @@ reproduce: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The property-based tests of tests/test_fuzz.py with 20 times the examples of `make test`, new ones each run.
+fuzz: $(STAMP)
+	DRAKE_CELL_FUZZ=long $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_fuzz.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
