@@ -12,12 +12,14 @@ were. On Ctrl-C (or any error) the pool's workers are terminated at once.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
-import queue
 import signal
 import threading
 import time
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from tqdm import tqdm
@@ -44,56 +46,72 @@ def reproduce(
     t0 = time.perf_counter()
     cases = sorted(CASES, key=lambda c: CASES[c])  # non-regenerative first
     with replaced_folder(out, "summary.json") as new, _pool(workers) as pool:
-        done: queue.SimpleQueue = queue.SimpleQueue()
-
-        def submit(key, fn, *args) -> None:  # its result or its exception comes back in ``done``, tagged with key
-            pool.apply_async(
-                fn, args, callback=lambda r: done.put((key, r)), error_callback=lambda e: done.put((key, e))
-            )
-
-        for c in cases:
-            for p in presets:
-                for g in CONFIGS:
-                    submit(("sweep", p, c, g), run_sweep, str(presets[p]), g, CASES[c], rng)
+        pending = {
+            pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng): ("sweep", p, c, g)
+            for c in cases for p in presets for g in CONFIGS
+        }  # fmt: skip
         if "paper_literal" in presets:
-            for c in cases:
-                submit(("printed", c), printed_eq21_optima, str(presets["paper_literal"]), c, rng)
-        steps = len(presets) * len(CASES) * (len(CONFIGS) + 1) + ("paper_literal" in presets) * len(CASES)
+            pending.update({pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng): ("printed", c)
+                            for c in cases})  # fmt: skip
+        steps = len(pending) + len(presets) * len(CASES)
         sweeps, results, printed = {}, {}, {}
         with tqdm(total=steps, desc="reproduce", unit="step", disable=not progress, leave=False) as bar:
-            for _ in range(steps):
-                (kind, *key), value = done.get()
-                if isinstance(value, BaseException):
-                    raise value
-                bar.update()
-                if kind == "printed":
-                    printed[key[0]] = value
-                elif kind == "case":
-                    results[tuple(key)] = value
-                else:
-                    p, c, g = key
-                    sweeps[(p, c, g)] = value
-                    if all((p, c, h) in sweeps for h in CONFIGS):
-                        by_config = {h: sweeps[(p, c, h)] for h in CONFIGS}
-                        submit(("case", p, c), finish_case, str(presets[p]), c, by_config, new / p / c, rng, animate)
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    kind, *key = pending.pop(f)
+                    value = f.result()
+                    bar.update()
+                    if kind == "printed":
+                        printed[key[0]] = value
+                    elif kind == "case":
+                        results[tuple(key)] = value
+                    else:
+                        p, c, g = key
+                        sweeps[(p, c, g)] = value
+                        if all((p, c, h) in sweeps for h in CONFIGS):
+                            by_config = {h: sweeps[(p, c, h)] for h in CONFIGS}
+                            job = pool.submit(finish_case, str(presets[p]), c, by_config, new / p / c, rng, animate)
+                            pending[job] = ("case", p, c)
         results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
         printed = {c: printed[c] for c in CASES if c in printed}
         return write_outputs(new, results, printed, time.perf_counter() - t0)
 
 
-def _pool(workers: int) -> multiprocessing.pool.Pool:
-    """A pool of fresh interpreters that ignore Ctrl-C (the parent terminates them) and log like this one.
+@contextlib.contextmanager
+def _pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """A pool of fresh interpreters that ignore Ctrl-C and log like this one; on an error or Ctrl-C in the
+    block, its queued work is dropped and its workers are terminated at once.
 
-    SIGINT is ignored while the workers are started, and an ignored signal stays ignored across fork and
-    exec: a Ctrl-C sent to the whole process group reaches only the parent, even while a worker imports."""
-    main_thread = threading.current_thread() is threading.main_thread()  # only it may set a handler
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    The workers are started with SIGINT ignored, which stays so across fork and exec: a Ctrl-C sent to the
+    whole process group reaches only the parent, even while a worker imports."""
+    before = set(multiprocessing.active_children())
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(workers, ctx, initializer=_worker_init, initargs=(logging.getLogger("drake").level,))
     try:
-        ctx = multiprocessing.get_context("spawn")
-        return ctx.Pool(workers, initializer=_worker_init, initargs=(logging.getLogger("drake").level,))
+        with _sigint_ignored():  # each submit starts a worker (up to ``workers``) before it returns
+            for _ in range(workers):
+                pool.submit(int)
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for worker in set(multiprocessing.active_children()) - before:
+            worker.terminate()
+        raise
+    pool.shutdown()
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in the block (where only the main thread may set a handler: elsewhere nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
     finally:
-        if main_thread:
-            signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, previous)
 
 
 def _worker_init(drake_level: int) -> None:

@@ -42,8 +42,8 @@ def _env() -> dict:
     return env
 
 
-def _group(pgid: int) -> list[str]:
-    """The live processes of a process group (from /proc), as 'pid command'."""
+def _processes() -> list[tuple[int, int, int, str]]:
+    """Every live process as (pid, parent pid, process group, command line), from /proc."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -53,15 +53,39 @@ def _group(pgid: int) -> list[str]:
             cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
         except OSError:  # gone meanwhile
             continue
-        state, _, group = stat.rsplit(")", 1)[1].split()[:3]
-        if int(group) == pgid and state != "Z":
-            found.append(f"{entry.name} {cmdline[:120]}")
+        state, parent, group = stat.rsplit(")", 1)[1].split()[:3]
+        if state != "Z":
+            found.append((int(entry.name), int(parent), int(group), cmdline))
     return found
 
 
-def _interrupt(argv: list[str], after_s: float, to_group: bool = True, ignored: bool = False, cwd=REPO):
-    """Runs the command in a new process group, sends SIGINT after ``after_s``; returns (exit code, seconds from
-    the signal to the exit, stdout, stderr, the group's processes left 0.5 s later)."""
+def _group(pgid: int) -> list[str]:
+    """The live processes of a process group, as 'pid command'."""
+    return [f"{pid} {cmd[:120]}" for pid, _, group, cmd in _processes() if group == pgid]
+
+
+def after(seconds: float):
+    """When to interrupt: that long after the start."""
+    t0 = time.monotonic()
+    return lambda pid: time.monotonic() - t0 >= seconds
+
+
+def workers_started(then_s: float = 0.0):
+    """When to interrupt: as soon as the process has started both pool workers (they are importing then), or
+    ``then_s`` later."""
+    since = []
+
+    def ready(pid: int) -> bool:
+        if not since and sum(p == pid and "spawn_main" in cmd for _, p, _, cmd in _processes()) >= 2:
+            since.append(time.monotonic())
+        return bool(since) and time.monotonic() - since[0] >= then_s
+
+    return ready
+
+
+def _interrupt(argv: list[str], when, to_group: bool = True, ignored: bool = False, cwd=REPO):
+    """Runs the command in a new process group, sends SIGINT when ``when(pid)`` says so; returns (exit code,
+    seconds from the signal to the exit, stdout, stderr, the group's processes left 0.5 s later)."""
 
     def child_setup():  # a script's `cmd &` starts it with SIGINT ignored: it must stop all the same
         if ignored:
@@ -71,7 +95,9 @@ def _interrupt(argv: list[str], after_s: float, to_group: bool = True, ignored: 
         _command(*argv), cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True, preexec_fn=child_setup,
     )  # fmt: skip
-    time.sleep(after_s)
+    deadline = time.monotonic() + 60
+    while not when(p.pid) and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
     assert p.poll() is None, f"the command ended before the interrupt: {p.communicate()}"
     t0 = time.monotonic()
     (os.killpg if to_group else os.kill)(p.pid, signal.SIGINT)
@@ -107,16 +133,18 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 # ---- Ctrl-C ---------------------------------------------------------------------------------
+# (Interrupted while Python still imports Drake, in the first few tenths of a second, a command ends with
+# Python's own KeyboardInterrupt traceback: the interrupts below come once the command runs.)
 @pytest.mark.parametrize(
-    "after_s, to_group",
-    [(1.0, True), (4.0, True), (4.0, False)],
+    "when, to_group",
+    [(workers_started, True), (lambda: workers_started(2.0), True), (lambda: workers_started(2.0), False)],
     ids=["group_while_workers_start", "group_while_workers_solve", "parent_alone"],
 )
-def test_ctrl_c_stops_reproduce_and_keeps_the_earlier_results(tmp_path, after_s, to_group):
+def test_ctrl_c_stops_reproduce_and_keeps_the_earlier_results(tmp_path, when, to_group):
     out = tmp_path / "results"
     earlier = _earlier_results(out)
     code, elapsed, stdout, err, left = _interrupt(
-        ["reproduce", "-o", str(out), "--from", "7", "--to", "2", "--step", "0.1", "--no-animation"], after_s, to_group
+        ["reproduce", "-o", str(out), "--from", "7", "--to", "2", "--step", "0.1", "--no-animation"], when(), to_group
     )
     print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
     assert code == 130 and err == "drake-cell reproduce: interrupted\n" and stdout == ""
@@ -131,7 +159,7 @@ def test_ctrl_c_stops_a_sweep_inside_the_solver_with_one_line(tmp_path, ignored)
     """SNOPT turns the KeyboardInterrupt raised in its callback into its own RuntimeError: still one line, 130."""
     csv = tmp_path / "sweep.csv"
     code, elapsed, stdout, err, left = _interrupt(
-        ["sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(csv)], 3.0, ignored=ignored
+        ["sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(csv)], after(3.0), ignored=ignored
     )
     print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
     assert code == 130 and err == "drake-cell sweep: interrupted\n" and stdout == ""
