@@ -88,11 +88,17 @@ def check_urdf(urdf: Path) -> None:
                 )
             if m == 0 and None not in moments and any(moments):
                 raise DrakeCellError(f"link {name!r}: expected a positive mass with its non-zero inertia, got 0 kg")
-    for joint in root.iter("joint"):
+    if not root.get("name"):
+        raise DrakeCellError(f"{urdf.name}: expected a name for the <robot>")
+    for joint in root.findall("joint"):
         limit = joint.find("limit")
         lo, hi = _number(limit, "lower", -math.inf), _number(limit, "upper", math.inf)
         if lo is not None and hi is not None and lo > hi:
             raise DrakeCellError(f"joint {joint.get('name')!r}: its lower limit {lo:g} is above its upper limit {hi:g}")
+        for key in ("velocity", "effort"):
+            value = _number(limit, key, 0.0)
+            if value is not None and value < 0:
+                raise DrakeCellError(f"joint {joint.get('name')!r}: expected a limit {key} >= 0, got {value:g}")
 
 
 def _number(element, attribute: str, default: float) -> float | None:
@@ -114,7 +120,7 @@ def build_plant(cfg: CellConfig) -> tuple[MultibodyPlant, Context]:
         Parser(plant).AddModels(str(cfg.urdf_path))
         plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.gravity_m_per_s2])
         plant.Finalize()
-    except RuntimeError as e:  # Drake's parser and plant explain the problem on their first line
+    except (RuntimeError, ValueError, SystemExit) as e:  # Drake's parser and plant say what, on their first line
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         message = message.replace(f"{cfg.urdf_path}:", "line ").replace(": error: ", ": ")
         raise DrakeCellError(f"{cfg.urdf_path.name}: {message}") from None

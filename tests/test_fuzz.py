@@ -252,33 +252,8 @@ def renamed_joints(draw) -> dict:
 PRESET_DATA = yaml_load(filename=str(PRESET))
 URDF_TEXT = URDF.read_text()
 # Found by this test (one change each) and left to cell.py's checks of the plant's structure:
-URDF_TRACEBACKS = """\
-- preset linear_unit.joint (or motors[0].joint with joint_limits[0].joint) 'J1', ' j1', 'j1 ', '', 'x':
-  RuntimeError: GetJointByName(): There is no Joint named 'J1'
-- preset linear_unit.joint 'j1' (a revolute rail), or the URDF's j4 type="revolute" (or fixed, continuous):
-  AttributeError: 'RevoluteJoint' object has no attribute 'translation_axis'
-- any URDF parse error is a RuntimeError: <link base> dropped ("Could not find link named 'base'"), <joint j1>
-  dropped ("Transmission specifies joint 'j1' which does not exist"), a joint's <parent> or <child> or a
-  transmission's <type>, <joint> or <actuator> dropped, a link or joint renamed '' or to another's name, a
-  joint's parent link its child (loops, a body joined to itself), type="bogus", "ball", "screw" (a custom
-  type), "planar" (an actuated 3-dof joint), j4's <axis xyz="0 0 0">, <limit effort="-1">
-- nan, inf, text, '' or '1 2' in a number (<mass value>, <inertia ixx>, <limit lower>):
-  RuntimeError: Expected single value for attribute 'value' got 'nan'
-- nan, inf, text, '' or four numbers in a vector (<origin xyz>, <axis xyz>):
-  ValueError: Expected 3 values for attribute xyz got nan 0 0
-- <mass value="1e300">, or an inertial <origin xyz="1e300 0 0">:
-  RuntimeError: Spatial inertia fails SpatialInertia::IsPhysicallyValid().
-- j1's <axis xyz="1e300 0 0"> (j3, j4: "Prismatic"): RuntimeError: Revolute joint axis vector must have nonzero length.
-- j1's <limit lower="1e300">, upper="-14" or velocity="-1": SystemExit (exit 1): Failure at joint.h:159 in Joint()
-- <robot name="">: SystemExit: Failure at model_instance.cc:23 in set_name(): condition '!name.empty()' failed.
-- link1's <inertial> dropped: SystemExit: Failure at unit_inertia.h:104 ...: condition 'mass > 0' failed.
-- joint base_weld (or rail_weld) dropped, or its <parent link="">: SystemExit: Failure at multibody_plant.h:3020
-  in SetVelocities()
-- transmission j1_drive dropped, or j1's <limit effort="0">: KeyError: 'j1'
-"""
 
 
-@pytest.mark.xfail(strict=False, reason=f"URDF problems that cell.py does not check yet:\n{URDF_TRACEBACKS}")
 @examples(100, shrink=False)  # shrinking a URDF takes minutes; the reproducers are listed above
 @given(
     plant=st.one_of(
