@@ -10,13 +10,13 @@ rule, so that the quadrature converges spectrally on every piece.
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache
 
 import numpy as np
 
-from drake_cell.spline434 import derivative_basis
-
-ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
+ROOT_GRID = 64  # a velocity is sampled on this many intervals per segment, and at its extremes
+ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
+NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
+_ROOT_GRID_POINTS = np.linspace(0.0, 1.0, ROOT_GRID + 1)
 GUARD = 0.1  # fraction of a bracket between the secant's root and each guard point (sign_change_roots)
 
 
@@ -39,44 +39,62 @@ def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
 def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
-    ``coeffs`` (nseg, nc, nj) are the normalised spline coefficients; ``rest`` (nseg, nj)
-    the velocity, in these units, below which a joint counts as at rest. Sign changes are
-    bracketed on a uniform grid, then polished by Newton's method on the polynomial.
+    ``coeffs`` (nseg, nc, nj) are the normalised spline coefficients (nc <= 5: a velocity of degree
+    at most 3); ``rest`` (nseg, nj) the velocity, in these units, at or below which a joint counts as
+    at rest. The velocity is monotone between its extremes (the roots of the acceleration, a
+    quadratic): sampled on a uniform grid and at its extremes, every sign change, however narrow its
+    dip, lies between two neighbouring samples. From the secant there, Newton's method, kept in the
+    bracket (bisection where it leaves it), reaches rounding.
     """
     nseg, nc, nj = coeffs.shape
-    grid, basis = _root_grid(nc)
-    v = np.matmul(coeffs.transpose(0, 2, 1), basis)  # (nseg, nj, grid)
-    v = np.where(np.abs(v) > rest[:, :, None], v, 0.0)
-    # A sign change between grid points, or through a zero on one (the roots of a symmetric timing
-    # often fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
-    seg, joint, k = np.nonzero(v[..., :-1] * v[..., 1:] < 0)
-    zs, zj, zk = np.nonzero((v[..., 1:-1] == 0) & (v[..., :-2] * v[..., 2:] < 0))
-    seg, joint = np.concatenate([seg, zs]), np.concatenate([joint, zj])
-    lo_k, hi_k = np.concatenate([k, zk]), np.concatenate([k + 1, zk + 2])
-    lo, hi = grid[lo_k], grid[hi_k]
-    va, vb = v[seg, joint, lo_k], v[seg, joint, hi_k]
-    s = lo - va * (hi - lo) / (vb - va)
-    c = coeffs[seg, :, joint]  # (m, nc)
-    d1 = c[:, 1:] * np.arange(1, nc)  # coefficients of the velocity, then of the acceleration
-    d2 = d1[:, 1:] * np.arange(1, nc - 1)
-    for _ in range(2):  # from the secant on a grid of 1/64, two Newton steps reach rounding
-        slope = _horner(d2, s)
-        step = _horner(d1, s) / np.where(slope == 0, np.inf, slope)
-        s = np.clip(s - step, lo, hi)
+    d1 = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)[:, 1:] * np.arange(
+        1, nc
+    )  # coefficients of the velocity (then of the acceleration: its extremes)
+    grid = np.broadcast_to(_ROOT_GRID_POINTS, (len(d1), ROOT_GRID + 1))
+    pts = np.sort(np.concatenate([grid, _unit_roots(d1[:, 1:] * np.arange(1, nc - 1))], axis=1), axis=1)
+    v = _horner_rows(d1, pts)
+    v = np.where(np.abs(v) > rest.reshape(-1, 1), v, 0.0)
+    # A sign change between samples, or through a zero on one (the roots of a symmetric timing often
+    # fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
+    row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
+    zr, zk = np.nonzero((v[:, 1:-1] == 0) & (v[:, :-2] * v[:, 2:] < 0))
+    row, lo_k, hi_k = np.concatenate([row, zr]), np.concatenate([k, zk]), np.concatenate([k + 1, zk + 2])
+    lo, hi, v_lo, v_hi = pts[row, lo_k], pts[row, hi_k], v[row, lo_k], v[row, hi_k]
+    s = lo - v_lo * (hi - lo) / (v_hi - v_lo)
+    c, side = d1[row], np.sign(v_lo)
+    for _ in range(NEWTON_ITERATIONS):
+        f, slope = c[:, -1], np.zeros(row.size)
+        for k in range(nc - 3, -1, -1):  # the velocity and its slope by Horner's rule
+            slope = slope * s + f
+            f = f * s + c[:, k]
+        right = np.sign(f) == side  # the root lies right of s
+        lo, hi = np.where(right, s, lo), np.where(right, hi, s)
+        newton = s - np.divide(f, slope, out=np.full_like(f, np.inf), where=slope != 0)
+        step = np.where(f == 0, s, np.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))) - s
+        s = s + step
+        if not np.any(np.abs(step) > ROOT_TOLERANCE):
+            break
+    seg, joint = np.divmod(row, nj)
     return seg, s, joint
 
 
-@lru_cache(maxsize=8)
-def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray]:
-    grid = np.linspace(0.0, 1.0, ROOT_GRID + 1)
-    return grid, derivative_basis(grid, 1, nc)
+def _unit_roots(c: np.ndarray) -> np.ndarray:
+    """The real roots in (0, 1) of each row's polynomial sum_k c[:, k] s^k (degree <= 2), as (rows, 2);
+    1.0 where there is none (a zero-length interval at the end of [0, 1])."""
+    a0, a1, a2 = (c[:, k] if k < c.shape[1] else np.zeros(len(c)) for k in range(3))
+    disc = a1 * a1 - 4 * a2 * a0
+    q = -0.5 * (a1 + np.where(a1 < 0, -1.0, 1.0) * np.sqrt(np.maximum(disc, 0.0)))  # no cancellation
+    r = np.stack(
+        [np.divide(q, a2, out=np.ones_like(q), where=a2 != 0), np.divide(a0, q, out=np.ones_like(q), where=q != 0)]
+    )
+    return np.where((disc >= 0) & (r > 0) & (r < 1), r, 1.0).T
 
 
-def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """sum_k c[m, k] s[m]^k, row by row."""
-    out = c[:, -1].copy()
+def _horner_rows(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """sum_k c[m, k] s[m, :]^k: each row's polynomial at that row's points."""
+    out = np.repeat(c[:, -1:], s.shape[1], axis=1)
     for k in range(c.shape[1] - 2, -1, -1):
-        out = out * s + c[:, k]
+        out = out * s + c[:, k : k + 1]
     return out
 
 

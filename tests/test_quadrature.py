@@ -1,10 +1,10 @@
-"""The root finder that cuts the non-regenerative energy's pieces, on functions with known roots."""
+"""The root finders that cut the energy's pieces (velocity and power sign changes), on functions with known roots."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from drake_cell.quadrature import sign_change_roots
+from drake_cell.quadrature import ROOT_GRID, sign_change_roots, velocity_roots
 
 
 class Counted:
@@ -53,3 +53,32 @@ def test_two_roots_of_a_shallow_dip_between_two_points():
     root, _, _ = _roots((lambda s: (s - 0.5) ** 2 - 1e-6,), s)
     np.testing.assert_allclose(np.sort(root), [0.499, 0.501], atol=1e-6)  # |f| <= 1e-9 at slope 2e-3
     assert np.all(np.abs((root - 0.5) ** 2 - 1e-6) <= 1e-9)
+
+
+def _position(roots_of_velocity, scale=1.0):
+    """Coefficients (ascending) of a quartic position whose velocity is scale * prod(s - r)."""
+    v = scale * np.polynomial.polynomial.polyfromroots(roots_of_velocity)
+    return np.polynomial.polynomial.polyint(v)
+
+
+def test_velocity_roots_of_a_dip_narrower_than_the_grid_to_rounding():
+    """A velocity that dips through zero over 1/20 of a grid interval (the j3 dip of the small SCARA's
+    case spans 0.0035 of a segment), one whose minimum is 1e-12 below zero, a simple root, and one
+    that only touches zero (no sign change, no cut): every sign change, each root to rounding."""
+    w = 0.05 / ROOT_GRID
+    cases = {
+        "narrow dip": ([0.3 - w / 2, 0.3 + w / 2, 5.0], [0.3 - w / 2, 0.3 + w / 2]),
+        "simple root": ([0.7, -3.0, 4.0], [0.7]),
+    }
+    coeffs = np.stack([_position(r) for r, _ in cases.values()], axis=-1)[None]  # (1 segment, 5, 2 joints)
+    seg, s, joint = velocity_roots(coeffs, np.full((1, 2), 1e-15))
+    for j, (_, exact) in enumerate(cases.values()):
+        np.testing.assert_allclose(np.sort(s[joint == j]), exact, rtol=0, atol=1e-12)  # measured 4e-14
+    assert np.all(seg == 0)
+    # A touch (a double root) and a minimum 1e-12 below zero: no root, and two roots 2e-6 apart.
+    touch = _position([0.4, 0.4, 3.0], scale=-1.0)  # v = (s - 0.4)^2 (3 - s) >= 0 near 0.4
+    dip = touch.copy()
+    dip[1] -= 1e-12  # v(0.4) = -1e-12, v'' / 2 = 2.6 there
+    seg, s, joint = velocity_roots(np.stack([touch, dip], axis=-1)[None], np.full((1, 2), 1e-14))  # rounding: rest
+    assert not np.any(joint == 0)
+    np.testing.assert_allclose(np.sort(s[joint == 1]), 0.4 + np.array([-1, 1]) * np.sqrt(1e-12 / 2.6), atol=1e-13)
