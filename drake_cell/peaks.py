@@ -3,10 +3,12 @@
 The bounded quantities (Eq. 22) are |speed|, |acceleration|, |jerk| of every
 joint and |motor torque|, |motor power| of every motor. The largest grid value of
 each quantity, joint and segment is refined twice to the vertex of the parabola
-through its neighbours (peak_nodes) and evaluated there exactly; where the grid
-node is higher (a peak at a segment end) the node is kept (PeakNodes.peaks). The
-gradient is taken at the chosen node, which is held fixed (on a fine lattice) as
-x varies. The optimiser samples the nodes in the same pass as the energy.
+through its neighbours, then to the highest point of a fine lattice next to it
+(peak_nodes), and evaluated there exactly; where the grid node is higher (a peak
+at a segment end) the node is kept (PeakNodes.peaks). The gradient is taken at the
+chosen node, which is held fixed as x varies: the peak is then a maximum of smooth
+functions of x, continuous, with exact gradients. The optimiser samples the nodes
+in the same pass as the energy.
 """
 
 from __future__ import annotations
@@ -70,26 +72,46 @@ class PeakNodes:
         return peak, np.where(use_grid[None], d_own[..., 1], d_own[..., 0])
 
 
-def peak_nodes(model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples: Samples) -> PeakNodes:
-    """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes."""
+def _abs_at(model: CaseModel, motion: Motion, which: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
+    """|f| of the peaks ``which`` = (quantity, joint, segment) index arrays (m,) at their normalised times s (m, 3)."""
+    q, j, seg = (np.repeat(i, s.shape[1]) for i in which)
+    f, _ = quantities(samples_at(model, motion.without_gradient(), seg, s.ravel()))
+    return np.abs(f[q, j, np.arange(q.size)]).reshape(s.shape)
+
+
+def peak_nodes(
+    model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples: Samples, floor: np.ndarray | None = None
+) -> PeakNodes:
+    """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes, then
+    to the highest lattice point next to the refined vertex. With ``floor`` (5, 3), only the peaks whose grid
+    value reaches it are refined (the others keep their grid node)."""
     nseg = motion.num_segments
     g_grid, _ = quantities(grid_samples)
     nj = g_grid.shape[1]
     a_grid = np.abs(g_grid).reshape(NQ, nj, nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
-    k = np.clip(k_max, 1, len(grid) - 2)
-    y = [np.take_along_axis(a_grid, (k + o)[..., None], -1)[..., 0] for o in (-1, 0, 1)]
+    refined = grid[k_max]
+    top = np.take_along_axis(a_grid, k_max[..., None], -1)[..., 0]
+    which = np.nonzero(top >= (0.0 if floor is None else floor[:, :, None]))
+    if which[0].size == 0:
+        return PeakNodes(refined=refined, on_grid=grid[k_max])
+    k = np.clip(k_max[which], 1, len(grid) - 2)
+    a = a_grid[which]  # (m, grid)
+    y = [np.take_along_axis(a, (k + o)[:, None], -1)[:, 0] for o in (-1, 0, 1)]
     s1 = parabola_vertex(grid[k - 1], grid[k], grid[k + 1], *y)
     # Second pass: the parabola through s1 -+ a quarter of the local grid spacing.
     delta = 0.25 * np.diff(grid)[k - 1]
-    s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (5, nj, nseg, 3)
-    nodes3 = s3.reshape(NQ * nj, nseg, 3).transpose(1, 0, 2).reshape(nseg, -1)
-    refine = samples_at(model, motion.without_gradient(), *every_segment(nseg, nodes3))
-    f3 = np.abs(_own(quantities(refine)[0], nseg, 3))
-    # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is
-    # then the exact gradient of the function the solver sees, at a cost below 1e-7 of the peak.
-    s_ref = np.round(parabola_vertex(*np.moveaxis(s3, -1, 0), *np.moveaxis(f3, -1, 0)) * LATTICE) / LATTICE
-    return PeakNodes(refined=s_ref, on_grid=grid[k_max])
+    s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (m, 3)
+    f3 = _abs_at(model, motion, which, s3)
+    # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is then
+    # the exact gradient of the function the solver sees. The highest of the rounded vertex and its two
+    # lattice neighbours is the lattice's maximum near the peak (the rounded vertex is one step off it a
+    # quarter of the time, and the peak then jumped by up to 4e-7 as x moved): the peak is a maximum of
+    # smooth functions of x, continuous, within 1e-7 of the top.
+    k_ref = np.round(parabola_vertex(*s3.T, *f3.T) * LATTICE)
+    s_lat = np.clip(k_ref[:, None] + np.array([-1.0, 0.0, 1.0]), 0, LATTICE) / LATTICE
+    refined[which] = s_lat[np.arange(k.size), np.argmax(_abs_at(model, motion, which, s_lat), axis=-1)]
+    return PeakNodes(refined=refined, on_grid=grid[k_max])
 
 
 def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

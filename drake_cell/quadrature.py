@@ -62,15 +62,17 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     lo, hi, v_lo, v_hi = pts[row, lo_k], pts[row, hi_k], v[row, lo_k], v[row, hi_k]
     s = lo - v_lo * (hi - lo) / (v_hi - v_lo)
     c, side = d1[row], np.sign(v_lo)
+    noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the velocity on [0, 1]
     for _ in range(NEWTON_ITERATIONS):
         f, slope = c[:, -1], np.zeros(row.size)
         for k in range(nc - 3, -1, -1):  # the velocity and its slope by Horner's rule
             slope = slope * s + f
             f = f * s + c[:, k]
+        moves = np.abs(f) > noise  # where |f| is rounding, its sign says nothing: the root is found
         right = np.sign(f) == side  # the root lies right of s
-        lo, hi = np.where(right, s, lo), np.where(right, hi, s)
+        lo, hi = np.where(moves & right, s, lo), np.where(moves & ~right, s, hi)
         newton = s - np.divide(f, slope, out=np.full_like(f, np.inf), where=slope != 0)
-        step = np.where(f == 0, s, np.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))) - s
+        step = np.where(moves, np.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi)) - s, 0.0)
         s = s + step
         if not np.any(np.abs(step) > ROOT_TOLERANCE):
             break

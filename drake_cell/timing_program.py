@@ -39,6 +39,7 @@ SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
 SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
 SNOPT_RESTARTS = 4  # from a lower point next to where SNOPT stalled
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
+REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
 
 
 class TimingProblem:
@@ -66,6 +67,7 @@ class TimingProblem:
         # Grid for the peaks: Gauss-Legendre nodes and the segment ends.
         self.grid = np.concatenate([[0.0], model.solver_nodes, [1.0]])
         self.bounds = model.limits.stacked()
+        self.refine_floor = REFINED_FROM * self.bounds
         self.reach_constrained = model.plan.targets_move
         self._cache_key: bytes | None = None
         self._cache = None
@@ -93,7 +95,7 @@ class TimingProblem:
         model = self.model
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
         grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.nseg, self.grid))
-        where = peak_nodes(model, motion, self.grid, grid_samples)
+        where = peak_nodes(model, motion, self.grid, grid_samples, self.refine_floor)
         energy = cell_energy(model, motion, where.nodes())
         peak, d_peak = where.peaks(energy.extra)
         g_peak = (np.abs(peak) / self.bounds[:, :, None]).reshape(-1)
