@@ -2,13 +2,13 @@
 
 The bounded quantities (Eq. 22) are |speed|, |acceleration|, |jerk| of every
 joint and |motor torque|, |motor power| of every motor. The largest grid value of
-each quantity, joint and segment is refined twice to the vertex of the parabola
-through its neighbours, then to the highest point of a fine lattice next to it
-(peak_nodes), and evaluated there exactly; where the grid node is higher (a peak
-at a segment end) the node is kept (PeakNodes.peaks). The gradient is taken at the
-chosen node, which is held fixed as x varies: the peak is then a maximum of smooth
-functions of x, continuous, with exact gradients. The optimiser samples the nodes
-in the same pass as the energy.
+each quantity, joint and segment is refined three times to the vertex of the
+parabola through its neighbours, the last time 1/4096 of a segment apart, and
+rounded to a fine lattice (peak_nodes), and evaluated there exactly; where the grid
+node is higher (a peak at a segment end) the node is kept (PeakNodes.peaks). The
+gradient is taken at the chosen node, which is held fixed as x varies: the peak's
+gradient is exact, and the peak is smooth to 1e-6 of its gradient. The optimiser
+samples the nodes in the same pass as the energy.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from drake_cell.samples import Samples
 
 QUANTITIES = ("joint speed", "joint acceleration", "joint jerk", "motor torque", "motor power")
 NQ = len(QUANTITIES)
-LATTICE = 4096  # refined nodes are multiples of 1 / LATTICE of a segment
+STEP = 1 / 4096  # the last refinement: the parabola through the refined vertex -+ STEP (of a segment)
+LATTICE = 2**20  # refined nodes are multiples of 1 / LATTICE of a segment
 
 
 def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
@@ -47,7 +48,7 @@ def _own(f: np.ndarray, nseg: int, per: int) -> np.ndarray:
 class PeakNodes:
     """Where each peak (quantity, joint, segment) is read: its refined node and its largest grid node."""
 
-    refined: np.ndarray  # (5, nj, nseg) normalised times, on the lattice
+    refined: np.ndarray  # (5, nj, nseg) normalised times, on the lattice (or grid nodes)
     on_grid: np.ndarray  # (5, nj, nseg) normalised times of the largest grid value
 
     def nodes(self) -> np.ndarray:
@@ -82,9 +83,9 @@ def _abs_at(model: CaseModel, motion: Motion, which: tuple[np.ndarray, ...], s: 
 def peak_nodes(
     model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples: Samples, floor: np.ndarray | None = None
 ) -> PeakNodes:
-    """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes, then
-    to the highest lattice point next to the refined vertex. With ``floor`` (5, 3), only the peaks whose grid
-    value reaches it are refined (the others keep their grid node)."""
+    """The nodes of the peaks from samples on a grid of every segment: refined three times between grid nodes,
+    rounded to the lattice. With ``floor`` (5, 3), only the peaks whose grid value reaches it are refined (the
+    others keep their grid node)."""
     nseg = motion.num_segments
     g_grid, _ = quantities(grid_samples)
     nj = g_grid.shape[1]
@@ -103,14 +104,15 @@ def peak_nodes(
     delta = 0.25 * np.diff(grid)[k - 1]
     s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (m, 3)
     f3 = _abs_at(model, motion, which, s3)
-    # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is then
-    # the exact gradient of the function the solver sees. The highest of the rounded vertex and its two
-    # lattice neighbours is the lattice's maximum near the peak (the rounded vertex is one step off it a
-    # quarter of the time, and the peak then jumped by up to 4e-7 as x moved): the peak is a maximum of
-    # smooth functions of x, continuous, within 1e-7 of the top.
-    k_ref = np.round(parabola_vertex(*s3.T, *f3.T) * LATTICE)
-    s_lat = np.clip(k_ref[:, None] + np.array([-1.0, 0.0, 1.0]), 0, LATTICE) / LATTICE
-    refined[which] = s_lat[np.arange(k.size), np.argmax(_abs_at(model, motion, which, s_lat), axis=-1)]
+    # Third pass: the parabola through the vertex -+ STEP. Its vertex is within 1e-6 of STEP of the peak,
+    # where the second pass's was a STEP off a quarter of the time: rounded to a lattice of STEP, the peak
+    # jumped by 4e-7 as x moved, and its gradient by 3e-4 (on which SNOPT stalled, 1e-6 past a bound).
+    s2 = parabola_vertex(*s3.T, *f3.T)
+    s_3 = np.clip(s2[:, None] + np.array([-STEP, 0.0, STEP]), 0, 1)
+    s_top = parabola_vertex(*s_3.T, *_abs_at(model, motion, which, s_3).T, highest=True)  # at a jump: the highest
+    # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is the
+    # exact gradient of the function the solver sees, at a cost below 1e-12 of the peak.
+    refined[which] = np.round(s_top * LATTICE) / LATTICE
     return PeakNodes(refined=refined, on_grid=grid[k_max])
 
 

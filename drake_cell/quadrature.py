@@ -26,14 +26,16 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     return (x + 1) / 2, w / 2
 
 
-def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
-    """Abscissa of the maximum of the parabola through three points, clamped to them (s1 if convex)."""
+def parabola_vertex(s0, s1, s2, y0, y1, y2, highest: bool = False) -> np.ndarray:
+    """Abscissa of the maximum of the parabola through three points, clamped to them (if it is convex: s1, or
+    with ``highest`` the highest of the three points)."""
     num = (s1 - s0) ** 2 * (y1 - y2) - (s1 - s2) ** 2 * (y1 - y0)
     den = (s1 - s0) * (y1 - y2) - (s1 - s2) * (y1 - y0)
     ok = np.abs(den) > 1e-300
     vertex = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
     concave = (y0 - y1) * (s2 - s1) + (y2 - y1) * (s1 - s0) < 0
-    return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
+    other = np.where(y0 > np.maximum(y1, y2), s0, np.where(y2 > y1, s2, s1)) if highest else s1
+    return np.clip(np.where(concave, vertex, other), np.minimum(s0, s2), np.maximum(s0, s2))
 
 
 def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -47,11 +49,9 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     bracket (bisection where it leaves it), reaches rounding.
     """
     nseg, nc, nj = coeffs.shape
-    d1 = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)[:, 1:] * np.arange(
-        1, nc
-    )  # coefficients of the velocity (then of the acceleration: its extremes)
+    d1 = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)[:, 1:] * np.arange(1, nc)  # the velocity's coefficients
     grid = np.broadcast_to(_ROOT_GRID_POINTS, (len(d1), ROOT_GRID + 1))
-    pts = np.sort(np.concatenate([grid, _unit_roots(d1[:, 1:] * np.arange(1, nc - 1))], axis=1), axis=1)
+    pts = np.sort(np.concatenate([grid, velocity_extremes(coeffs).reshape(-1, 2)], axis=1), axis=1)
     v = _horner_rows(d1, pts)
     v = np.where(np.abs(v) > rest.reshape(-1, 1), v, 0.0)
     # A sign change between samples, or through a zero on one (the roots of a symmetric timing often
@@ -78,6 +78,14 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
             break
     seg, joint = np.divmod(row, nj)
     return seg, s, joint
+
+
+def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
+    """The normalised times (nseg, nj, 2) of each velocity's extremes in (0, 1), the roots of its acceleration
+    (``coeffs`` (nseg, nc <= 5, nj) as in velocity_roots); 1.0 where there is none."""
+    nseg, nc, nj = coeffs.shape
+    d2 = coeffs.transpose(0, 2, 1)[..., 2:] * (np.arange(2, nc) * np.arange(1, nc - 1))
+    return _unit_roots(d2.reshape(nseg * nj, nc - 2)).reshape(nseg, nj, 2)
 
 
 def _unit_roots(c: np.ndarray) -> np.ndarray:
