@@ -137,7 +137,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def format_solution(s: Solution) -> str:
     head = (
         f"{s.status.value} ({s.solver}, {s.evaluations} gradient evaluations, {s.solve_time_s:.3f} s, start "
-        f"'{s.start}', exact max violation {s.max_violation:.2g}; nearest limit: {s.binding})"
+        f"'{s.start}'; {s.limits_text})"
     )
     return head + ("\n" + format_evaluation(s.evaluation) if s.evaluation is not None else "")
 
@@ -155,7 +155,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     else:
         print(format_solution(rec))
     if not rec.success:
-        raise DrakeCellError(f"{what}: {rec.status.value}, the limit that binds: {rec.binding}")
+        raise DrakeCellError(f"{what}: {rec.status.value}; {rec.limits_text}")
     return 0
 
 
@@ -170,7 +170,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         "points": len(result.solutions),
         "shortest_feasible_s": result.shortest_feasible_s,
         "stopped_at_s": result.stopped_at_s,
-        "stop_reason": None if result.stopped_at_s is None else result.solutions[-1].binding,
+        "stop_reason": None if result.stopped_at_s is None else result.solutions[-1].limits_text,
         "best": None if best is None else {"cycle_time_s": best[0], "energy_J": best[1].energy_total_J},
     }
     if args.json:

@@ -13,9 +13,16 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_cell.case import Case
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import Evaluation
-from drake_cell.model import Peaks
+from drake_cell.model import FEASIBILITY_TOLERANCE, Peaks
 from drake_cell.table_motion import DoubleSTrajectory
 from drake_cell.timing import Timing
+
+
+def violation_text(violation: float, binding: str) -> str:
+    """The exact check of a solve in words: the constraint with the largest violation, or that none is violated."""
+    if violation <= FEASIBILITY_TOLERANCE:
+        return f"no constraint violated (nearest limit: {binding})"
+    return f"largest violation {violation:.3g} ({binding})"
 
 
 class Status(str, enum.Enum):
@@ -50,6 +57,11 @@ class Solution:
     @property
     def success(self) -> bool:
         return self.status is Status.OPTIMAL
+
+    @property
+    def limits_text(self) -> str:
+        """The constraint with the largest exact violation, or that none is violated (and the nearest limit)."""
+        return violation_text(self.max_violation, self.binding)
 
     def _result(self) -> Evaluation:
         if self.evaluation is None:

@@ -12,10 +12,12 @@ motion's forward-mode derivatives), handed to the solver through AutoDiffXd.
 The cost is exactly the reported energy (drake_cell.energy); the peaks are those of
 drake_cell.peaks on a grid of Gauss-Legendre nodes and the segment ends. The exact energy
 has kinks (where a joint's Coulomb sign flips, where a drive's power touches zero): where
-SNOPT stalls on one, the point is accepted only if no small feasible step lowers the energy,
-and SNOPT restarts from a lower point if one does. Every answer is re-checked with the exact
-model before it is accepted. The timing vector x lives only here and in the pipeline's stages;
-the answer is a Solution holding a typed Timing.
+the solver stalls on one, the point is accepted only if no small feasible step lowers the
+energy, and the solver restarts from a lower point if one does, with every velocity that
+touches zero there (the root of an infinite slope of E) kept on its side. Every answer is
+re-checked with the exact model before it is accepted, and polished if just past a bound.
+The timing vector x lives only here and in the pipeline's stages; the answer is a Solution
+holding a typed Timing.
 """
 
 from __future__ import annotations
@@ -30,16 +32,52 @@ from drake_cell.energy import cell_energy
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import evaluate_vector, exact_peaks
 from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel, Peaks
-from drake_cell.motion import every_segment, fit_motion, samples_at
+from drake_cell.motion import Motion, every_segment, fit_motion, joint_samples, samples_at
 from drake_cell.peaks import QUANTITIES, peak_nodes
+from drake_cell.quadrature import velocity_extremes
 from drake_cell.ranges import position_excess
-from drake_cell.solution import Solution, Status
+from drake_cell.solution import Solution, Status, violation_text
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
-SNOPT_STALLED = (32, 41)  # SNOPT's exits "major iteration limit reached", "current point cannot be improved"
-SNOPT_RESTARTS = 4  # from a lower point next to where SNOPT stalled
+# The exits where a solver stopped short: SNOPT's info "major iteration limit reached", "current point cannot be
+# improved"; IPOPT's status "maximum iterations exceeded", "search direction becomes too small", "restoration
+# failed". The first of each is its iteration limit.
+STALLED = {"snopt": (32, 41), "ipopt": (-1, 3, -2)}
+EXIT_NAME = {"snopt": "SNOPT info", "ipopt": "IPOPT status"}
+INFEASIBLE_OUTCOMES = ("kInfeasibleConstraints", "kInfeasibleOrUnbounded")
+RESTARTS = 4  # from a lower point next to where the solver stalled, or on from where it stopped short
+POLISHED_UP_TO = 1e-3  # an answer past a bound by at most this (relative) is polished: that much inside, again
+TANGENT_BELOW = 1e-5  # a velocity extremum this near zero (relative to the joint's peak speed) touches it
+# A kept tangency's velocity stays this far (relative to the speed bound) on its side: beyond SNOPT's tolerance and
+# the rest speed, below which a dip is no reversal (E jumps by 2e-6 J where a dip's depth crosses it).
+TANGENT_MARGIN = 1e-7
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
+IPOPT_ITERATIONS = 200  # IPOPT crawled for 27,000 evaluations (98 s) along a tangency before it failed
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
+
+
+def _solver(solver: str):
+    """The solver and its options."""
+    if solver not in SOLVERS:
+        raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
+    options = SolverOptions()
+    s = SOLVERS[solver]()
+    if solver == "snopt":
+        options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
+        options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
+        options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
+        options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
+    else:
+        options.SetOption(s.solver_id(), "tol", 1e-9)
+        options.SetOption(s.solver_id(), "max_iter", IPOPT_ITERATIONS)
+        options.SetOption(s.solver_id(), "print_level", 0)
+    return s, options
+
+
+def _exit_code(solver: str, result) -> int:
+    """SNOPT's info or IPOPT's status of a result."""
+    details = result.get_solver_details()
+    return details.info if solver == "snopt" else details.status
 
 
 class TimingProblem:
@@ -72,6 +110,8 @@ class TimingProblem:
         self._cache_key: bytes | None = None
         self._cache = None
         self._exact: tuple[bytes, Peaks] | None = None
+        self._kept: tuple[np.ndarray, ...] | None = None  # kept tangencies (segment, joint, window start, end, side)
+        self._kept_binding = None
         self.num_evaluations = 0
         self._preset = model.cell.to_dict()
         self.prog = self._build()
@@ -108,22 +148,26 @@ class TimingProblem:
         if model.case.position_limits:
             p, dp = position_excess(model, motion)
             parts.append((p.ravel(), None if dp is None else dp.reshape(len(x), -1)))
+        if self._kept is not None:
+            parts.append(self._kept_excess(motion))
         g = np.concatenate([v for v, _ in parts])
         if not gradient:
             return energy.total, None, g, None
         return energy.total, energy.d_total, g, np.concatenate([d for _, d in parts], axis=1).T
 
-    def _wrap(self, which: int):
+    def _wrap(self, which: int, rows: slice = slice(None)):
+        """The cost (which = 0) or the constraints ``rows`` of g (which = 2) as a function for the program."""
+
         def f(z):
             if z.dtype != object:
-                return np.atleast_1d(self.functions(np.asarray(z, dtype=float))[which])
+                out = self.functions(np.asarray(z, dtype=float))
+                return np.atleast_1d(out[0] if which == 0 else out[2][rows])
             x = ExtractValue(z).ravel()
             dz = ExtractGradient(z)
             out = self.functions(x)
-            value, grad = out[which], out[which + 1]
             if which == 0:
-                return AutoDiffXd(value, grad @ dz)
-            return InitializeAutoDiff(value, grad @ dz)
+                return AutoDiffXd(out[0], out[1] @ dz)
+            return InitializeAutoDiff(out[2][rows], out[3][rows] @ dz)
 
         return f
 
@@ -148,25 +192,29 @@ class TimingProblem:
         n_g += 2 * nj * self.nseg if self.model.case.position_limits else 0
         ub = np.ones(n_g)
         ub[5 * nj * self.nseg :] = 0.0  # reach excess (m) <= 0, position excess <= 0
-        prog.AddConstraint(self._wrap(2), np.full(n_g, -np.inf), ub, vars=x, description="peaks")
+        self.n_g, self.limits_ub = n_g, ub
+        self.limits = prog.AddConstraint(
+            self._wrap(2, slice(n_g)), np.full(n_g, -np.inf), ub, vars=x, description="limits"
+        )
+        # The unit of each g in the relative violations of exact_violation (the reach in m, of the arm's length).
+        self.g_unit = np.ones(n_g)
+        if self.reach_constrained:
+            first = 5 * nj * self.nseg
+            self.g_unit[first : first + self.model.num_via] = self.model.plan.kinematics.reach_scale_m
         return prog
 
     # ---- solving ----------------------------------------------------------------
     def solve(self, x0: np.ndarray, solver: str = "snopt", start: str = "given") -> Solution:
-        """Solves from x0; the answer is re-evaluated with the exact model before it is accepted."""
-        if solver not in SOLVERS:
-            raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
-        options = SolverOptions()
-        if solver == "snopt":
-            s = SnoptSolver()
-            options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
-            options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
-            options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
-            options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
-        else:
-            s = IpoptSolver()
-            options.SetOption(s.solver_id(), "tol", 1e-9)
-            options.SetOption(s.solver_id(), "print_level", 0)
+        """Solves from x0; the answer is re-evaluated with the exact model before it is accepted.
+
+        Where the solver stops short, what a careful user would do next: stalled at a kink of E, it goes on
+        from a lower point next to it, with every velocity that touches zero there kept on its side (E has an
+        infinite slope beyond); out of iterations away from feasibility, on from where it stopped; an answer
+        just past a bound (the exact check's finer grid, a kink of a peak) is polished: solved again with the
+        bounds that much inside. A point is accepted as optimal only if the exact model finds it feasible and,
+        where the solver did not converge on the program itself, no small feasible step lowers its energy.
+        """
+        s, options = _solver(solver)
         self.num_evaluations = 0
         t0 = time.perf_counter()
         x = np.asarray(x0, dtype=float)
@@ -174,36 +222,56 @@ class TimingProblem:
         # right size for short and long segments alike (about 13 % fewer evaluations).
         for v, scale in zip(self.vars, np.maximum(x, self.t_min), strict=True):
             self.prog.SetVariableScaling(v, float(scale))
-        for restart in range(SNOPT_RESTARTS + 1):
-            result = s.Solve(self.prog, x, options)
-            x = np.asarray(result.GetSolution(self.vars), dtype=float)
-            violation, binding = self.exact_violation(x)
-            outcome = result.get_solution_result().name
-            feasible = violation <= FEASIBILITY_TOLERANCE
-            stalled_at_minimum = False
-            if solver != "snopt" or result.get_solver_details().info not in SNOPT_STALLED or not feasible:
-                break
-            # The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's power
-            # touches zero); SNOPT stalls on a minimum at a kink, or runs out of major iterations
-            # crawling along one. Such a point is accepted only if no small feasible step lowers E;
-            # if one does, SNOPT starts again from there.
-            step = self.lowering_step(x)
-            info = result.get_solver_details().info
-            outcome = f"SNOPT info {info}, " + ("no lower point nearby" if step is None else "a lower point nearby")
-            if restart:
-                outcome += f" (after {restart} restarts)"
-            stalled_at_minimum = step is None
-            if stalled_at_minimum:
-                break
-            x = x + step
+        steps, accepted = [], False
+        last_violation = self.exact_violation(x)[0]  # of the start, then of each stop away from feasibility
+        try:
+            for _ in range(RESTARTS + 1):
+                result = s.Solve(self.prog, x, options)
+                x = np.asarray(result.GetSolution(self.vars), dtype=float)
+                violation, binding = self.exact_violation(x)
+                feasible = violation <= FEASIBILITY_TOLERANCE
+                code = _exit_code(solver, result)
+                stalled = code in STALLED[solver]
+                outcome = f"{EXIT_NAME[solver]} {code}" if stalled else result.get_solution_result().name
+                if feasible and not stalled and self._kept is None:
+                    accepted = result.is_success()
+                    break
+                if not feasible:
+                    if violation <= POLISHED_UP_TO and outcome not in INFEASIBLE_OUTCOMES:
+                        self.limits.evaluator().UpdateUpperBound(
+                            self.limits.evaluator().upper_bound() - 2 * violation * self.g_unit
+                        )
+                        steps.append(f"polished ({violation:.2g} past)")
+                    elif code == STALLED[solver][0] and violation < 0.5 * last_violation:  # and getting nearer
+                        steps.append("on from where it stopped")
+                    else:
+                        break
+                    last_violation = violation
+                    continue
+                # The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's power
+                # touches zero); the solver stalls on a minimum at a kink, or crawls along one. Such a
+                # point (or a solution with velocities kept off zero) is accepted only if no small
+                # feasible step lowers E.
+                step = self.lowering_step(x)
+                if step is None:
+                    accepted = True
+                    steps.append("no lower point nearby")
+                    break
+                if self._keep_tangencies(x):
+                    steps.append("velocities kept off zero")
+                else:
+                    x = x + step
+                    steps.append("from a lower point nearby")
+        finally:
+            self._release()
         elapsed = time.perf_counter() - t0
-        if (result.is_success() or stalled_at_minimum) and feasible:
+        if accepted and feasible:
             status = Status.OPTIMAL
-        elif outcome in ("kInfeasibleConstraints", "kInfeasibleOrUnbounded") and not feasible:
+        elif outcome in INFEASIBLE_OUTCOMES and not feasible:
             status = Status.INFEASIBLE
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
             status = Status.FAILED
-        detail = f"{solver}: {outcome}; exact max violation {violation:.3g} ({binding})"
+        detail = f"{solver}: {', '.join([outcome, *steps])}; " + violation_text(violation, binding)
         evaluation = evaluate_vector(self.model, x, self._exact_peaks(x)) if status is Status.OPTIMAL else None
         return Solution(
             status=status,
@@ -220,14 +288,83 @@ class TimingProblem:
             preset=self._preset,
         )
 
+    # ---- tangencies: a velocity touching zero, kept on its side ------------------------
+    def _keep_tangencies(self, x: np.ndarray) -> bool:
+        """Adds every velocity extremum of x that touches zero without crossing it (within TANGENT_BELOW of the
+        joint's peak speed) to the kept tangencies; whether there was a new one.
+
+        Where a velocity dips through zero, a pair of Coulomb cuts appears, and the energy of the dip grows as
+        the square root of its depth: E has an infinite slope there, on which SNOPT's steps stall. Kept on its
+        side (the velocity's lowest value in the window between its neighbouring extremes, a smooth constraint),
+        the tangency becomes a bound that SNOPT moves along.
+        """
+        motion = fit_motion(self.model, x, clamp=True)
+        ext = velocity_extremes(motion.spline.coeffs)  # (nseg, 3, 2)
+        seg, joint, which = np.nonzero((ext > 1e-6) & (ext < 1 - 1e-6))
+        s0, other = ext[seg, joint, which], ext[seg, joint, 1 - which]
+        k = np.arange(seg.size)
+        js = joint_samples(motion, seg, s0)
+        qd, jerk = js.q[1][joint, k], js.q[3][joint, k]
+        a = np.where(other < s0, other, 0.0)  # the window between the neighbouring extremes (or the ends)
+        b = np.where((other > s0) & (other < 1), other, 1.0)
+        side = np.sign(jerk)  # +1: a minimum of qd, kept >= 0
+        near = TANGENT_BELOW * self._exact_peaks(x).speed[joint]
+        ends = joint_samples(motion, np.concatenate([seg, seg]), np.concatenate([a, b])).q[1]
+        away = np.all(side * ends[np.tile(joint, 2), np.arange(2 * k.size)].reshape(2, -1) > near, axis=0)
+        # A tangency: the extremum touches zero, the window's ends are clearly on its side (not the start of
+        # the cycle, at rest, where a velocity leaves zero one way or the other).
+        touch = (np.abs(qd) <= near) & (side != 0) & away
+        if self._kept is not None:  # not kept already
+            for k_seg, k_joint, k_a, k_b, _ in zip(*self._kept, strict=True):
+                touch &= ~((seg == k_seg) & (joint == k_joint) & (s0 > k_a) & (s0 < k_b))
+        if not np.any(touch):
+            return False
+        new = tuple(v[touch] for v in (seg, joint, a, b, side))
+        self._kept = new if self._kept is None else tuple(np.concatenate(p) for p in zip(self._kept, new, strict=True))
+        if self._kept_binding is not None:
+            self.prog.RemoveConstraint(self._kept_binding)
+        n = len(self._kept[0])
+        self._kept_binding = self.prog.AddConstraint(
+            self._wrap(2, slice(self.n_g, None)),
+            np.full(n, -np.inf),
+            np.full(n, -TANGENT_MARGIN),
+            vars=self.vars,
+            description="tangencies",
+        )
+        self._cache_key = None
+        return True
+
+    def _kept_excess(self, motion: Motion) -> tuple[np.ndarray, np.ndarray | None]:
+        """-side qd / speed bound at the lowest point of side qd in each kept tangency's window (<= 0: on its
+        side), and its gradient (the point is an extremum or a window's end: the gradient there is exact)."""
+        seg, joint, a, b, side = self._kept
+        k = np.arange(seg.size)
+        ext = velocity_extremes(motion.spline.coeffs)[seg, joint]  # (K, 2)
+        cand = np.column_stack([a, b, np.where((ext > a[:, None]) & (ext < b[:, None]), ext, a[:, None])])
+        qd = joint_samples(motion.without_gradient(), np.repeat(seg, 4), cand.ravel()).q[1]
+        low = cand[k, np.argmin(side[:, None] * qd[np.repeat(joint, 4), np.arange(4 * k.size)].reshape(-1, 4), axis=1)]
+        js = joint_samples(motion, seg, low)
+        scale = -side / self.model.limits.speed[joint]
+        return scale * js.q[1][joint, k], None if js.d_q is None else scale * js.d_q[1][:, joint, k]
+
+    def _release(self) -> None:
+        """Drops the kept tangencies and restores the bounds of a solve."""
+        if self._kept_binding is not None:
+            self.prog.RemoveConstraint(self._kept_binding)
+        self._kept = self._kept_binding = self._cache_key = None
+        self.limits.evaluator().UpdateUpperBound(self.limits_ub)
+
     def energy(self, x: np.ndarray) -> float:
         """The exact energy of x (IK clamped, as in the solver)."""
         return cell_energy(self.model, fit_motion(self.model, x, clamp=True)).total
 
     def lowering_step(self, x: np.ndarray, step: float = 1e-4, tol: float = 1e-8) -> np.ndarray | None:
         """A feasible step of +-``step`` s along each timing direction (keeping sum T_i) that lowers
-        the exact energy by more than ``tol`` relative, or None: a first-order check of a kink."""
+        the exact energy by more than ``tol`` relative, or None: a first-order check of a kink. A step
+        feasible here keeps every kept tangency at least as far on its side as x does (E has an infinite
+        slope beyond; nearer to it, the step would only spend the tangency's margin)."""
         e0 = self.energy(x)
+        kept = None if self._kept is None else self._kept_excess(fit_motion(self.model, x, clamp=True))[0]
         n = self.model.num_vars
         nseg = self.nseg
         dirs = []
@@ -240,7 +377,8 @@ class TimingProblem:
         for d in dirs:
             y = x + step * d / np.linalg.norm(d)
             if self.energy(y) < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
-                return y - x
+                if kept is None or np.all(self._kept_excess(fit_motion(self.model, y, clamp=True))[0] <= kept):
+                    return y - x
         return None
 
     def _exact_peaks(self, x: np.ndarray) -> Peaks:
@@ -288,6 +426,6 @@ class TimingProblem:
                 ratio[j]
             )
         worst = max(viol, key=viol.get)
-        if viol[worst] <= 1e-12:  # all met (to rounding): name the limit nearest to its bound
+        if viol[worst] <= FEASIBILITY_TOLERANCE:  # all met: name the limit nearest to its bound
             worst = max((k for k in viol if k.startswith("peak")), key=viol.get)
         return float(max(viol[worst], 0.0)), worst
