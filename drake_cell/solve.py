@@ -9,7 +9,7 @@ import numpy as np
 from drake_cell.case import Case
 from drake_cell.cell import Cell
 from drake_cell.errors import DrakeCellError
-from drake_cell.model import CaseModel
+from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.solution import Solution
 from drake_cell.timing import MAX_DURATION_S, Timing
 from drake_cell.timing_program import SOLVERS, TimingProblem
@@ -45,12 +45,33 @@ def scale_to(x: np.ndarray, nseg: int, cycle_time: float) -> np.ndarray:
 
 def best_of_starts(problem: TimingProblem, starts: Mapping[str, np.ndarray], solver: str = "snopt") -> Solution:
     """Solves from every start; the optimal solution of least energy, or, when none is optimal, the one
-    nearest to feasibility."""
+    nearest to feasibility. Before it says so, what a careful user would try next (fallback_starts)."""
     solutions = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
+    if not any(s.success for s in solutions):
+        more = fallback_starts(problem, solutions, solver)
+        solutions += [problem.solve(x0, solver, name) for name, x0 in more.items()]
     good = [s for s in solutions if s.success]
     if good:
         return min(good, key=lambda s: s.evaluation.energy_total_J)
     return min(solutions, key=lambda s: s.max_violation)
+
+
+def fallback_starts(problem: TimingProblem, failed: list[Solution], solver: str) -> dict[str, np.ndarray]:
+    """Starts after no start ended optimal: where a solve stopped at a feasible point it could not confirm, and
+    at a fixed cycle time T the free-cycle-time optimum in [T / 2, T] scaled to T (a slower motion keeps within
+    limits that a faster one meets, with the same via-points reached at the same fractions of the cycle)."""
+    model = problem.model
+    starts = {f"{s.start}, again": model.vector(s.timing) for s in failed if s.max_violation <= FEASIBILITY_TOLERANCE}
+    T = problem.cycle_time
+    if T is not None and T / 2 >= model.num_segments * model.min_segment_time_s:
+        free = best_of_starts(
+            TimingProblem(model, cycle_time_range=(T / 2, T)), initial_guesses(model, 0.75 * T), solver
+        )
+        if free.success:
+            starts[f"free cycle time {free.timing.cycle_time_s:.4g} s, scaled"] = scale_to(
+                model.vector(free.timing), model.num_segments, T
+            )
+    return starts
 
 
 def default_starts(model: CaseModel, cycle_time: float | None, cycle_time_range: tuple[float, float] | None):
