@@ -1,0 +1,208 @@
+"""No false "failed" (issue 11, item 5): wherever a cycle time is proved feasible, optimize returns optimal, and
+a sweep stops where a free-cycle-time search finds nothing shorter.
+
+The two cases of the issue, and random reachable tasks on the paper's cell: DRAKE_CELL_RANDOM_TASKS of them
+(default 6; `make fuzz` runs 32), each with its own seed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_cell import Case, Cell, Status, optimize, sweep
+from drake_cell.cycle_time_sweep import SweepRange
+from drake_cell.energy import cell_energy, velocity_pieces
+from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
+from drake_cell.motion import every_segment, fit_motion, samples_at
+from drake_cell.solve import scale_to
+from drake_cell.timing_program import TimingProblem
+
+SMALL_SCARA = Path(__file__).resolve().parent / "data" / "small_scara_8via" / "small_scara_8via.yaml"
+RANDOM_TASKS = int(os.environ.get("DRAKE_CELL_RANDOM_TASKS", "6"))
+FREE_RANGE = (0.6, 24.0)  # s: wide enough for every random task (the slowest needs 20 s)
+
+
+def test_paper_robot_alone_non_regenerative_sweep_stops_at_the_feasibility_bound(cell):
+    """The sweep stopped at 1.59 s "failed" (SNOPT 1.3e-6 past the j3 power bound: the refined peak jumped by
+    4e-7 as the timing moved) while optimize found optima down to 1.565 s. Now the sweep reaches 1.57 s and
+    stops at 1.56 s infeasible, naming the j1 power, and a free-cycle-time search agrees: a feasible T in
+    (1.56, 1.57], none at or below 1.56 s."""
+    case = Case(robot_only=True, regenerative=False)
+    result = sweep(cell, case, SweepRange(1.62, 1.5, 0.01))
+    assert result.shortest_feasible_s == pytest.approx(1.57)
+    last = result.solutions[-1]
+    assert result.stopped_at_s == pytest.approx(1.56) and last.status is Status.INFEASIBLE, last.detail
+    assert "largest violation" in last.limits_text and "motor power of j1" in last.limits_text
+    for T in (1.565, 1.58, 1.59):
+        rec = optimize(cell, case, cycle_time=T)
+        assert rec.success, f"{T} s: {rec.detail}"
+    inside = optimize(cell, case, cycle_time_range=(1.56, 1.57))
+    assert inside.success and inside.timing.cycle_time_s > 1.56, inside.detail
+    assert not optimize(cell, case, cycle_time_range=(1.5, 1.56)).success
+
+
+@pytest.fixture(scope="module")
+def small_scara() -> Cell:
+    return Cell.from_yaml(SMALL_SCARA)
+
+
+def test_small_scara_synchronized_optima_at_fixed_cycle_times(small_scara):
+    """optimize at 3.5, 4 and 4.5 s ended "failed (SNOPT info 41, a lower point nearby, after 4 restarts)":
+    j3's velocity dips through zero over 0.35 % of segment 5, narrower than the root grid, so E jumped by
+    1.4e-3 J; and where it only touches zero, the dip's energy has an infinite slope on which SNOPT stalls.
+    Now each is optimal, the free-cycle-time optimum (11.62 J at 3.806 s) is below all of them, and no
+    random feasible step of up to 10 ms lowers the energy at 4 s."""
+    case = Case(via_timing="synchronized")
+    free = optimize(small_scara, case, cycle_time_range=(2.0, 7.0))
+    assert free.success, free.detail
+    assert free.energy_total_J == pytest.approx(11.62, abs=0.005)
+    assert free.timing.cycle_time_s == pytest.approx(3.806, abs=0.002)
+    model = CaseModel.build(small_scara, case)
+    for T in (3.5, 4.0, 4.5):
+        rec = optimize(small_scara, case, cycle_time=T)
+        assert rec.success, f"{T} s: {rec.detail}"
+        assert free.energy_total_J <= rec.energy_total_J
+        if T == 4.0:
+            problem = TimingProblem(model, cycle_time=T)
+            x = model.vector(rec.timing)
+            rng = np.random.default_rng(4)
+            lowest = 0.0
+            for h in (1e-5, 1e-4, 1e-3, 1e-2):
+                for _ in range(25):
+                    d = rng.standard_normal(x.size)
+                    d[:-1] -= d[:-1].mean()  # keep the cycle time
+                    y = x + h * d / np.linalg.norm(d)
+                    if problem.exact_violation(y)[0] <= 0:
+                        lowest = min(lowest, problem.energy(y) / rec.energy_total_J - 1)
+            print(f"lowest relative change of E at 4 s: {lowest:.1e}")
+            assert lowest > -1e-7  # measured -1.4e-8 (the stall, 4 restarts in: a point 1e-4 lower)
+
+
+# Where SNOPT stalled at 4 s (4 restarts in): j3's velocity dips through zero in segment 5, over 0.35 % of it.
+DIP = [0.44651, 0.33965, 0.62798, 0.75219, 1.08324, 0.35933, 0.39110, 1.78022]
+
+
+def test_small_scara_energy_cuts_a_velocity_dip_narrower_than_the_root_grid(small_scara):
+    """With roots looked for on a grid of 1/64 of a segment only, this dip was missed: j3's energy in segment 5
+    was off by -1.6e-4 J here and by +1.2e-3 J 50 us away (E jumped as the timing moved), and two Newton steps
+    left a root of j2 3e-6 off (its gradient 1e-4 off). Now each motor's energy in each segment equals a
+    trapezoid on 200,000 points a segment, and the gradient equals central differences."""
+    model = CaseModel.build(small_scara, Case(via_timing="synchronized"))
+    nseg = model.num_segments
+    s = np.linspace(0.0, 1.0, 200_001)
+    d = np.append(np.eye(nseg)[1] - 1 / nseg, 0.0)  # T_2 down, the others up, T kept
+    for x in (np.array(DIP), np.array(DIP) - 5e-5 * d):
+        motion = fit_motion(model, x)
+        power = samples_at(model, motion, *every_segment(nseg, s)).motor.power.reshape(3, nseg, -1)
+        dense = np.trapezoid(power, s, axis=-1) * motion.spline.durations
+        (root_seg, _, root_joint), (seg, s_q, w) = velocity_pieces(model, motion.spline)
+        assert np.count_nonzero((root_seg == 4) & (root_joint == 2)) == 2  # the dip
+        p = samples_at(model, motion, seg, s_q).motor.power * w * motion.spline.durations[seg]
+        quad = np.stack([np.bincount(seg, p[j], minlength=nseg) for j in range(3)])
+        print(f"largest |quadrature - trapezoid| of a motor in a segment: {np.abs(quad - dense).max():.1e} J")
+        assert np.abs(quad - dense).max() < 1e-6  # measured 2e-7 (the trapezoid's own error at the jumps)
+    x, h = np.array(DIP), 1e-8
+    exact = cell_energy(model, fit_motion(model, x, gradient=True)).d_total
+    energy = [
+        cell_energy(model, fit_motion(model, x + h * e)).total - cell_energy(model, fit_motion(model, x - h * e)).total
+        for e in np.eye(x.size)
+    ]
+    np.testing.assert_allclose(exact, np.array(energy) / (2 * h), rtol=1e-5)
+
+
+def test_kept_tangency_gradient_matches_central_differences(small_scara):
+    """At the optimum at 4 s, j3's velocity touches zero in segment 5: kept on its side, a constraint whose
+    gradient (at the velocity's lowest point in its window) equals central differences."""
+    case = Case(via_timing="synchronized")
+    model = CaseModel.build(small_scara, case)
+    x = model.vector(optimize(small_scara, case, cycle_time=4.0).timing)
+    problem = TimingProblem(model, cycle_time=4.0)
+    assert problem._keep_tangencies(x)
+    rows = slice(problem.n_g, None)
+    g, dg = problem.functions(x)[2][rows], problem.functions(x)[3][rows]
+    assert g.size == 1 and g[0] <= 0
+    h = 1e-7
+    fd = [(problem.values(x + h * e)[1][rows] - problem.values(x - h * e)[1][rows]) / (2 * h) for e in np.eye(x.size)]
+    np.testing.assert_allclose(dg, np.column_stack(fd), rtol=1e-5, atol=1e-9)
+
+
+def test_small_scara_sweep_agrees_with_the_free_cycle_time_optimum(small_scara):
+    """The sweep stopped at 4.4 s and reported a wrong shortest time and least energy; now every cycle time
+    from 4.5 s to 3 s is optimal, and its least energy is at the free-cycle-time optimum, to its step: above
+    the free optimum's, below the free optimum's timing slowed down to it."""
+    case = Case(via_timing="synchronized")
+    result = sweep(small_scara, case, SweepRange(4.5, 3.0, 0.5))
+    assert result.stopped_at_s is None, result.solutions[-1].detail
+    free = optimize(small_scara, case, cycle_time_range=(3.0, 4.5))
+    best_T, best = result.best()
+    assert abs(best_T - free.timing.cycle_time_s) <= 0.5
+    model = CaseModel.build(small_scara, case)
+    slowed = scale_to(model.vector(free.timing), model.num_segments, best_T)
+    slowed_energy = TimingProblem(model, cycle_time=best_T).energy(slowed)
+    assert free.energy_total_J <= best.energy_total_J <= slowed_energy * (1 + 1e-9)
+
+
+# ---- random reachable tasks -----------------------------------------------------------------------------------
+R_IN, R_OUT = 0.15, 0.75  # the SCARA's annulus (0.1 to 0.8 m), 5 cm inside
+Z_RANGE = (0.0, 0.35)  # the quill's stroke (-0.05 to 0.4 m), inside
+CASES = [
+    Case(robot_only=True),
+    Case(robot_only=True, regenerative=False),
+    Case(),
+    Case(regenerative=False),
+    Case(via_timing="synchronized"),
+    Case(via_timing="synchronized", regenerative=False),
+]
+
+
+def random_task(seed: int, stroke: float) -> list[list[float]]:
+    """4 to 8 via-points (table frame) that the robot reaches wherever the table is on its stroke along x."""
+    rng = np.random.default_rng([20190220, seed])
+    n = int(rng.integers(4, 9))
+    points = []
+    while len(points) < n:
+        x, y, z = rng.uniform(-R_OUT, 0.0), rng.uniform(-R_OUT, R_OUT), rng.uniform(*Z_RANGE)
+        ends = np.hypot([x, x + stroke], y)
+        nearest = abs(y) if x <= 0 <= x + stroke else ends.min()  # to the base, over the table's travel
+        if ends.max() <= R_OUT and nearest >= R_IN:
+            points.append([round(x, 3), round(y, 3), round(z, 3)])
+    return points
+
+
+@pytest.mark.parametrize("seed", range(RANDOM_TASKS))
+def test_random_task_has_no_false_failure(cell, seed):
+    """A random task in one of the six cases: optimal at the free-cycle-time optimum T* and at cycle times that
+    its solution, slowed down, proves feasible; a sweep from T* down does not stop above T*, its least energy
+    is no lower than the free optimum's, and where it stops a free-cycle-time search a step below finds
+    nothing."""
+    case = CASES[seed % len(CASES)]
+    task_cell = cell.with_changes({"task.via_points_m": random_task(seed, cell.config.linear_unit.stroke_m)})
+    model = CaseModel.build(task_cell, case)
+    free = optimize(task_cell, case, cycle_time_range=FREE_RANGE)
+    assert free.success, free.detail
+    T_star, x_star = free.timing.cycle_time_s, model.vector(free.timing)
+    print(f"{model.num_via} via-points, {case.label}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
+    for T in (T_star, 1.1 * T_star):
+        problem = TimingProblem(model, cycle_time=T)
+        proof = scale_to(x_star, model.num_segments, T)
+        assert problem.exact_violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
+        rec = optimize(task_cell, case, cycle_time=T)
+        assert rec.success, f"{T:.4f} s: {rec.detail}"
+        assert rec.energy_total_J <= problem.energy(proof) * (1 + 1e-6)
+    step = round(T_star / 4, 2)
+    result = sweep(task_cell, case, SweepRange(round(T_star + step, 2), FREE_RANGE[0], step))
+    assert result.shortest_feasible_s <= T_star, result.solutions[-1].detail
+    assert result.best()[1].energy_total_J >= free.energy_total_J * (1 - 1e-6)
+    if result.stopped_at_s is not None:  # a feasible T below it would prove it feasible (slowed down)
+        lowest = model.num_segments * model.min_segment_time_s
+        below = optimize(
+            task_cell, case, cycle_time_range=(max(result.stopped_at_s - step, lowest), result.stopped_at_s)
+        )
+        assert not below.success, (
+            f"feasible at {below.timing.cycle_time_s:.4f} s, the sweep stopped at {result.stopped_at_s}"
+        )
+        print(f"sweep: shortest feasible {result.shortest_feasible_s} s, stopped at {result.stopped_at_s} s")
