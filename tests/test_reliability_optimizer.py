@@ -180,7 +180,14 @@ def test_random_task_has_no_false_failure(cell, seed):
     is no lower than the free optimum's, and where it stops a free-cycle-time search a step below finds
     nothing."""
     case = CASES[seed % len(CASES)]
-    task_cell = cell.with_changes({"task.via_points_m": random_task(seed, cell.config.linear_unit.stroke_m)})
+    via = random_task(seed, cell.config.linear_unit.stroke_m)
+    task_cell = cell.with_changes(
+        {
+            "task.via_points_m": via,
+            "task.via_point_frames": ["workpiece"] * len(via),
+            "task.via_points_at_table_start": (len(via) + 1) // 2,  # the first half, the middle one included
+        }
+    )
     model = CaseModel.build(task_cell, case)
     free = optimize(task_cell, case, cycle_time_range=FREE_RANGE)
     assert free.success, free.detail
