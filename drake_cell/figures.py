@@ -300,7 +300,7 @@ def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure
     closed-form integral of P in both cases, so its panel is not shaded.
     """
     keys = _present(optima)
-    fig, axes = _new_figure(7.0, 8.4, 4, 1, top=0.75, sharex=True)
+    fig, axes = _new_figure(7.0, 8.5, 4, 1, top=0.88, sharex=True)
     burnt: dict[str, np.ndarray] = {}
     for k in keys:
         model, rec = optima[k]
@@ -320,19 +320,9 @@ def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure
         _panel_title(axes[j], name)
         axes[j].axhline(0.0, color="0.4", lw=0.7, zorder=2)
         axes[j].grid(True, alpha=0.35)
-        if j < 3 and burnt:
+        if j < 3 and burnt:  # in the panel's title line, above the data
             text = "dissipated: " + ", ".join(f"{burnt[k][j]:.2f} J ({STYLE[k]['label']})" for k in burnt)
-            axes[j].text(
-                0.99,
-                0.04,
-                text,
-                transform=axes[j].transAxes,
-                ha="right",
-                va="bottom",
-                fontsize=7.5,
-                zorder=5,
-                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.8},
-            )
+            _panel_title(axes[j], text, "left", 8)
     axes[-1].set_xlabel("time t [s]")
     axes[-1].set_xlim(0.0, max(_cycle(optima[k][1]) for k in keys))
     extra = [] if regenerative else [Patch(facecolor=SHADE["color"], alpha=SHADE["alpha"])]

@@ -225,3 +225,24 @@ def test_failed_render_leaves_nothing(tmp_path, optima):
     with pytest.raises(ValueError, match="unknown configuration"):
         figures.plot_path({"robot": optima["robot_only"]}, tmp_path / "x.png", "x")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_motor_power_labels_hide_no_data(optima):
+    """Each motor panel's "dissipated" label lies clear of every plotted point (curves and shaded regions, in
+    display coordinates), outside its panel, and clear of the legend."""
+    fig = figures.motor_power_figure(optima, "x", regenerative=False)
+    try:
+        renderer = fig.canvas.get_renderer()
+        legend = fig.legends[0].get_window_extent(renderer)
+        for ax in fig.axes[:3]:
+            (label,) = [t for t in ax.texts if t.get_text().startswith("dissipated:")]
+            box = label.get_window_extent(renderer)
+            points = [line.get_xydata() for line in ax.lines]
+            points += [path.vertices for c in ax.collections for path in c.get_paths()]
+            xy = ax.transData.transform(np.concatenate(points))
+            inside = (xy[:, 0] >= box.x0) & (xy[:, 0] <= box.x1) & (xy[:, 1] >= box.y0) & (xy[:, 1] <= box.y1)
+            assert not inside.any(), xy[inside]
+            assert box.y0 >= ax.get_window_extent(renderer).y1
+            assert not box.overlaps(legend)
+    finally:
+        figures.plt.close(fig)
