@@ -337,3 +337,71 @@ def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure
 def plot_motor_power(optima, path, title: str, regenerative: bool) -> Path:
     """Figs. 6 / 10: motor electric power against time, negative power shaded without regeneration."""
     return save_png(motor_power_figure(optima, title, regenerative), path)
+
+
+# ---- beyond the paper: the layout study ----------------------------------------------
+UNSOLVED_COLOR = "0.85"
+COLOR_SPAN = 1.5  # a heat map's colours span its least energy to this many times it (the rest saturates)
+
+
+def _heat_map(fig, ax, result, E: np.ndarray, gid: str, label: str):
+    """E (nx, ny) over the x-y offsets as colour, nan cells grey; the preset's own layout marked."""
+    plan = result.plan
+    ax.set_facecolor(UNSOLVED_COLOR)
+    finite = E[np.isfinite(E)]
+    lo = finite.min() if finite.size else 0.0
+    hi = min(finite.max(), COLOR_SPAN * lo) if finite.size else 1.0
+    mesh = ax.pcolormesh(
+        plan.x_m, plan.y_m, np.ma.masked_invalid(E.T), shading="nearest", cmap="viridis", vmin=lo, vmax=hi, gid=gid
+    )
+    extend = "max" if finite.size and finite.max() > hi else "neither"
+    fig.colorbar(mesh, ax=ax, label=label, fraction=0.05, pad=0.02, extend=extend)
+    ax.plot(*plan.preset_offset_m[:2], "o", ms=9, mfc="none", mec="white", mew=2, gid=f"{gid}:preset")
+    ax.set(xlabel="workpiece frame offset x [m]", ylabel="offset y [m]", aspect="equal")
+
+
+def layout_figure(result) -> Figure:
+    """The layout study as two heat maps over the workpiece frame's x-y offset: the redundant cell's least energy
+    over the cycle time and the stroke (best stroke per cell printed on small grids), the robot alone's beside
+    it; each panel's least energy starred, the preset's own layout circled."""
+    plan = result.plan
+    fig, (red, alone) = _new_figure(12.5, 5.6, 1, 2, top=1.0)
+    fig.subplots_adjust(right=1 - 0.9 / 12.5, wspace=0.3)
+    E = result.energy_J()
+    least = result.least_over_stroke()
+    _heat_map(fig, red, result, least, "layout:redundant", "least energy [J]")
+    _heat_map(fig, alone, result, result.robot_only_energy_J(), "layout:robot_only", "least energy [J]")
+    if least.size <= 100:  # the stroke of each cell's least energy
+        k = np.argmin(np.where(np.isfinite(E), E, np.inf), axis=2)
+        for i, j in zip(*np.nonzero(np.isfinite(least)), strict=True):
+            red.text(plan.x_m[i], plan.y_m[j], f"{plan.stroke_m[k[i, j]]:.2g}", ha="center", va="center",
+                     fontsize=7, color="white")  # fmt: skip
+    best = result.best()
+    if best is not None:
+        i, j, k = best
+        red.plot(plan.x_m[i], plan.y_m[j], "*", ms=16, mfc="red", mec="white", gid="layout:best")
+        _panel_title(red, f"redundant cell: least {E[best]:.2f} J at H = {plan.stroke_m[k]:.2g} m (*)", "left")
+    alone_best = result.best_robot_only()
+    if alone_best is not None:
+        i, j = alone_best
+        Ea = result.robot_only_energy_J()[alone_best]
+        alone.plot(plan.x_m[i], plan.y_m[j], "*", ms=16, mfc="red", mec="white", gid="layout:robot_only:best")
+        _panel_title(alone, f"robot alone: least {Ea:.2f} J (*)", "left")
+    handles = [
+        Line2D([], [], ls="", marker="*", ms=12, mfc="red", mec="white", label="least energy of the panel"),
+        Line2D([], [], ls="", marker="o", ms=8, mfc="none", mec="0.3", mew=2, label="the preset's own layout"),
+        Patch(facecolor=UNSOLVED_COLOR, label="no optimum (out of reach, infeasible or failed)"),
+    ]
+    _top_legend(fig, handles)
+    drives = "regenerative" if plan.regenerative else "non-regenerative"
+    fig.suptitle(
+        f"Least energy over the layout, synchronized via timing ({Path(plan.preset).stem}, {drives} drives)",
+        y=1 - 0.1 / fig.get_figheight(),
+        va="top",
+    )
+    return fig
+
+
+def plot_layout(result, path) -> Path:
+    """The layout study's heat maps as a PNG at ``path``."""
+    return save_png(layout_figure(result), path)

@@ -14,6 +14,7 @@ from drake_cell.case import Case
 from drake_cell.cycle_time_sweep import SweepRange, sweep_model
 from drake_cell.energy import cell_energy, table_energy_of
 from drake_cell.evaluation import evaluate_vector, profiles
+from drake_cell.layout import LayoutPlan, LayoutResult, Optimum
 from drake_cell.model import CaseModel
 from drake_cell.motion import fit_motion
 from drake_cell.solve import optimize_model
@@ -244,5 +245,63 @@ def test_motor_power_labels_hide_no_data(optima):
             assert not inside.any(), xy[inside]
             assert box.y0 >= ax.get_window_extent(renderer).y1
             assert not box.overlaps(legend)
+    finally:
+        figures.plt.close(fig)
+
+
+def _synthetic_layout(rng) -> LayoutResult:
+    """A 5 x 4 x 3 layout study with random energies and a few placements without an optimum."""
+    nx, ny, nh = 5, 4, 3
+    E = 12.0 + 6.0 * rng.random((nx, ny, nh))
+    E[0, 0, :] = np.nan  # no stroke reaches
+    E[1, 2, 1] = np.nan
+    Er = 18.0 + 6.0 * rng.random((nx, ny))
+    Er[4, :] = np.nan
+
+    def optimum(e):
+        return Optimum("unreachable") if np.isnan(e) else Optimum("optimal", float(e), 2.5)
+
+    plan = LayoutPlan("paper_calibrated", True, np.linspace(-1.0, 0.2, nx), np.linspace(-0.9, 0.3, ny),
+                      np.linspace(0.4, 1.0, nh), np.array([-0.19, -0.22, 0.0]), 0.8)  # fmt: skip
+    return LayoutResult(
+        plan,
+        [[[optimum(E[i, j, k]) for k in range(nh)] for j in range(ny)] for i in range(nx)],
+        [[optimum(Er[i, j]) for j in range(ny)] for i in range(nx)],
+        Optimum("optimal", 14.0, 2.3),
+        Optimum("optimal", 20.0, 3.0),
+    )
+
+
+def _cell_centre(mesh, flat_index: int) -> np.ndarray:
+    """The centre of a QuadMesh's cell (row-major over its (ny, nx) data), from its corner coordinates."""
+    corners = mesh.get_coordinates()  # (ny + 1, nx + 1, 2)
+    j, i = np.unravel_index(flat_index, (corners.shape[0] - 1, corners.shape[1] - 1))
+    return corners[j : j + 2, i : i + 2].reshape(-1, 2).mean(axis=0)
+
+
+def test_layout_heat_maps_star_the_least_of_their_grid_data(tmp_path, rng):
+    """Each panel's star is on the cell of its data's least value; the redundant cell's data is the least over
+    the strokes of every placement (grey where none), the robot alone's its energies."""
+    result = _synthetic_layout(rng)
+    out = figures.plot_layout(result, tmp_path / "layout.png")
+    _check_png(out, lambda: figures.layout_figure(result))
+    fig = figures.layout_figure(result)
+    try:
+        E = result.energy_J()
+        least = np.full(E.shape[:2], np.nan)  # the least over the strokes, by hand
+        for i, j in np.ndindex(*least.shape):
+            finite = E[i, j][np.isfinite(E[i, j])]
+            least[i, j] = finite.min() if finite.size else np.nan
+        for gid, star, expected in (
+            ("layout:redundant", "layout:best", least),
+            ("layout:robot_only", "layout:robot_only:best", result.robot_only_energy_J()),
+        ):
+            mesh = _gid(fig, gid)
+            data = np.ma.filled(mesh.get_array().astype(float), np.nan).reshape(len(result.plan.y_m), -1)
+            np.testing.assert_array_equal(data, expected.T)
+            np.testing.assert_allclose(np.ravel(_gid(fig, star).get_data()), _cell_centre(mesh, np.nanargmin(data)))
+        i, j, k = result.best()
+        assert E[i, j, k] == np.nanmin(E)
+        assert np.ravel(_gid(fig, "layout:best").get_data()).tolist() == [result.plan.x_m[i], result.plan.y_m[j]]
     finally:
         figures.plt.close(fig)
