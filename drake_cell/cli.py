@@ -24,6 +24,7 @@ from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import Evaluation, evaluate
 from drake_cell.io import check_writable
+from drake_cell.layout import DEFAULT_GRID, LayoutGrid
 from drake_cell.presets import MODELS_DIR, preset_path
 from drake_cell.solution import Solution
 from drake_cell.solve import optimize
@@ -221,6 +222,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         args.workers,
         not args.no_animation,
         progress=sys.stderr.isatty(),
+        paper_only=args.paper_only,
+        layout_grid=LayoutGrid.parse(args.layout_grid),
     )
     print(f"wrote {args.output}/REPORT.md, summary.json, index.html in {summary['reproduce_wall_s']:.1f} s")
     return 0
@@ -293,6 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     SweepRange.add_arguments(p)
     p.add_argument("--workers", type=int, default=2, help="processes (default 2, the machine's cores)")
     p.add_argument("--no-animation", action="store_true", help="skip the Meshcat HTML animations")
+    p.add_argument("--paper-only", action="store_true", help="the paper's study alone (no section beyond it)")
+    p.add_argument(
+        "--layout-grid",
+        default=str(DEFAULT_GRID),
+        help=f"placements along x, along y and strokes of the layout study (default {DEFAULT_GRID})",
+    )
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("calibrate", help="identify the values the paper leaves out; writes the calibrated preset")

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from pathlib import Path
 
 from drake_cell.calibrate import UNKNOWNS
 from drake_cell.claims import all_claims
 from drake_cell.config import get_field, load_config
 from drake_cell.io import write_atomic, write_json
+from drake_cell.layout import LayoutResult, Optimum
 from drake_cell.paper import PAPER_OPTIMA
 from drake_cell.study import CASES, CONFIGS, CaseResult
 
@@ -72,14 +74,23 @@ def _num(v: float | None, digits: int) -> str:
     return "n/a" if v is None else f"{v:.{digits}f}"
 
 
-def headline_rows(summary: dict, preset: str, printed: bool = False) -> list[str]:
-    """Markdown rows of the headline table: paper, ours and the relative difference."""
+VARIANTS = {"printed_eq21": " (printed Eq. 21)", "synchronized": " (synchronized)"}  # redundant-cell rows
+
+
+def headline_rows(summary: dict, preset: str, variant: str | None = None) -> list[str]:
+    """Markdown rows of the headline table: paper, ours and the relative difference; a variant (a key of
+    VARIANTS) gives the redundant cell's rows with the printed Eq. 21 or the synchronized via timing."""
     rows = []
+    numbers = {
+        None: lambda: summary[preset],
+        "printed_eq21": lambda: summary["printed_eq21"][preset],
+        "synchronized": lambda: summary[preset]["synchronized"],
+    }[variant]()
     for (case, config), (E, T) in PAPER_OPTIMA.items():
-        if printed and config != "redundant":
+        if variant and config != "redundant":
             continue
-        s = (summary["printed_eq21"][preset] if printed else summary[preset])[case][config]
-        label = f"{preset}{' (printed Eq. 21)' if printed else ''}"
+        s = numbers[case][config]
+        label = f"{preset}{VARIANTS.get(variant, '')}"
         rows.append(
             f"| {label} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
             f"{_pct(s['energy_J'], E)} | {T:g} | {_num(s['cycle_time_s'], 3)} | {_pct(s['cycle_time_s'], T)} |"
@@ -87,32 +98,114 @@ def headline_rows(summary: dict, preset: str, printed: bool = False) -> list[str
     return rows
 
 
-def write_outputs(out: Path, results: dict[tuple[str, str], CaseResult], printed: dict, wall_s: float) -> dict:
-    """summary.json, REPORT.md and index.html of a reproduce run."""
+def _claims(results: dict[str, CaseResult]) -> list:
+    """The claims of the text on the results of both cases (with one via timing)."""
+    return all_claims(
+        {c: r.sweeps for c, r in results.items()},
+        {c: r.optima for c, r in results.items()},
+        {c: r.table_regenerated_J for c, r in results.items()},
+    )
+
+
+def _claims_json(claims: list) -> list[dict]:
+    return [{"key": k.key, "claim": k.text, "holds": bool(k.holds), "numbers": k.numbers} for k in claims]
+
+
+def _misses(result: CaseResult) -> list[float] | None:
+    return None if result.via_miss_mm is None else result.via_miss_mm.tolist()
+
+
+def write_outputs(
+    out: Path,
+    results: dict[tuple[str, str], CaseResult],
+    printed: dict,
+    wall_s: float,
+    layout: LayoutResult | None = None,
+) -> dict:
+    """summary.json, REPORT.md and index.html of a reproduce run (with the synchronized via timing where the
+    results have it, and the layout study if given)."""
     presets = sorted({p for p, _ in results}, key=lambda p: p != "paper_calibrated")
     summary: dict = {}
-    claims = {}
+    claims, synchronized_claims = {}, {}
     for p in presets:
         summary[p] = {c: {g: _entry(results[(p, c)].optima[g]) for g in CONFIGS} for c in CASES}
         for c in CASES:
             for g in CONFIGS:
                 summary[p][c][g]["within_position_limits"] = _entry(results[(p, c)].within_limits[g])
-        optima = {c: results[(p, c)].optima for c in CASES}
-        sweeps = {c: results[(p, c)].sweeps for c in CASES}
-        regenerated = {c: results[(p, c)].table_regenerated_J for c in CASES}
-        claims[p] = all_claims(sweeps, optima, regenerated)
-        summary.setdefault("claims", {})[p] = [
-            {"key": k.key, "claim": k.text, "holds": bool(k.holds), "numbers": k.numbers} for k in claims[p]
-        ]
+        claims[p] = _claims({c: results[(p, c)] for c in CASES})
+        summary.setdefault("claims", {})[p] = _claims_json(claims[p])
+        summary[p]["paper_timing_via_miss_mm"] = {c: _misses(results[(p, c)]) for c in CASES}
+        sync = {c: results[(p, c)].synchronized for c in CASES}
+        if all(r is not None for r in sync.values()):
+            summary[p]["synchronized"] = {c: {"redundant": _entry(r.optima["redundant"])} for c, r in sync.items()}
+            summary[p]["synchronized_via_miss_mm"] = {c: _misses(r) for c, r in sync.items()}
+            synchronized_claims[p] = _claims(sync)
+            summary.setdefault("claims_synchronized", {})[p] = _claims_json(synchronized_claims[p])
     if printed:
         summary["printed_eq21"] = {
             "paper_literal": {c: {"redundant": _entry(v["redundant"])} for c, v in printed.items()}
         }
+    if layout is not None:
+        summary["layout"] = layout_summary(layout)
     summary["reproduce_wall_s"] = wall_s
     write_json(out / "summary.json", summary)
-    write_atomic(out / "REPORT.md", report_markdown(summary, results, claims, presets))
-    write_atomic(out / "index.html", index_html(results, presets))
+    write_atomic(out / "REPORT.md", report_markdown(summary, results, claims, presets, synchronized_claims))
+    write_atomic(out / "index.html", index_html(results, presets, layout is not None))
     return summary
+
+
+def _optimum_json(o: Optimum) -> dict:
+    return {"status": o.status, "energy_J": _finite(o.energy_J), "cycle_time_s": _finite(o.cycle_time_s)}
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def layout_summary(layout: LayoutResult) -> dict:
+    """The layout study as plain data: the grid, every optimum, the least energies and the preset's own layout."""
+    plan = layout.plan
+    out = {
+        "preset": Path(plan.preset).stem,
+        "drives": "regenerative" if plan.regenerative else "per-drive",
+        "via_timing": "synchronized",
+        "x_m": plan.x_m.tolist(),
+        "y_m": plan.y_m.tolist(),
+        "stroke_m": plan.stroke_m.tolist(),
+        "redundant": [[[_optimum_json(o) for o in row] for row in col] for col in layout.redundant],
+        "robot_only": [[_optimum_json(o) for o in col] for col in layout.robot_only],
+        "status_counts": layout.status_counts(),
+        "preset_layout": {
+            "x_m": float(plan.preset_offset_m[0]),
+            "y_m": float(plan.preset_offset_m[1]),
+            "stroke_m": plan.preset_stroke_m,
+            "redundant": _optimum_json(layout.preset_redundant),
+            "robot_only": _optimum_json(layout.preset_robot_only),
+        },
+        "best": None,
+        "best_robot_only": None,
+    }
+    best = layout.best()
+    if best is not None:
+        i, j, k = best
+        o = layout.redundant[i][j][k]
+        out["best"] = {
+            "x_m": float(plan.x_m[i]),
+            "y_m": float(plan.y_m[j]),
+            "stroke_m": float(plan.stroke_m[k]),
+            **_optimum_json(o),
+            "robot_only": _optimum_json(layout.robot_only[i][j]),
+            "saving_vs_preset_layout": _finite(1 - o.energy_J / layout.preset_redundant.energy_J),
+        }
+    alone = layout.best_robot_only()
+    if alone is not None:
+        i, j = alone
+        out["best_robot_only"] = {
+            "x_m": float(plan.x_m[i]),
+            "y_m": float(plan.y_m[j]),
+            **_optimum_json(layout.robot_only[i][j]),
+        }
+    return out
 
 
 JOINT_UNITS = ("rad", "rad", "m")
@@ -155,7 +248,133 @@ def within_limits_rows(summary: dict, preset: str) -> list[str]:
     return rows
 
 
-def report_markdown(summary: dict, results: dict, claims: dict, presets: list[str]) -> str:
+MET_MM = 0.5  # a via-point the tool passes within this distance counts as met
+
+
+def _listing(numbers: list[int]) -> str:
+    """1, 2 and 3."""
+    words = [str(k) for k in numbers]
+    return " and ".join([", ".join(words[:-1]), words[-1]]) if len(words) > 1 else "".join(words)
+
+
+def via_miss_section(summary: dict, presets: list[str]) -> list[str]:
+    """The paper's via timing in the workpiece frame: how far the redundant cell's tool passes from each
+    via-point at its time, the synchronized via timing's largest miss, and what they mean for a pick and place."""
+    rows = [(p, c) for p in presets for c in CASES if summary[p]["paper_timing_via_miss_mm"][c] is not None]
+    if not rows:
+        return []
+    sync = all("synchronized" in summary[p] for p in presets)
+    n = len(summary[rows[0][0]]["paper_timing_via_miss_mm"][rows[0][1]])
+    lines = [
+        "",
+        "## The task in the workpiece frame",
+        "",
+        "How far the redundant cell's tool frame is, by the plant's forward kinematics, from each via-point at "
+        "that via-point's time (the via-points ride on the table, in the workpiece frame), at the free-cycle-time "
+        "optimum with the paper's via timing"
+        + (", and the largest over all via-points with the synchronized one" if sync else "")
+        + ":",
+        "",
+        "| preset | drives | "
+        + " | ".join(f"via {k + 1} [mm]" for k in range(n))
+        + (" | synchronized: largest [mm] |" if sync else " |"),
+        "| --- | --- | " + " | ".join("---" for _ in range(n)) + (" | --- |" if sync else " |"),
+    ]
+    for p, c in rows:
+        miss = summary[p]["paper_timing_via_miss_mm"][c]
+        cells = " | ".join(f"{m:.1f}" for m in miss)
+        extra = ""
+        if sync:
+            s = summary[p]["synchronized_via_miss_mm"][c]
+            extra = " | n/a |" if s is None else f" | {max(s):.2g} |"
+        lines.append(f"| {p} | {CASE_NAMES[c]} | {cells}" + (extra or " |"))
+    misses = [summary[p]["paper_timing_via_miss_mm"][c] for p, c in rows]
+    met = [k + 1 for k in range(n) if all(m[k] <= MET_MM for m in misses)]
+    missed = [k + 1 for k in range(n) if k + 1 not in met]
+    if not missed:
+        return lines
+    worst = max(max(m) for m in misses)
+    least = min(min(m[k - 1] for k in missed) for m in misses)
+    text = (
+        f"With the paper's via timing the redundant cell meets via-points {_listing(met) or 'none'} "
+        f"(within {MET_MM:g} mm) and passes {least:.0f} to {worst:.0f} mm away from where via-points "
+        f"{_listing(missed)} are on the workpiece. In the paper's task the first and the last via-points are the "
+        "pick and the place on the workpiece, the ones between them the way up from the one and down onto the "
+        f"other: at the optimum the part leaves its seat and reaches the next one swept up to {worst:.0f} mm "
+        "sideways, through whatever stands beside the seats (fixtures, neighbouring parts), so the paper's "
+        "optimum is not a pick and place the cell could run as it is."
+    )
+    if sync:
+        energy = {p: {c: summary[p][c]["redundant"]["energy_J"] for c in CASES} for p in presets}
+        synced = {p: {c: summary[p]["synchronized"][c]["redundant"]["energy_J"] for c in CASES} for p in presets}
+        costs = [f"{p}, {CASE_NAMES[c]}: {_pct(synced[p][c], energy[p][c])}" for p, c in rows]
+        largest = max(max(summary[p]["synchronized_via_miss_mm"][c] or [0.0]) for p, c in rows)
+        text += (
+            f" The synchronized via timing passes every via-point (largest miss {largest:.2g} mm), for this much "
+            "more energy at the redundant cell's optimum: " + "; ".join(costs) + "."
+        )
+    return lines + ["", text]
+
+
+def layout_section(layout: dict) -> list[str]:
+    """The layout study: the heat maps, the grid, the best placement and what it saves against the preset's own."""
+    x, y, H = layout["x_m"], layout["y_m"], layout["stroke_m"]
+    spacing = " x ".join(f"{(v[-1] - v[0]) / (len(v) - 1):.3f}" if len(v) > 1 else "-" for v in (x, y))
+    counts = ", ".join(f"{n} {status}" for status, n in layout["status_counts"].items())
+    own = layout["preset_layout"]
+    lines = [
+        "",
+        "## Where to put the workpiece: layout co-design (beyond the paper)",
+        "",
+        "![Least energy over the workpiece frame's placement](layout/layout.png)",
+        "",
+        f"The redundant cell's least energy over the cycle time ({layout['preset']}, {layout['drives']} drives, "
+        f"synchronized via timing: the task done in the workpiece frame) at each placement of the workpiece frame "
+        f"(`linear_unit.workpiece_offset_m`) on a {len(x)} x {len(y)} grid of x-y offsets, {x[0]:.3f} .. "
+        f"{x[-1]:.3f} m by {y[0]:.3f} .. {y[-1]:.3f} m (spacing {spacing} m: the box of the offsets at which the "
+        f"robot may reach the task), and each stroke H in {', '.join(f'{h:.3g}' for h in H)} m; beside it the robot "
+        f"alone at each placement. Each point is one free-cycle-time solve (the chord and centripetal starts at "
+        f"one cycle time) after a reach check; of the redundant cell's {sum(layout['status_counts'].values())} "
+        f"points: {counts}. Every point is in [layout/layout.csv](layout/layout.csv); `drake-cell reproduce "
+        "--layout-grid NXxNYxNH` runs a denser grid.",
+        "",
+    ]
+    best, ref = layout["best"], own["redundant"]
+    if best is None:
+        return lines + ["No placement of the grid has an optimum."]
+    text = (
+        f"Best placement of the grid: offset ({best['x_m']:.3f}, {best['y_m']:.3f}) m, H = {best['stroke_m']:.3g} m: "
+        f"{best['energy_J']:.2f} J at T = {best['cycle_time_s']:.3f} s"
+    )
+    if ref["energy_J"] is not None:
+        text += (
+            f", against {ref['energy_J']:.2f} J at T = {ref['cycle_time_s']:.3f} s at the preset's own layout "
+            f"(offset ({own['x_m']:.3f}, {own['y_m']:.3f}) m, H = {own['stroke_m']:.3g} m, the same solve): "
+            f"{100 * best['saving_vs_preset_layout']:.1f} % less energy"
+        )
+    alone, alone_best, alone_own = best["robot_only"], layout["best_robot_only"], own["robot_only"]
+    text += (
+        ". The robot alone needs "
+        + (
+            f"{alone['energy_J']:.2f} J there"
+            if alone["energy_J"] is not None
+            else f"no optimum there: {alone['status']}"
+        )
+        + (f", {alone_own['energy_J']:.2f} J at the preset's layout" if alone_own["energy_J"] is not None else "")
+        + (
+            f" and {alone_best['energy_J']:.2f} J at its own best placement of the grid ({alone_best['x_m']:.3f}, "
+            f"{alone_best['y_m']:.3f}) m"
+            if alone_best is not None
+            else ""
+        )
+        + "."
+    )
+    return lines + [text]
+
+
+def report_markdown(
+    summary: dict, results: dict, claims: dict, presets: list[str], synchronized_claims: dict | None = None
+) -> str:
     lines = [
         "# drake-cell: reproduction of Boscariol & Richiedei (2019)",
         "",
@@ -165,20 +384,31 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
         "## The eight headline numbers",
         "",
         "Least energy over the cycle time (free-cycle-time optimum, via timing `paper`) and its cycle time. "
-        "The table's energy is the corrected Eq. 21 unless marked.",
+        "The table's energy is the corrected Eq. 21 unless marked."
+        + (
+            " Rows marked (synchronized): the redundant cell with the synchronized via timing (each via-point "
+            "reached where the table is at its time: the task done in the workpiece frame); the robot alone's "
+            "table stands still, so its optimum is the same with either via timing."
+            if any("synchronized" in summary[p] for p in presets)
+            else ""
+        ),
         "",
         "| preset | drives | configuration | paper E [J] | ours E [J] | diff | paper T [s] | ours T [s] | diff |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for p in presets:
         lines += headline_rows(summary, p)
+    for p in presets:
+        if "synchronized" in summary[p]:
+            lines += headline_rows(summary, p, "synchronized")
     if "printed_eq21" in summary:
-        lines += headline_rows(summary, "paper_literal", printed=True)
+        lines += headline_rows(summary, "paper_literal", "printed_eq21")
     lines += ["", "Optimal acceleration time of the table, t_a / T:", ""]
     for p in presets:
         for c in CASES:
             r = summary[p][c]["redundant"].get("accel_ratio")
             lines.append(f"- {p}, {CASE_NAMES[c]}: t_a / T = {_num(r, 4)}")
+    lines += via_miss_section(summary, presets)
     limits = next(
         r.optima[g].evaluation.position_limits for r in results.values() for g in CONFIGS if r.optima[g].success
     )
@@ -262,9 +492,16 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
         ]
     lines += ["", "## The claims of the text", ""]
     for p in presets:
-        lines += [f"### {p}", "", "| claim | verdict | the numbers |", "| --- | --- | --- |"]
-        lines += [f"| {k.text} | {'holds' if k.holds else '**does not hold**'} | {k.numbers} |" for k in claims[p]]
-        lines.append("")
+        for title, verdicts in ((p, claims), (f"{p}, synchronized via timing", synchronized_claims or {})):
+            if p not in verdicts:
+                continue
+            lines += [f"### {title}", "", "| claim | verdict | the numbers |", "| --- | --- | --- |"]
+            lines += [
+                f"| {k.text} | {'holds' if k.holds else '**does not hold**'} | {k.numbers} |" for k in verdicts[p]
+            ]
+            lines.append("")
+    if "layout" in summary:
+        lines += layout_section(summary["layout"])
     lines += [
         "## The paper's typos that the model corrects",
         "",
@@ -281,8 +518,13 @@ def report_markdown(summary: dict, results: dict, claims: dict, presets: list[st
     return "\n".join(lines) + "\n"
 
 
-def index_html(results: dict, presets: list[str]) -> str:
+def index_html(results: dict, presets: list[str], layout: bool = False) -> str:
     items = ['<li><a href="REPORT.md">REPORT.md</a> (the report) and <a href="summary.json">summary.json</a></li>']
+    if layout:
+        items.append(
+            '<li>layout study: <a href="layout/layout.png">heat maps</a>, '
+            '<a href="layout/layout.csv">layout.csv</a></li>'
+        )
     for p in presets:
         for c in CASES:
             base = f"{p}/{c}"

@@ -3,7 +3,10 @@
 reproduce: both cases (regenerative, non-regenerative) for both presets
 (paper_literal, paper_calibrated): the sweeps in a process pool, then the
 free-cycle-time optima, files, figures and animations of each case; then
-results/summary.json, results/REPORT.md and results/index.html.
+results/summary.json, results/REPORT.md and results/index.html. Beyond the paper
+(unless ``paper_only``), in the same pool: the redundant cell's sweeps with the
+synchronized via timing, and the layout study (drake_cell.layout) on the calibrated
+preset with regenerative drives, into results/layout/.
 
 The study is written into a new folder beside the results folder, which takes its place
 in one step at the end: an interrupted or failed run leaves the earlier results as they
@@ -24,37 +27,57 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from drake_cell.cycle_time_sweep import SweepRange
+from drake_cell.cycle_time_sweep import SweepRange, SweepResult
 from drake_cell.errors import DrakeCellError
 from drake_cell.io import replaced_folder
+from drake_cell.layout import DEFAULT_GRID, LayoutGrid, LayoutPlan, solve_column, write_layout
 from drake_cell.report import write_outputs
 from drake_cell.study import CASES, CONFIGS, CaseResult, printed_eq21_optima, run_sweep, solve_case, write_case
 
 PRESETS = ("paper_literal", "paper_calibrated")
+LAYOUT_CASE = ("paper_calibrated", "regen")  # the preset and drives of the layout study
 
 
 def reproduce(
-    out: Path, presets: dict[str, Path], rng: SweepRange, workers: int = 2, animate: bool = True, progress: bool = False
+    out: Path,
+    presets: dict[str, Path],
+    rng: SweepRange,
+    workers: int = 2,
+    animate: bool = True,
+    progress: bool = False,
+    paper_only: bool = False,
+    layout_grid: LayoutGrid | None = DEFAULT_GRID,
 ) -> dict:
     """Runs the study into ``out`` (replaced as a whole, at the end); returns the summary (also summary.json).
 
     The sweeps go to the pool longest first (non-regenerative, about three times the
-    regenerative ones); each case is finished as soon as both of its sweeps are in.
+    regenerative ones); each case is finished as soon as all of its sweeps are in. Beyond the paper
+    (unless ``paper_only``): the synchronized via timing's sweeps, and the layout study on ``layout_grid``
+    (None: none), one unit of work per column of placements.
     """
     if not (isinstance(workers, int) and workers >= 1):
         raise DrakeCellError(f"workers: expected at least 1, got {workers}")
     t0 = time.perf_counter()
     cases = sorted(CASES, key=lambda c: CASES[c])  # non-regenerative first
     with replaced_folder(out, "summary.json") as new, _pool(workers) as pool:
+        # the robot alone's table stands still: its sweep is the same with either via timing
+        lines = [(g, "paper") for g in CONFIGS] + ([] if paper_only else [("redundant", "synchronized")])
         pending = {
-            pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng): ("sweep", p, c, g)
-            for c in cases for p in presets for g in CONFIGS
+            pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng, "snopt", v): ("sweep", p, c, g, v)
+            for c in cases for p in presets for g, v in lines
         }  # fmt: skip
         if "paper_literal" in presets:
             pending.update({pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng): ("printed", c)
                             for c in cases})  # fmt: skip
+        layout_preset, layout_case = LAYOUT_CASE
+        layout = plan = None
+        if not paper_only and layout_grid is not None and layout_preset in presets:
+            plan = LayoutPlan.of(str(presets[layout_preset]), CASES[layout_case], layout_grid)
+            pending.update(
+                {pool.submit(solve_column, *unit, rng): ("layout", i) for i, unit in enumerate(plan.units())}
+            )
         steps = len(pending) + len(presets) * len(CASES)
-        sweeps, results, printed = {}, {}, {}
+        sweeps, results, printed, layout_columns = {}, {}, {}, {}
         with tqdm(total=steps, desc="reproduce", unit="step", disable=not progress, leave=False) as bar:
             while pending:
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -66,16 +89,22 @@ def reproduce(
                         printed[key[0]] = value
                     elif kind == "case":
                         results[tuple(key)] = value
+                    elif kind == "layout":
+                        layout_columns[key[0]] = value
+                        if len(layout_columns) == len(plan.units()):
+                            layout = plan.result([layout_columns[i] for i in range(len(layout_columns))])
+                            write_layout(layout, new / "layout")
                     else:
-                        p, c, g = key
-                        sweeps[(p, c, g)] = value
-                        if all((p, c, h) in sweeps for h in CONFIGS):
-                            by_config = {h: sweeps[(p, c, h)] for h in CONFIGS}
-                            job = pool.submit(finish_case, str(presets[p]), c, by_config, new / p / c, rng, animate)
-                            pending[job] = ("case", p, c)
+                        p, c, g, v = key
+                        sweeps[(p, c, g, v)] = value
+                        if all((p, c, h, w) in sweeps for h, w in lines):
+                            by_config = {h: sweeps[(p, c, h, "paper")] for h in CONFIGS}
+                            synced = sweeps.get((p, c, "redundant", "synchronized"))
+                            args = (str(presets[p]), c, by_config, synced, new / p / c, rng, animate)
+                            pending[pool.submit(finish_case, *args)] = ("case", p, c)
         results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
         printed = {c: printed[c] for c in CASES if c in printed}
-        return write_outputs(new, results, printed, time.perf_counter() - t0)
+        return write_outputs(new, results, printed, time.perf_counter() - t0, layout)
 
 
 @contextlib.contextmanager
@@ -121,8 +150,16 @@ def _worker_init(drake_level: int) -> None:
     tqdm.set_lock(threading.RLock())
 
 
-def finish_case(preset: str, case: str, sweeps: dict, out_dir: Path, rng: SweepRange, animate: bool) -> CaseResult:
+def finish_case(
+    preset: str,
+    case: str,
+    sweeps: dict,
+    synchronized: SweepResult | None,
+    out_dir: Path,
+    rng: SweepRange,
+    animate: bool,
+) -> CaseResult:
     """The free-cycle-time optima of a case from its sweeps, then its files (a unit of work for the pool)."""
-    result = solve_case(preset, case, sweeps, rng)
+    result = solve_case(preset, case, sweeps, rng, synchronized)
     write_case(result, out_dir, animate)
     return result

@@ -4,7 +4,9 @@ A case is a preset and a kind of drive (regenerative or not); it compares the tw
 robot alone and the redundant cell, with the paper's via timing. :func:`solve_case` computes everything
 the report and the figures need; :func:`write_case` renders it into ``<out>/<preset>/<case>/``: sweep.csv,
 optimum_robot_only.json, optimum_redundant.json, the PNG figures of Figs. 2-10 and animation.html; beyond
-the paper, optimum_<configuration>_position_limits.json, the optima within the URDF's joint position limits.
+the paper, optimum_<configuration>_position_limits.json, the optima within the URDF's joint position limits,
+and optimum_redundant_synchronized.json, the redundant cell's optimum with the synchronized via timing (the
+robot alone is the same with either via timing: its table stands still).
 """
 
 from __future__ import annotations
@@ -27,20 +29,28 @@ CONFIGS = ("robot_only", "redundant")
 CASES = {"regen": True, "non_regen": False}
 
 
-def case_of(config: str, regenerative: bool, table_formula: str = "corrected", position_limits: bool = False) -> Case:
-    """The case of a configuration, with the paper's via timing."""
+def case_of(
+    config: str,
+    regenerative: bool,
+    table_formula: str = "corrected",
+    position_limits: bool = False,
+    via_timing: str = "paper",
+) -> Case:
+    """The case of a configuration (the paper's via timing unless given)."""
     return Case(
         robot_only=config == "robot_only",
         regenerative=regenerative,
-        via_timing="paper",
+        via_timing=via_timing,
         table_formula=table_formula,
         position_limits=position_limits,
     )
 
 
-def run_sweep(preset: str, config: str, regenerative: bool, rng: SweepRange, solver: str = "snopt") -> SweepResult:
+def run_sweep(
+    preset: str, config: str, regenerative: bool, rng: SweepRange, solver: str = "snopt", via_timing: str = "paper"
+) -> SweepResult:
     """The sweep of one configuration (a unit of work for a process pool)."""
-    model = CaseModel.build(Cell.from_yaml(preset), case_of(config, regenerative))
+    model = CaseModel.build(Cell.from_yaml(preset), case_of(config, regenerative, via_timing=via_timing))
     return sweep_model(model, rng, solver, progress=False)
 
 
@@ -65,11 +75,23 @@ def table_regenerated_J(model: CaseModel, solution: Solution, samples: int = 200
     return float(-np.trapezoid(np.minimum(P, 0.0), t))
 
 
+def via_misses_mm(model: CaseModel, solution: Solution) -> np.ndarray:
+    """How far (mm) the tool frame's origin is from each via-point at that via-point's time, in the frame the
+    via-point is given in (the workpiece frame rides on the table), by the plant's forward kinematics."""
+    e, cell = solution.evaluation, model.cell
+    t = e.timing.via_times_s
+    q4 = np.zeros(len(t)) if e.table_trajectory is None else e.table_trajectory.motion.evaluate(t)
+    p_W = cell.tool_positions(e.via_q)
+    p = np.where(model.plan.on_table[:, None], cell.in_workpiece_frame(p_W, q4), cell.X_WB.inverse().multiply(p_W.T).T)
+    return 1e3 * np.linalg.norm(p - np.asarray(cell.config.task.via_points_m), axis=1)
+
+
 @dc.dataclass(frozen=True)
 class CaseResult:
-    """The outcome of one case: its sweeps, its free-cycle-time optima per configuration, and beyond the
-    paper the optima within the URDF's position limits; the table's regenerated energy at the redundant
-    optimum (None if it failed)."""
+    """The outcome of one case with one via timing: its sweeps, its free-cycle-time optima per configuration,
+    and beyond the paper the optima within the URDF's position limits (paper via timing only); at the redundant
+    optimum (None if it failed) the table's regenerated energy and the via-point misses (mm, each via-point);
+    with the paper's via timing, the same case with the synchronized one where it was computed."""
 
     preset: str
     case: str
@@ -77,10 +99,27 @@ class CaseResult:
     optima: dict[str, Solution]
     within_limits: dict[str, Solution]
     table_regenerated_J: float | None
+    via_miss_mm: np.ndarray | None
+    via_timing: str = "paper"
+    synchronized: CaseResult | None = None
 
 
-def solve_case(preset: str, case: str, sweeps: dict[str, SweepResult], rng: SweepRange) -> CaseResult:
-    """The free-cycle-time optima of a case from its sweeps, with and without the position limits."""
+def _redundant_numbers(model: CaseModel, solution: Solution) -> tuple[float | None, np.ndarray | None]:
+    """The table's regenerated energy and the via-point misses at the redundant cell's optimum (None if failed)."""
+    if not solution.success:
+        return None, None
+    return table_regenerated_J(model, solution), via_misses_mm(model, solution)
+
+
+def solve_case(
+    preset: str,
+    case: str,
+    sweeps: dict[str, SweepResult],
+    rng: SweepRange,
+    synchronized_sweep: SweepResult | None = None,
+) -> CaseResult:
+    """The free-cycle-time optima of a case from its sweeps, with and without the position limits; with the
+    redundant cell's sweep for the synchronized via timing, its optimum too."""
     regenerative = CASES[case]
     cell = Cell.from_yaml(preset)
     models = {c: CaseModel.build(cell, case_of(c, regenerative)) for c in CONFIGS}
@@ -89,9 +128,23 @@ def solve_case(preset: str, case: str, sweeps: dict[str, SweepResult], rng: Swee
         c: free_optimum(CaseModel.build(cell, case_of(c, regenerative, position_limits=True)), sweeps[c], rng)
         for c in CONFIGS
     }
-    red = optima["redundant"]
-    regenerated = table_regenerated_J(models["redundant"], red) if red.success else None
-    return CaseResult(preset, case, sweeps, optima, within, regenerated)
+    result = CaseResult(
+        preset, case, sweeps, optima, within, *_redundant_numbers(models["redundant"], optima["redundant"])
+    )
+    if synchronized_sweep is None:
+        return result
+    model = CaseModel.build(cell, case_of("redundant", regenerative, via_timing="synchronized"))
+    red = free_optimum(model, synchronized_sweep, rng)
+    sync = CaseResult(
+        preset,
+        case,
+        {**sweeps, "redundant": synchronized_sweep},
+        {**optima, "redundant": red},
+        {},
+        *_redundant_numbers(model, red),
+        via_timing="synchronized",
+    )
+    return dc.replace(result, synchronized=sync)
 
 
 def printed_eq21_optima(preset: str, case: str, rng: SweepRange) -> dict[str, Solution]:
@@ -111,6 +164,9 @@ def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:
     for c in CONFIGS:
         write_atomic(out_dir / f"optimum_{c}.json", result.optima[c].dumps() + "\n")
         write_atomic(out_dir / f"optimum_{c}_position_limits.json", result.within_limits[c].dumps() + "\n")
+    if result.synchronized is not None:
+        sync = result.synchronized.optima["redundant"]
+        write_atomic(out_dir / "optimum_redundant_synchronized.json", sync.dumps() + "\n")
     pairs = {
         c: (CaseModel.build(cell, case_of(c, regenerative)), result.optima[c])
         for c in CONFIGS

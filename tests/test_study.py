@@ -15,24 +15,29 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import REPO
+from pydrake.math import RigidTransform
 
 from drake_cell.cell import Cell
+from drake_cell.cli import main
 from drake_cell.cycle_time_sweep import SweepRange
-from drake_cell.evaluation import evaluate, evaluate_vector, profiles
+from drake_cell.evaluation import Evaluation, evaluate, evaluate_vector, profiles
+from drake_cell.layout import LayoutGrid
 from drake_cell.model import CaseModel
-from drake_cell.reproduce import PRESETS, reproduce
+from drake_cell.reproduce import LAYOUT_CASE, PRESETS, reproduce
 from drake_cell.study import CASES, CONFIGS, case_of
 from drake_cell.table_motion import table_power
 from drake_cell.timing import Timing
 
 MODELS = REPO / "models"
 COARSE = SweepRange(4.0, 2.0, 0.5)
+SMALL_LAYOUT = LayoutGrid(3, 3, 2)
 
 
 @pytest.fixture(scope="session")
 def reproduced(tmp_path_factory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("results")
-    summary = reproduce(out, {p: MODELS / f"{p}.yaml" for p in PRESETS}, COARSE, workers=2, animate=False)
+    presets = {p: MODELS / f"{p}.yaml" for p in PRESETS}
+    summary = reproduce(out, presets, COARSE, workers=2, animate=False, layout_grid=SMALL_LAYOUT)
     return out, summary
 
 
@@ -118,12 +123,19 @@ def test_report_numbers_are_the_summary_numbers(reproduced):
     out, summary = reproduced
     pct = r"([+-][\d.]+) %"
     rows = report_rows(
-        out, rf"([\d.]+) \| ([\d.]+) \| {pct} \| ([\d.]+) \| ([\d.]+) \| {pct}", r"paper_\w+(?: \(printed Eq. 21\))?"
+        out,
+        rf"([\d.]+) \| ([\d.]+) \| {pct} \| ([\d.]+) \| ([\d.]+) \| {pct}",
+        r"paper_\w+(?: \(printed Eq. 21\)| \(synchronized\))?",
     )
-    assert len(rows) == 2 * 4 + 2
+    assert len(rows) == 2 * 4 + 2 + 2 * 2  # both presets, the printed Eq. 21, the synchronized via timing
     for label, case, config, E_paper, E, dE, T_paper, T, dT in rows:
-        preset, printed = label.split(" ")[0], "printed" in label
-        s = (summary["printed_eq21"][preset] if printed else summary[preset])[CASE_OF[case]][CONFIG_OF[config]]
+        preset = label.split(" ")[0]
+        if "printed" in label:
+            s = summary["printed_eq21"][preset][CASE_OF[case]][CONFIG_OF[config]]
+        elif "synchronized" in label:
+            s = summary[preset]["synchronized"][CASE_OF[case]][CONFIG_OF[config]]
+        else:
+            s = summary[preset][CASE_OF[case]][CONFIG_OF[config]]
         assert float(E) == pytest.approx(round(s["energy_J"], 2), abs=1e-9)
         assert float(T) == pytest.approx(round(s["cycle_time_s"], 3), abs=1e-9)
         assert float(dE) == pytest.approx(round(100 * (s["energy_J"] / float(E_paper) - 1), 1), abs=1e-9)
@@ -236,3 +248,87 @@ def test_claim_table_regenerates_negligible_energy(reproduced):
         "table_regeneration_negligible",
         f"regenerated / cell energy = {fractions}",
     )
+
+
+# ---- beyond the paper: the synchronized via timing and the layout study ---------------------------
+
+
+def _via_misses_by_hand(preset: dict, evaluation: Evaluation) -> np.ndarray:
+    """The tool frame's origin in the workpiece frame at each via-point's time, by the plant's own forward
+    kinematics of the whole cell (robot joints and table set by name), against the via-points (mm)."""
+    cell = Cell.from_dict(preset)
+    plant, context = cell.plant, cell.plant.CreateDefaultContext()
+    lu = preset["linear_unit"]
+    tool, workpiece = plant.GetFrameByName(preset["robot"]["tool_frame"]), plant.GetFrameByName(lu["workpiece_frame"])
+    X_offset = RigidTransform(np.asarray(lu["workpiece_offset_m"], dtype=float))
+    t_via = np.concatenate([[0.0], np.cumsum(evaluation.segment_times_s)])
+    p_T = []
+    for t in t_via:
+        for m, q in zip(preset["motors"], evaluation.robot_trajectory.value(t)[:, 0], strict=True):
+            joint = plant.GetJointByName(m["joint"])
+            (joint.set_angle if hasattr(joint, "set_angle") else joint.set_translation)(context, q)
+        plant.GetJointByName(lu["joint"]).set_translation(context, evaluation.table_trajectory.motion.evaluate(t))
+        p_T.append(X_offset.inverse() @ plant.CalcRelativeTransform(context, workpiece, tool).translation())
+    return 1e3 * np.linalg.norm(np.array(p_T) - np.asarray(preset["task"]["via_points_m"]), axis=1)
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_paper_timing_via_misses_are_the_plants_forward_kinematics(reproduced, preset):
+    """summary.json's misses of the paper's via timing, recomputed from the optimum's file; the synchronized
+    optimum passes every via-point, and its numbers are its file's."""
+    out, summary = reproduced
+    for c in CASES:
+        sol = json.loads((out / preset / c / "optimum_redundant.json").read_text())
+        miss = _via_misses_by_hand(sol["preset"], Evaluation.from_json(sol["evaluation"]))
+        np.testing.assert_allclose(summary[preset]["paper_timing_via_miss_mm"][c], miss, rtol=1e-9, atol=1e-6)
+        assert miss[0] < 1e-6 and miss[-1] < 1e-6 and miss[1:-1].min() > 1.0  # only the first and last are met
+        synced = json.loads((out / preset / c / "optimum_redundant_synchronized.json").read_text())
+        assert synced["status"] == "optimal" and synced["case"]["via_timing"] == "synchronized"
+        assert _via_misses_by_hand(synced["preset"], Evaluation.from_json(synced["evaluation"])).max() < 1e-6
+        s = summary[preset]["synchronized"][c]["redundant"]
+        assert s["energy_J"] == synced["evaluation"]["energy_J"]["total"]
+        assert s["cycle_time_s"] == synced["evaluation"]["cycle_time_s"]
+    verdicts = {k["key"] for k in summary["claims_synchronized"][preset]}
+    assert verdicts == {k["key"] for k in summary["claims"][preset]}
+
+
+def test_layout_best_is_the_least_of_its_grid(reproduced):
+    """The layout study's best placement is the least energy of its grid in summary.json and in layout.csv;
+    the preset's own layout, solved the same way, is the synchronized optimum of the study."""
+    out, summary = reproduced
+    layout = summary["layout"]
+    E = np.array([[[o["energy_J"] if o["energy_J"] is not None else np.nan for o in row] for row in col]
+                  for col in layout["redundant"]])  # fmt: skip
+    assert E.shape == (SMALL_LAYOUT.nx, SMALL_LAYOUT.ny, SMALL_LAYOUT.nh) and np.isfinite(E).any()
+    i, j, k = np.unravel_index(np.nanargmin(E), E.shape)
+    best = layout["best"]
+    assert (best["x_m"], best["y_m"], best["stroke_m"]) == (layout["x_m"][i], layout["y_m"][j], layout["stroke_m"][k])
+    assert best["energy_J"] == np.nanmin(E)
+    rows = [r for r in csv.DictReader((out / "layout" / "layout.csv").open()) if r["configuration"] == "redundant"]
+    assert len(rows) == E.size
+    assert min(float(r["energy_J"]) for r in rows if r["status"] == "optimal") == pytest.approx(
+        best["energy_J"], rel=1e-8
+    )
+    own = layout["preset_layout"]["redundant"]
+    preset, case = LAYOUT_CASE
+    assert own["energy_J"] == pytest.approx(summary[preset]["synchronized"][case]["redundant"]["energy_J"], rel=1e-6)
+    assert best["saving_vs_preset_layout"] == pytest.approx(1 - best["energy_J"] / own["energy_J"], rel=1e-12)
+    assert (out / "layout" / "layout.png").is_file()
+
+
+def test_paper_only_runs_the_paper_alone(tmp_path):
+    """--paper-only: no synchronized via timing, no layout study."""
+    summary = reproduce(tmp_path / "r", {"paper_literal": MODELS / "paper_literal.yaml"}, SweepRange(3.0, 2.5, 0.5),
+                        animate=False, paper_only=True)  # fmt: skip
+    assert "synchronized" not in summary["paper_literal"] and "layout" not in summary
+    assert "claims_synchronized" not in summary and not (tmp_path / "r" / "layout").exists()
+    assert summary["paper_literal"]["paper_timing_via_miss_mm"]["regen"] is not None
+    assert "(synchronized)" not in (tmp_path / "r" / "REPORT.md").read_text()
+
+
+def test_a_bad_layout_grid_is_one_line(tmp_path, capsys):
+    assert main(["reproduce", "-o", str(tmp_path / "r"), "--layout-grid", "7x7"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "drake-cell reproduce: error: layout grid '7x7': expected NXxNYxNH, e.g. 7x7x4"
+    )
+    assert not (tmp_path / "r").exists()
