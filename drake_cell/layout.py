@@ -37,8 +37,8 @@ class LayoutGrid:
     """nx x ny placements spanning the reachable offsets, and nh strokes from half the preset's stroke to the
     rail's travel."""
 
-    nx: int = 7
-    ny: int = 7
+    nx: int = 6
+    ny: int = 6
     nh: int = 4
 
     def __post_init__(self):
@@ -50,10 +50,10 @@ class LayoutGrid:
 
     @classmethod
     def parse(cls, text: str) -> LayoutGrid:
-        """A grid from 'NXxNYxNH', e.g. '7x7x4'."""
+        """A grid from 'NXxNYxNH', e.g. '9x9x4'."""
         m = re.fullmatch(r"\s*(\d+)\s*x\s*(\d+)\s*x\s*(\d+)\s*", text)
         if not m:
-            raise DrakeCellError(f"layout grid '{text}': expected NXxNYxNH, e.g. 7x7x4")
+            raise DrakeCellError(f"layout grid '{text}': expected NXxNYxNH, e.g. 9x9x4")
         return cls(*(int(g) for g in m.groups()))
 
     def strokes(self, cell: Cell) -> np.ndarray:
@@ -155,7 +155,8 @@ def solve_column(
         redundant.append(row)
         try:  # the robot alone's via-points are fixed: out of reach is found by building its model
             alone = CaseModel.build(
-                placed_cell(cell, (x, y), strokes[-1]), Case(robot_only=True, regenerative=regenerative)
+                placed_cell(cell, (x, y), cell.config.linear_unit.stroke_m),
+                Case(robot_only=True, regenerative=regenerative),
             )
         except DrakeCellError:
             robot.append(Optimum(UNREACHABLE))

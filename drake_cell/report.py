@@ -342,6 +342,13 @@ def layout_section(layout: dict) -> list[str]:
     best, ref = layout["best"], own["redundant"]
     if best is None:
         return lines + ["No placement of the grid has an optimum."]
+    energies = [o["energy_J"] for col in layout["redundant"] for row in col for o in row if o["energy_J"] is not None]
+    lines += [
+        f"The grid's optima range from {min(energies):.2f} to {max(energies):.2f} J. Each is one local solve on the "
+        "preset's elbow branch, with j1's angle taken in (-pi, pi] at every via-point: where the task straddles "
+        "j1 = +-pi the arm turns the long way round, so neighbouring placements can differ widely.",
+        "",
+    ]
     text = (
         f"Best placement of the grid: offset ({best['x_m']:.3f}, {best['y_m']:.3f}) m, H = {best['stroke_m']:.3g} m: "
         f"{best['energy_J']:.2f} J at T = {best['cycle_time_s']:.3f} s"

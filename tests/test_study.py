@@ -329,6 +329,6 @@ def test_paper_only_runs_the_paper_alone(tmp_path):
 def test_a_bad_layout_grid_is_one_line(tmp_path, capsys):
     assert main(["reproduce", "-o", str(tmp_path / "r"), "--layout-grid", "7x7"]) == 2
     assert capsys.readouterr().err.strip() == (
-        "drake-cell reproduce: error: layout grid '7x7': expected NXxNYxNH, e.g. 7x7x4"
+        "drake-cell reproduce: error: layout grid '7x7': expected NXxNYxNH, e.g. 9x9x4"
     )
     assert not (tmp_path / "r").exists()
