@@ -376,7 +376,7 @@ def layout_section(layout: dict) -> list[str]:
         )
         + "."
     )
-    return lines + [text]
+    return lines + [text, ""]
 
 
 def report_markdown(
