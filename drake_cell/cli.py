@@ -355,6 +355,8 @@ def run() -> None:
     What native code writes into the process's standard output itself (SNOPT's "XXX Singular basis" lines,
     which its Fortran runtime may flush as late as the process's exit) goes to /dev/null instead, so that
     ``--json`` prints one JSON object and nothing else."""
+    if sys.stdout is None:  # started with stdout closed (`>&-`): its output goes nowhere, as into a closed pipe
+        sys.stdout = open(os.devnull, "w")
     stdout = sys.stdout
     own = os.dup(stdout.fileno())
     os.dup2(os.open(os.devnull, os.O_WRONLY), stdout.fileno())

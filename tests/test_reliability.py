@@ -350,6 +350,15 @@ def test_a_closed_pipe_ends_quietly(json_flag):
     assert p.wait(timeout=60) == 0 and err == ""
 
 
+def test_a_closed_stdout_ends_quietly():
+    """Started with no stdout at all (`drake-cell ... >&-`)."""
+    r = subprocess.run(
+        _command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"),
+        cwd=REPO, env=_env(), stderr=subprocess.PIPE, text=True, timeout=60, preexec_fn=lambda: os.close(1),
+    )  # fmt: skip
+    assert r.returncode == 0 and r.stderr == ""
+
+
 def test_json_into_head_ends_quietly():
     command = shlex.join(_command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"))
     r = subprocess.run(
