@@ -131,6 +131,7 @@ class Recording:
 # ---- the optimum -----------------------------------------------------------------------
 MAX_FRAMES = 20_000  # frames of one page: at 30 fps about 11 minutes of cycle (each frame is a scene update)
 MAX_FPS = 240.0  # frames per second of trajectory time: beyond any display's refresh rate
+MAX_CYCLE_S = 600.0  # a page shows at most 10 minutes of cycle (its path alone is 100 points a second)
 
 
 def check_frame_rate(fps: float) -> float:
@@ -212,6 +213,8 @@ def motions_of(optima: Sequence[tuple[Cell, Evaluation]], labels: Sequence[str] 
         raise DrakeCellError(f"animate: {len(labels)} labels for {len(optima)} optima")
     check_frame_rate(fps)
     longest = max(e.cycle_time_s for _, e in optima)
+    if longest > MAX_CYCLE_S:
+        raise DrakeCellError(f"animate: a cycle of {longest:g} s, expected at most {MAX_CYCLE_S:g} s")
     if (longest + HOLD_S) * fps > MAX_FRAMES:
         raise DrakeCellError(
             f"animate: {longest:g} s at {fps:g} frames per second is {(longest + HOLD_S) * fps:.3g} frames, "

@@ -337,6 +337,18 @@ def test_unwritable_output_paths_are_one_line_before_any_work(tmp_path, capsys, 
     assert err.startswith(f"drake-cell {command[0]}: error: {path}: ")
 
 
+def test_animate_refuses_a_cycle_longer_than_a_page_shows_before_any_work(tmp_path, capsys, monkeypatch):
+    """A 700 s optimum at 1 frame per second is few frames but 70,000 path points: refused before the scene."""
+    assert cli.main(["optimize", "paper_literal", "--robot-only", "--cycle-time", "700", "--json"]) == 0
+    (tmp_path / "long.json").write_text(capsys.readouterr().out)
+    import drake_cell.animate
+
+    monkeypatch.setattr(drake_cell.animate, "sample_motion", lambda *a: pytest.fail("the motion was sampled"))
+    code, out, err = _run(capsys, "animate", str(tmp_path / "long.json"), "--fps", "1", "-o", str(tmp_path / "a.html"))
+    assert code == 2 and err == "drake-cell animate: error: animate: a cycle of 700 s, expected at most 600 s\n"
+    assert not (tmp_path / "a.html").exists()
+
+
 # ---- clean output -------------------------------------------------------------------------
 @pytest.mark.parametrize("json_flag", [["--json"], []], ids=["json", "text"])
 def test_a_closed_pipe_ends_quietly(json_flag):
