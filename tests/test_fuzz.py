@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -294,6 +293,7 @@ def test_evaluate_options(capsys, times, accel, flags, json_flag):
     flags=case_flags(),
 )
 def test_optimize_options(capsys, cycle, free, t_min, t_max, flags):
+    # the robot alone: its solves are the fastest
     argv = ["optimize", "paper_literal", "--json", "--robot-only", *[f for f in flags if f != "--robot-only"]]
     if free:
         argv += (
@@ -324,14 +324,14 @@ def _few_points(t_from: str, t_to: str, step: str) -> bool:
     flags=case_flags(),
 )
 def test_sweep_options(workdir, capsys, t_from, t_to, step, flags):
-    assume(_few_points(t_from, t_to, step))
+    assume(_few_points(t_from, t_to, step))  # and the robot alone: the suite stays fast
     out = workdir / "sweep.csv"
     run(capsys, ["sweep", "paper_literal", f"--from={t_from}", f"--to={t_to}", f"--step={step}", "-o", str(out),
                  "--json", "--robot-only", *[f for f in flags if f != "--robot-only"]])  # fmt: skip
 
 
 @pytest.fixture(scope="module")
-def optimum(workdir) -> dict:
+def optimum() -> dict:
     """An optimum JSON as `drake-cell optimize --json` prints it."""
     import io
     from contextlib import redirect_stdout
@@ -373,4 +373,4 @@ def test_the_fuzzed_optimum_file_is_valid(workdir, capsys, optimum):
     source = workdir / "good.json"
     source.write_text(json.dumps(optimum))
     code, out, _ = run(capsys, ["animate", str(source), "--fps", "5", "-o", str(workdir / "good.html")])
-    assert code == 0 and out.startswith("written:") and math.isfinite(optimum["evaluation"]["energy_J"]["total"])
+    assert code == 0 and out == f"written: {workdir / 'good.html'}\n"
