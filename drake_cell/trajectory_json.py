@@ -21,10 +21,24 @@ def piecewise_polynomial_to_json(pp: PiecewisePolynomial) -> dict:
 
 
 def piecewise_polynomial_from_json(data: dict) -> PiecewisePolynomial:
-    """The PiecewisePolynomial of piecewise_polynomial_to_json's data."""
+    """The PiecewisePolynomial of piecewise_polynomial_to_json's data; checked first, since Drake's own checks
+    of breaks and segments end the process (a failed assertion, not an exception)."""
     try:
-        polys = [np.array([[Polynomial(np.asarray(c, dtype=float))] for c in seg]) for seg in data["coefficients"]]
-        return PiecewisePolynomial(polys, [float(b) for b in data["breaks"]])
+        breaks = np.asarray(data["breaks"], dtype=float)
+        segments = [[np.asarray(c, dtype=float) for c in seg] for seg in data["coefficients"]]
+        rows = {len(seg) for seg in segments}
+        if not (
+            breaks.ndim == 1
+            and len(breaks) == len(segments) + 1 >= 2
+            and np.all(np.isfinite(breaks))
+            and np.all(np.diff(breaks) >= np.finfo(float).eps)  # Drake's least step between breaks
+            and len(rows) == 1
+            and min(rows) >= 1
+            and all(c.ndim == 1 and c.size >= 1 and np.all(np.isfinite(c)) for seg in segments for c in seg)
+        ):
+            raise ValueError("increasing finite breaks, one segment of finite coefficients between each two")
+        polys = [np.array([[Polynomial(c)] for c in seg]) for seg in segments]
+        return PiecewisePolynomial(polys, breaks.tolist())
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise DrakeCellError(f"robot_trajectory: expected breaks and coefficients ({e})") from None
 

@@ -374,6 +374,11 @@ def _set(path: tuple, value):
         (_edited(True, _set(("evaluation", "energy_J", "linear_unit"), 1.0)), "is not that of its timing"),
         (_edited(False, _set(("timing", "accel_time_s"), "fast")), "'accel_time_s'"),
         (_edited(True, _set(("timing", "segment_times_s"), "0.6")), "'segment_times_s'"),
+        # Drake's checks of a trajectory's breaks end the process: these are checked before (found by make fuzz)
+        (_edited(True, _set(("evaluation", "robot_trajectory", "breaks", 1), False)), "robot_trajectory"),
+        (_edited(True, _set(("evaluation", "robot_trajectory", "breaks", 1), float("nan"))), "robot_trajectory"),
+        (_edited(True, _set(("evaluation", "robot_trajectory", "breaks"), [0.0, 1.0])), "robot_trajectory"),
+        (_edited(True, _set(("evaluation", "robot_trajectory", "coefficients", 0, 1), [])), "robot_trajectory"),
     ],
 )
 def test_cli_errors_are_one_line(tmp_path, capsys, content, message):
