@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+from pydrake.multibody.tree import RevoluteJoint
 
 from drake_cell.case import Case
 from drake_cell.cell import Cell, RobotDynamics
@@ -71,6 +72,7 @@ class CaseModel:
             stroke_m=lu.stroke_m,
             at_table_start=task.via_points_at_table_start,
             kinematics=cell.kinematics,
+            revolute=np.array([isinstance(j, RevoluteJoint) for j in cell.robot_joints]),
             via_timing=case.via_timing,
             table_moves=not case.robot_only,
         )

@@ -345,8 +345,7 @@ def layout_section(layout: dict) -> list[str]:
     energies = [o["energy_J"] for col in layout["redundant"] for row in col for o in row if o["energy_J"] is not None]
     lines += [
         f"The grid's optima range from {min(energies):.2f} to {max(energies):.2f} J. Each is one local solve on the "
-        "preset's elbow branch, with j1's angle taken in (-pi, pi] at every via-point: where the task straddles "
-        "j1 = +-pi the arm turns the long way round, so neighbouring placements can differ widely.",
+        "preset's elbow branch, each revolute joint turning the short way from one via-point to the next.",
         "",
     ]
     text = (

@@ -14,7 +14,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from drake_cell.kinematics import ScaraKinematics
+from drake_cell.kinematics import ScaraKinematics, SerialKinematics
 from drake_cell.table_motion import DoubleS
 
 
@@ -33,7 +33,8 @@ class ViaPlan:
     axis_W: np.ndarray
     stroke_m: float
     at_table_start: int
-    kinematics: ScaraKinematics
+    kinematics: ScaraKinematics | SerialKinematics
+    revolute: np.ndarray  # (nj,) bool: the joints whose angles are unwrapped along the via-points
     via_timing: str
     table_moves: bool
 
@@ -89,6 +90,9 @@ class ViaPlan:
         constrains the reach) the IK is clamped at the edge of the workspace instead."""
         p_W, d_p_W = self.world_positions(x, gradient)
         q = self.kinematics.inverse(p_W, "via-point", clamp)
+        # Each revolute joint turns the short way from one via-point to the next (an IK's angles are
+        # taken in (-pi, pi]: a task straddling +-pi would otherwise send the arm the long way round).
+        q[:, self.revolute] = np.unwrap(q[:, self.revolute], axis=0)
         if not gradient:
             return q, None
         if not self.targets_move:
