@@ -19,9 +19,11 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# The property-based tests of tests/test_fuzz.py with 20 times the examples of `make test`, new ones each run.
+# The property-based tests of tests/test_fuzz.py with 20 times the examples of `make test`, new ones each run,
+# and the optimiser's no-false-failed test on 32 random tasks (6 in `make test`).
 fuzz: $(STAMP)
 	DRAKE_CELL_FUZZ=long $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_fuzz.py
+	DRAKE_CELL_RANDOM_TASKS=32 $(BIN)/python -m pytest -q tests/test_reliability_optimizer.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

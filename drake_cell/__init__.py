@@ -12,36 +12,42 @@ The nouns::
 Every error caused by the input is a :class:`DrakeCellError` (a ValueError) with a one-line message.
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 
-from drake_cell.case import Case
-from drake_cell.cell import Cell
-from drake_cell.cycle_time_sweep import SweepRange, SweepResult, sweep
-from drake_cell.errors import DrakeCellError
-from drake_cell.evaluation import Evaluation, evaluate
-from drake_cell.model import Peaks
-from drake_cell.solution import Solution, Status
-from drake_cell.solve import optimize
-from drake_cell.timing import Timing
+# The public names and the modules they live in; imported on first use (PEP 562), so that `import drake_cell`
+# is quick and the command line can handle Ctrl-C from its first instant.
+_EXPORTS = {
+    "Case": "drake_cell.case",
+    "Cell": "drake_cell.cell",
+    "SweepRange": "drake_cell.cycle_time_sweep",
+    "SweepResult": "drake_cell.cycle_time_sweep",
+    "sweep": "drake_cell.cycle_time_sweep",
+    "DrakeCellError": "drake_cell.errors",
+    "Evaluation": "drake_cell.evaluation",
+    "evaluate": "drake_cell.evaluation",
+    "Peaks": "drake_cell.model",
+    "Solution": "drake_cell.solution",
+    "Status": "drake_cell.solution",
+    "optimize": "drake_cell.solve",
+    "Timing": "drake_cell.timing",
+}
 
 try:
     __version__ = version("drake_cell")
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
 
-__all__ = [
-    "Case",
-    "Cell",
-    "DrakeCellError",
-    "Evaluation",
-    "Peaks",
-    "Solution",
-    "Status",
-    "SweepRange",
-    "SweepResult",
-    "Timing",
-    "__version__",
-    "evaluate",
-    "optimize",
-    "sweep",
-]
+__all__ = sorted([*_EXPORTS, "__version__"])
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'drake_cell' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__
