@@ -359,22 +359,18 @@ def layout_section(layout: dict) -> list[str]:
             f"{100 * best['saving_vs_preset_layout']:.1f} % less energy"
         )
     alone, alone_best, alone_own = best["robot_only"], layout["best_robot_only"], own["robot_only"]
-    text += (
-        ". The robot alone needs "
-        + (
-            f"{alone['energy_J']:.2f} J there"
-            if alone["energy_J"] is not None
-            else f"no optimum there: {alone['status']}"
+    needs = [f"{alone['energy_J']:.2f} J there"] if alone["energy_J"] is not None else []
+    if alone_own["energy_J"] is not None:
+        needs.append(f"{alone_own['energy_J']:.2f} J at the preset's layout")
+    if alone_best is not None:
+        needs.append(
+            f"{alone_best['energy_J']:.2f} J at its own best placement of the grid "
+            f"({alone_best['x_m']:.3f}, {alone_best['y_m']:.3f}) m"
         )
-        + (f", {alone_own['energy_J']:.2f} J at the preset's layout" if alone_own["energy_J"] is not None else "")
-        + (
-            f" and {alone_best['energy_J']:.2f} J at its own best placement of the grid ({alone_best['x_m']:.3f}, "
-            f"{alone_best['y_m']:.3f}) m"
-            if alone_best is not None
-            else ""
-        )
-        + "."
+    text += ". The robot alone " + (
+        "" if alone["energy_J"] is not None else f"has no optimum there ({alone['status']}); it "
     )
+    text += f"needs {_listing(needs)}." if needs else "has no optimum on the grid."
     return lines + [text, ""]
 
 
