@@ -13,7 +13,7 @@ import dataclasses as dc
 import numpy as np
 
 from drake_cell.model import CaseModel
-from drake_cell.motion import Motion, absolute_times, every_segment, samples_at
+from drake_cell.motion import Motion, absolute_times, samples_at
 from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_change_roots, velocity_roots
 from drake_cell.samples import Samples
 from drake_cell.spline434 import Spline434
@@ -49,14 +49,15 @@ def velocity_pieces(model: CaseModel, sp: Spline434):
     return roots, nodes_on_pieces(*pieces(nseg, roots[0], roots[1]), model.piece_nodes, model.piece_weights)
 
 
-def cell_energy(model: CaseModel, motion: Motion, extra: np.ndarray | None = None) -> CellEnergy:
+def cell_energy(model: CaseModel, motion: Motion, extra: tuple[np.ndarray, np.ndarray] | None = None) -> CellEnergy:
     """E_robot per motor (Eq. 5) and E_table (Eq. 21) of a motion, with gradients iff the motion has them; and the
-    samples at the normalised times ``extra`` ((K,) or (nseg, K)) of every segment.
+    samples at the points ``extra`` (segment, normalised time).
 
     On a shared DC bus the table's power is integrated with the robot's, E = the integral of max(sum_j P_j +
     P_table, 0): the parts are then each drive's power while the bus draws from the supply (their sum is E;
     only the sum's gradient is the energy's, the parts' hold no term for the cuts where the bus turns)."""
-    E_m, dE_m, bus_table, extra_samples = _robot_energy(model, motion, np.zeros(0) if extra is None else extra)
+    none = (np.zeros(0, dtype=int), np.zeros(0))
+    E_m, dE_m, bus_table, extra_samples = _robot_energy(model, motion, *(none if extra is None else extra))
     if bus_table is not None:
         return CellEnergy(E_m, bus_table[0], dE_m, bus_table[1], extra_samples)
     tab = table_energy_of(model, motion.x)
@@ -98,8 +99,9 @@ def table_energy_of(model: CaseModel, x: np.ndarray) -> np.ndarray:
     return table_energy(model.linear_unit, model.plan.stroke_m, T, float(x[-1]), printed)
 
 
-def _robot_energy(model: CaseModel, motion: Motion, grid: np.ndarray):
-    """Per-motor energies and gradients, the table's share on a shared bus ((E, dE) or None), the grid samples."""
+def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra_s: np.ndarray):
+    """Per-motor energies and gradients, the table's share on a shared bus ((E, dE) or None), the samples at the
+    extra points."""
     sp = motion.spline
     nseg = motion.num_segments
     (root_seg, root_s, root_joint), (seg, s, w) = velocity_pieces(model, sp)
@@ -126,10 +128,9 @@ def _robot_energy(model: CaseModel, motion: Motion, grid: np.ndarray):
         more_seg, more_s, _ = sign_change_roots(probe_seg, probe_s, power_at(probe_seg, probe_s), power_at)
         cut_seg, cut_s = np.concatenate([cut_seg, more_seg]), np.concatenate([cut_s, more_s])
         seg, s, w = nodes_on_pieces(*pieces(nseg, cut_seg, cut_s), model.piece_nodes, model.piece_weights)
-    # One pass over the dynamics: the quadrature nodes, the velocity roots, the grid.
-    grid_seg, grid_s = every_segment(nseg, grid)
+    # One pass over the dynamics: the quadrature nodes, the velocity roots, the extra points.
     n, m = seg.size, root_seg.size
-    every = samples_at(model, motion, np.concatenate([seg, root_seg, grid_seg]), np.concatenate([s, root_s, grid_s]))
+    every = samples_at(model, motion, np.concatenate([seg, root_seg, extra_seg]), np.concatenate([s, root_s, extra_s]))
     extra = every.take(slice(n + m, None))
     P = every.motor.power[:, :n]
     if bus:

@@ -2,13 +2,12 @@
 
 The bounded quantities (Eq. 22) are |speed|, |acceleration|, |jerk| of every
 joint and |motor torque|, |motor power| of every motor. The largest grid value of
-each quantity, joint and segment is refined three times to the vertex of the
-parabola through its neighbours, the last time 1/4096 of a segment apart, and
-rounded to a fine lattice (peak_nodes), and evaluated there exactly; where the grid
-node is higher (a peak at a segment end) the node is kept (PeakNodes.peaks). The
-gradient is taken at the chosen node, which is held fixed as x varies: the peak's
-gradient is exact, and the peak is smooth to 1e-6 of its gradient. The optimiser
-samples the nodes in the same pass as the energy.
+each quantity, joint and segment is refined twice to the vertex of the parabola
+through its neighbours (peak_nodes); the peak is the top of the parabola through
+the exact values at the vertex and 1/4096 of a segment either side (PeakNodes.peaks),
+or the grid node where that is higher (a peak at a segment end). The points are
+held fixed (on a fine lattice) as x varies: the peak's gradient is exact, and the
+peak is smooth in x. The optimiser samples the points in the same pass as the energy.
 """
 
 from __future__ import annotations
@@ -24,8 +23,8 @@ from drake_cell.samples import Samples
 
 QUANTITIES = ("joint speed", "joint acceleration", "joint jerk", "motor torque", "motor power")
 NQ = len(QUANTITIES)
-STEP = 1 / 4096  # the last refinement: the parabola through the refined vertex -+ STEP (of a segment)
-LATTICE = 2**20  # refined nodes are multiples of 1 / LATTICE of a segment
+STEP = 1 / 4096  # the peak: the top of the parabola through the refined vertex -+ STEP (of a segment)
+LATTICE = 2**20  # refined points are multiples of 1 / LATTICE of a segment
 
 
 def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
@@ -36,41 +35,61 @@ def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     return f, np.stack([sm.d_q[1], sm.d_q[2], sm.d_q[3], sm.motor.d_torque, sm.motor.d_power], axis=1)
 
 
-def _own(f: np.ndarray, nseg: int, per: int) -> np.ndarray:
-    """From samples (5, nj, nseg * 5 nj * per, ...) at the nodes of every (quantity, joint), pick each one's own."""
-    nj = f.shape[1]
-    f = f.reshape(NQ, nj, nseg, NQ * nj, per, *f.shape[3:])
-    m = (nj * np.arange(NQ)[:, None] + np.arange(nj)[None, :])[:, :, None]
-    return f[np.arange(NQ)[:, None, None], np.arange(nj)[None, :, None], np.arange(nseg)[None, None, :], m]
-
-
 @dc.dataclass(frozen=True)
 class PeakNodes:
-    """Where each peak (quantity, joint, segment) is read: its refined node and its largest grid node."""
+    """Where each peak (quantity, joint, segment) is read: its largest grid node, and for each refined peak three
+    points STEP apart about its refined vertex (the peak is then the top of the parabola through them)."""
 
-    refined: np.ndarray  # (5, nj, nseg) normalised times, on the lattice (or grid nodes)
     on_grid: np.ndarray  # (5, nj, nseg) normalised times of the largest grid value
+    which: tuple[np.ndarray, np.ndarray, np.ndarray]  # (m,) quantity, joint and segment of each refined peak
+    near: np.ndarray  # (m, 3) normalised times STEP apart, on the lattice
 
-    def nodes(self) -> np.ndarray:
-        """Both nodes of every (quantity, joint) in each segment, (nseg, 5 * nj * 2): sample these."""
-        _, nj, nseg = self.refined.shape
-        both = np.stack([self.refined, self.on_grid], -1)  # (5, nj, nseg, 2)
-        return both.reshape(NQ * nj, nseg, 2).transpose(1, 0, 2).reshape(nseg, -1)
+    def points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The points (segment, s) to sample: every peak's grid node, then the three of each refined peak."""
+        nseg = self.on_grid.shape[-1]
+        seg = np.broadcast_to(np.arange(nseg), self.on_grid.shape).ravel()
+        return np.concatenate([seg, np.repeat(self.which[2], 3)]), np.concatenate(
+            [self.on_grid.ravel(), self.near.ravel()]
+        )
 
     def peaks(self, sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
-        """Signed value at the peak of |f| (5, nj, nseg), and its gradient if sampled so, from samples at nodes().
+        """Signed value at the peak of |f| (5, nj, nseg), and its gradient if sampled so, from samples at points().
 
-        Where the grid node is higher than the refined one (a peak at a segment end), it is kept.
+        Where the grid node is higher than the refined top (a peak at a segment end), it is kept.
         """
-        nseg = self.refined.shape[-1]
+        shape = self.on_grid.shape
         f, df = quantities(sm)
-        own = _own(f, nseg, 2)  # (5, nj, nseg, 2): refined, grid
-        use_grid = np.abs(own[..., 1]) > np.abs(own[..., 0])
-        peak = np.where(use_grid, own[..., 1], own[..., 0])
-        if df is None:
-            return peak, None
-        d_own = np.moveaxis(_own(np.moveaxis(df, 0, -1), nseg, 2), -1, 0)  # (nvar, 5, nj, nseg, 2)
-        return peak, np.where(use_grid[None], d_own[..., 1], d_own[..., 0])
+        q, j, _ = (i.ravel() for i in np.indices(shape))
+        k = np.arange(q.size)
+        peak = f[q, j, k].reshape(shape)
+        d_peak = None if df is None else df[:, q, j, k].reshape(-1, *shape)
+        q, j, sg = self.which
+        cols = (k.size + np.arange(3 * q.size)).reshape(-1, 3)  # each refined peak's three samples
+        y = f[q[:, None], j[:, None], cols]
+        top, weight = _parabola_top(np.abs(y))
+        higher = top > np.abs(peak[q, j, sg])
+        q, j, sg, y, top, weight, cols = (v[higher] for v in (q, j, sg, y, top, weight, cols))
+        side = np.sign(y[:, 1])
+        peak[q, j, sg] = side * top
+        if d_peak is not None:  # d|y_i| = sign(y_i) dy_i
+            d_peak[:, q, j, sg] = side * np.einsum(
+                "mi,vmi->vm", weight * np.sign(y), df[:, q[:, None], j[:, None], cols]
+            )
+        return peak, d_peak
+
+
+def _parabola_top(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The top of the parabola through three equally spaced values (m, 3) where it lies between the outer two, else
+    the highest of them; and its derivative with respect to each of the three values (m, 3)."""
+    a0, a1, a2 = a.T
+    u, d = a0 - a2, 2 * a1 - a0 - a2
+    inside = (d > 0) & (np.abs(u) <= 2 * d)
+    d = np.where(inside, d, 1.0)
+    r, r2 = u / (4 * d), u * u / (8 * d * d)
+    highest = np.argmax(a, axis=1)
+    top = np.where(inside, a1 + u * r / 2, a[np.arange(len(a)), highest])
+    weight = np.where(inside[:, None], np.stack([r + r2, 1 - 2 * r2, r2 - r], axis=1), np.eye(3)[highest])
+    return top, weight
 
 
 def _abs_at(model: CaseModel, motion: Motion, which: tuple[np.ndarray, ...], s: np.ndarray) -> np.ndarray:
@@ -83,37 +102,32 @@ def _abs_at(model: CaseModel, motion: Motion, which: tuple[np.ndarray, ...], s: 
 def peak_nodes(
     model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples: Samples, floor: np.ndarray | None = None
 ) -> PeakNodes:
-    """The nodes of the peaks from samples on a grid of every segment: refined three times between grid nodes,
-    rounded to the lattice. With ``floor`` (5, 3), only the peaks whose grid value reaches it are refined (the
-    others keep their grid node)."""
+    """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes, then the
+    three points STEP apart about the vertex. With ``floor`` (5, nj), only the peaks whose grid value reaches it are
+    refined (the others are read at their grid node)."""
     nseg = motion.num_segments
     g_grid, _ = quantities(grid_samples)
-    nj = g_grid.shape[1]
-    a_grid = np.abs(g_grid).reshape(NQ, nj, nseg, len(grid))
+    a_grid = np.abs(g_grid).reshape(NQ, g_grid.shape[1], nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
-    refined = grid[k_max]
     top = np.take_along_axis(a_grid, k_max[..., None], -1)[..., 0]
     which = np.nonzero(top >= (0.0 if floor is None else floor[:, :, None]))
     if which[0].size == 0:
-        return PeakNodes(refined=refined, on_grid=grid[k_max])
+        return PeakNodes(on_grid=grid[k_max], which=which, near=np.zeros((0, 3)))
     k = np.clip(k_max[which], 1, len(grid) - 2)
     a = a_grid[which]  # (m, grid)
     y = [np.take_along_axis(a, (k + o)[:, None], -1)[:, 0] for o in (-1, 0, 1)]
     s1 = parabola_vertex(grid[k - 1], grid[k], grid[k + 1], *y)
-    # Second pass: the parabola through s1 -+ a quarter of the local grid spacing.
+    # Second pass: the parabola through s1 -+ a quarter of the local grid spacing. Its vertex is within a
+    # STEP or so of the peak (rounded to a lattice of STEP, one step off a quarter of the time: the peak then
+    # jumped by 4e-7 as x moved, on which SNOPT stalled 1e-6 past a bound). The top of the parabola through
+    # it -+ STEP is within 1e-11 of a smooth peak, and smooth in x.
     delta = 0.25 * np.diff(grid)[k - 1]
     s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (m, 3)
-    f3 = _abs_at(model, motion, which, s3)
-    # Third pass: the parabola through the vertex -+ STEP. Its vertex is within 1e-6 of STEP of the peak,
-    # where the second pass's was a STEP off a quarter of the time: rounded to a lattice of STEP, the peak
-    # jumped by 4e-7 as x moved, and its gradient by 3e-4 (on which SNOPT stalled, 1e-6 past a bound).
-    s2 = parabola_vertex(*s3.T, *f3.T)
-    s_3 = np.clip(s2[:, None] + np.array([-STEP, 0.0, STEP]), 0, 1)
-    s_top = parabola_vertex(*s_3.T, *_abs_at(model, motion, which, s_3).T, highest=True)  # at a jump: the highest
-    # Snapped to a fixed lattice, the node is piecewise constant in x: the gradient at the node is the
-    # exact gradient of the function the solver sees, at a cost below 1e-12 of the peak.
-    refined[which] = np.round(s_top * LATTICE) / LATTICE
-    return PeakNodes(refined=refined, on_grid=grid[k_max])
+    s2 = parabola_vertex(*s3.T, *_abs_at(model, motion, which, s3).T)
+    # Snapped to a fixed lattice, the points are piecewise constant in x: the gradient of the top is the
+    # exact gradient of the function the solver sees.
+    centre = np.clip(np.round(s2 * LATTICE) / LATTICE, STEP, 1 - STEP)
+    return PeakNodes(on_grid=grid[k_max], which=which, near=centre[:, None] + np.array([-STEP, 0.0, STEP]))
 
 
 def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -121,4 +135,4 @@ def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[n
     if the motion has them."""
     nseg = motion.num_segments
     where = peak_nodes(model, motion, grid, samples_at(model, motion.without_gradient(), *every_segment(nseg, grid)))
-    return where.peaks(samples_at(model, motion, *every_segment(nseg, where.nodes())))
+    return where.peaks(samples_at(model, motion, *where.points()))

@@ -10,13 +10,16 @@ rule, so that the quadrature converges spectrally on every piece.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 
-ROOT_GRID = 64  # a velocity is sampled on this many intervals per segment, and at its extremes
+from drake_cell.spline434 import derivative_basis
+
+ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
 ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
 NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
-_ROOT_GRID_POINTS = np.linspace(0.0, 1.0, ROOT_GRID + 1)
+NEWTON_DONE = 1e-7  # a Newton step (in units of a segment) this short leaves the root to rounding
 GUARD = 0.1  # fraction of a bracket between the secant's root and each guard point (sign_change_roots)
 
 
@@ -26,58 +29,95 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     return (x + 1) / 2, w / 2
 
 
-def parabola_vertex(s0, s1, s2, y0, y1, y2, highest: bool = False) -> np.ndarray:
-    """Abscissa of the maximum of the parabola through three points, clamped to them (if it is convex: s1, or
-    with ``highest`` the highest of the three points)."""
+def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
+    """Abscissa of the maximum of the parabola through three points, clamped to them (s1 if convex)."""
     num = (s1 - s0) ** 2 * (y1 - y2) - (s1 - s2) ** 2 * (y1 - y0)
     den = (s1 - s0) * (y1 - y2) - (s1 - s2) * (y1 - y0)
     ok = np.abs(den) > 1e-300
     vertex = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
     concave = (y0 - y1) * (s2 - s1) + (y2 - y1) * (s1 - s0) < 0
-    other = np.where(y0 > np.maximum(y1, y2), s0, np.where(y2 > y1, s2, s1)) if highest else s1
-    return np.clip(np.where(concave, vertex, other), np.minimum(s0, s2), np.maximum(s0, s2))
+    return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
 
 
 def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
-    ``coeffs`` (nseg, nc, nj) are the normalised spline coefficients (nc <= 5: a velocity of degree
-    at most 3); ``rest`` (nseg, nj) the velocity, in these units, at or below which a joint counts as
-    at rest. The velocity is monotone between its extremes (the roots of the acceleration, a
-    quadratic): sampled on a uniform grid and at its extremes, every sign change, however narrow its
-    dip, lies between two neighbouring samples. From the secant there, Newton's method, kept in the
-    bracket (bisection where it leaves it), reaches rounding.
+    ``coeffs`` (nseg, nc <= 5, nj) are the normalised spline coefficients (a velocity of degree at most
+    3); ``rest`` (nseg, nj) the velocity, in these units, at or below which a joint counts as
+    at rest. Sign changes are bracketed on a uniform grid; the velocity is monotone between its
+    extremes (the roots of the acceleration, a quadratic), so a dip through zero between two grid
+    points, however narrow, is an extreme of the other sign than both: its two roots are bracketed
+    between the extreme and each point. From the secant, two Newton steps kept in the bracket reach
+    rounding at a simple root; near a tangency Newton goes on, bisecting where it leaves the bracket.
     """
     nseg, nc, nj = coeffs.shape
-    d1 = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)[:, 1:] * np.arange(1, nc)  # the velocity's coefficients
-    grid = np.broadcast_to(_ROOT_GRID_POINTS, (len(d1), ROOT_GRID + 1))
-    pts = np.sort(np.concatenate([grid, velocity_extremes(coeffs).reshape(-1, 2)], axis=1), axis=1)
-    v = _horner_rows(d1, pts)
-    v = np.where(np.abs(v) > rest.reshape(-1, 1), v, 0.0)
-    # A sign change between samples, or through a zero on one (the roots of a symmetric timing often
-    # fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
-    row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
-    zr, zk = np.nonzero((v[:, 1:-1] == 0) & (v[:, :-2] * v[:, 2:] < 0))
-    row, lo_k, hi_k = np.concatenate([row, zr]), np.concatenate([k, zk]), np.concatenate([k + 1, zk + 2])
-    lo, hi, v_lo, v_hi = pts[row, lo_k], pts[row, hi_k], v[row, lo_k], v[row, hi_k]
+    grid, basis, third = _root_grid(nc)  # third: the basis of v'' (the third derivative of the position)
+    v = np.matmul(coeffs.transpose(0, 2, 1), basis)  # (nseg, nj, grid)
+    v = np.where(np.abs(v) > rest[:, :, None], v, 0.0)
+    # A sign change between grid points, or through a zero on one (the roots of a symmetric timing
+    # often fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
+    seg, joint, k = np.nonzero(v[..., :-1] * v[..., 1:] < 0)
+    brackets = [(seg, joint, grid[k], grid[k + 1], v[seg, joint, k], v[seg, joint, k + 1])]
+    zero = v[..., 1:-1] == 0
+    if zero.any():
+        zs, zj, zk = np.nonzero(zero & (v[..., :-2] * v[..., 2:] < 0))
+        brackets.append((zs, zj, grid[zk], grid[zk + 2], v[zs, zj, zk], v[zs, zj, zk + 2]))
+    # A dip through zero between two grid points of one sign: the velocity is within max|v''| h^2 / 8 of its
+    # chord there (v'' of a quartic is linear: its largest magnitude is at an end), so the nearer of the two
+    # is that near zero; only then are its extremes needed (rarely).
+    curve = np.abs(np.matmul(coeffs.transpose(0, 2, 1), third))
+    curve = np.maximum(curve[..., :-1], curve[..., 1:]) / (8 * ROOT_GRID**2)
+    if np.any((np.minimum(np.abs(v[..., :-1]), np.abs(v[..., 1:])) <= curve) & (v[..., :-1] * v[..., 1:] > 0)):
+        brackets += _dip_brackets(coeffs, rest, v, grid)
+    seg, joint, lo, hi, v_lo, v_hi = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
     s = lo - v_lo * (hi - lo) / (v_hi - v_lo)
-    c, side = d1[row], np.sign(v_lo)
-    noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the velocity on [0, 1]
-    for _ in range(NEWTON_ITERATIONS):
-        f, slope = c[:, -1], np.zeros(row.size)
-        for k in range(nc - 3, -1, -1):  # the velocity and its slope by Horner's rule
-            slope = slope * s + f
-            f = f * s + c[:, k]
-        moves = np.abs(f) > noise  # where |f| is rounding, its sign says nothing: the root is found
-        right = np.sign(f) == side  # the root lies right of s
-        lo, hi = np.where(moves & right, s, lo), np.where(moves & ~right, s, hi)
-        newton = s - np.divide(f, slope, out=np.full_like(f, np.inf), where=slope != 0)
-        step = np.where(moves, np.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi)) - s, 0.0)
+    c = coeffs[seg, 1:, joint] * np.arange(1, nc)  # the velocity's coefficients
+    for _ in range(2):  # from the secant, two Newton steps kept in the bracket: a simple root to rounding
+        f, slope = _value_and_slope(c, s)
+        step = np.clip(s - np.divide(f, slope, out=np.zeros_like(f), where=slope != 0), lo, hi) - s
         s = s + step
-        if not np.any(np.abs(step) > ROOT_TOLERANCE):
+    # Newton converges quadratically: after a step below NEWTON_DONE the root is within ~NEWTON_DONE^2. Near a
+    # tangency (two roots of a shallow dip) it is slow: on, bisecting where it leaves the bracket, until |f|
+    # is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE.
+    todo = np.nonzero((np.abs(step) > NEWTON_DONE) | (s == lo) | (s == hi))[0]
+    for _ in range(NEWTON_ITERATIONS):
+        if todo.size == 0:
             break
-    seg, joint = np.divmod(row, nj)
+        noise = 8 * np.finfo(float).eps * np.abs(c[todo]).sum(axis=1)  # rounding of the velocity on [0, 1]
+        f, slope = _value_and_slope(c[todo], s[todo])
+        moves = np.abs(f) > noise
+        todo, f, slope = todo[moves], f[moves], slope[moves]
+        if todo.size == 0:
+            break
+        x, right = s[todo], np.sign(f) == np.sign(v_lo[todo])  # the root lies right of x
+        lo[todo], hi[todo] = np.where(right, x, lo[todo]), np.where(right, hi[todo], x)
+        newton = x - np.divide(f, slope, out=np.full_like(f, np.inf), where=slope != 0)
+        s[todo] = np.where((newton > lo[todo]) & (newton < hi[todo]), newton, 0.5 * (lo[todo] + hi[todo]))
+        todo = todo[np.abs(s[todo] - x) > ROOT_TOLERANCE]
     return seg, s, joint
+
+
+def _dip_brackets(coeffs: np.ndarray, rest: np.ndarray, v: np.ndarray, grid: np.ndarray) -> list[tuple]:
+    """Brackets (segment, joint, a, b, v(a), v(b)) of the two roots of every dip through zero between two
+    grid points: an extreme of the velocity of the other sign than the grid values around it."""
+    nc = coeffs.shape[1]
+    ext = velocity_extremes(coeffs)
+    es, ej, ew = np.nonzero(ext < 1)
+    e = ext[es, ej, ew]
+    ke = np.minimum((e * ROOT_GRID).astype(int), ROOT_GRID - 1)  # the grid interval of each extreme
+    ve = _value_and_slope(coeffs[es, 1:, ej] * np.arange(1, nc), e)[0]
+    ve = np.where(np.abs(ve) > rest[es, ej], ve, 0.0)
+    left, right = v[es, ej, ke], v[es, ej, ke + 1]
+    dip = (ve * left < 0) & (ve * right < 0)
+    es, ej, ke, e, ve, left, right = (a[dip] for a in (es, ej, ke, e, ve, left, right))
+    return [(es, ej, grid[ke], e, left, ve), (es, ej, e, grid[ke + 1], ve, right)]
+
+
+@lru_cache(maxsize=8)
+def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid, and the bases of the velocity and of its second derivative on it."""
+    grid = np.linspace(0.0, 1.0, ROOT_GRID + 1)
+    return grid, derivative_basis(grid, 1, nc), derivative_basis(grid, 3, nc)
 
 
 def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
@@ -100,12 +140,13 @@ def _unit_roots(c: np.ndarray) -> np.ndarray:
     return np.where((disc >= 0) & (r > 0) & (r < 1), r, 1.0).T
 
 
-def _horner_rows(c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """sum_k c[m, k] s[m, :]^k: each row's polynomial at that row's points."""
-    out = np.repeat(c[:, -1:], s.shape[1], axis=1)
+def _value_and_slope(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """sum_k c[m, k] s[m]^k and its derivative in s, row by row (Horner's rule)."""
+    f, slope = c[:, -1], np.zeros(len(c))
     for k in range(c.shape[1] - 2, -1, -1):
-        out = out * s + c[:, k : k + 1]
-    return out
+        slope = slope * s + f
+        f = f * s + c[:, k]
+    return f, slope
 
 
 def piece_ends(nseg: int, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

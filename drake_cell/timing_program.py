@@ -39,11 +39,11 @@ from drake_cell.ranges import position_excess
 from drake_cell.solution import Solution, Status, violation_text
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
-# The exits where a solver stopped short: SNOPT's info "major iteration limit reached", "current point cannot be
-# improved"; IPOPT's status "maximum iterations exceeded", "search direction becomes too small", "restoration
-# failed". The first of each is its iteration limit.
-STALLED = {"snopt": (32, 41), "ipopt": (-1, 3, -2)}
-EXIT_NAME = {"snopt": "SNOPT info", "ipopt": "IPOPT status"}
+# Where a solver stopped short: SNOPT's info 32 "major iteration limit reached" and 41 "current point cannot be
+# improved"; IPOPT's iteration limit, and its other failures (a tiny step, restoration failed, "local
+# infeasibility" on a kink at points the exact check finds feasible), told apart by Drake's result only.
+SNOPT_STALLED = {32: "SNOPT info 32", 41: "SNOPT info 41"}
+IPOPT_STALLED = ("kIterationLimit", "kSolverSpecificError", "kInfeasibleConstraints")
 INFEASIBLE_OUTCOMES = ("kInfeasibleConstraints", "kInfeasibleOrUnbounded")
 RESTARTS = 4  # from a lower point next to where the solver stalled, or on from where it stopped short
 POLISHED_UP_TO = 1e-3  # an answer past a bound by at most this (relative) is polished: that much inside, again
@@ -52,7 +52,7 @@ TANGENT_BELOW = 1e-5  # a velocity extremum this near zero (relative to the join
 # the rest speed, below which a dip is no reversal (E jumps by 2e-6 J where a dip's depth crosses it).
 TANGENT_MARGIN = 1e-7
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
-IPOPT_ITERATIONS = 200  # IPOPT crawled for 27,000 evaluations (98 s) along a tangency before it failed
+IPOPT_ITERATIONS = 100  # IPOPT crawled for 27,000 evaluations (98 s) along a tangency before it failed
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
 
 
@@ -74,10 +74,13 @@ def _solver(solver: str):
     return s, options
 
 
-def _exit_code(solver: str, result) -> int:
-    """SNOPT's info or IPOPT's status of a result."""
-    details = result.get_solver_details()
-    return details.info if solver == "snopt" else details.status
+def _stop(solver: str, result) -> tuple[bool, bool, str]:
+    """Whether the solver stopped short of an answer, whether at its iteration limit, and the exit in words."""
+    name = result.get_solution_result().name
+    if solver == "snopt":
+        info = result.get_solver_details().info
+        return info in SNOPT_STALLED, info == 32, name + (f" ({SNOPT_STALLED[info]})" if info in SNOPT_STALLED else "")
+    return name in IPOPT_STALLED, name == "kIterationLimit", name
 
 
 class TimingProblem:
@@ -136,7 +139,7 @@ class TimingProblem:
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
         grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.nseg, self.grid))
         where = peak_nodes(model, motion, self.grid, grid_samples, self.refine_floor)
-        energy = cell_energy(model, motion, where.nodes())
+        energy = cell_energy(model, motion, where.points())
         peak, d_peak = where.peaks(energy.extra)
         g_peak = (np.abs(peak) / self.bounds[:, :, None]).reshape(-1)
         dg_peak = None
@@ -222,27 +225,25 @@ class TimingProblem:
         # right size for short and long segments alike (about 13 % fewer evaluations).
         for v, scale in zip(self.vars, np.maximum(x, self.t_min), strict=True):
             self.prog.SetVariableScaling(v, float(scale))
-        steps, accepted = [], False
-        last_violation = self.exact_violation(x)[0]  # of the start, then of each stop away from feasibility
+        x_start, steps, accepted, last_violation = x, [], False, None  # the violation where it last stopped short
         try:
             for _ in range(RESTARTS + 1):
                 result = s.Solve(self.prog, x, options)
                 x = np.asarray(result.GetSolution(self.vars), dtype=float)
                 violation, binding = self.exact_violation(x)
                 feasible = violation <= FEASIBILITY_TOLERANCE
-                code = _exit_code(solver, result)
-                stalled = code in STALLED[solver]
-                outcome = f"{EXIT_NAME[solver]} {code}" if stalled else result.get_solution_result().name
+                stalled, at_limit, outcome = _stop(solver, result)
                 if feasible and not stalled and self._kept is None:
                     accepted = result.is_success()
                     break
                 if not feasible:
-                    if violation <= POLISHED_UP_TO and outcome not in INFEASIBLE_OUTCOMES:
+                    before = self.exact_violation(x_start)[0] if last_violation is None else last_violation
+                    if violation <= POLISHED_UP_TO and result.get_solution_result().name not in INFEASIBLE_OUTCOMES:
                         self.limits.evaluator().UpdateUpperBound(
                             self.limits.evaluator().upper_bound() - 2 * violation * self.g_unit
                         )
                         steps.append(f"polished ({violation:.2g} past)")
-                    elif code == STALLED[solver][0] and violation < 0.5 * last_violation:  # and getting nearer
+                    elif at_limit and violation < 0.5 * before:  # out of iterations, and getting nearer
                         steps.append("on from where it stopped")
                     else:
                         break
@@ -267,7 +268,7 @@ class TimingProblem:
         elapsed = time.perf_counter() - t0
         if accepted and feasible:
             status = Status.OPTIMAL
-        elif outcome in INFEASIBLE_OUTCOMES and not feasible:
+        elif result.get_solution_result().name in INFEASIBLE_OUTCOMES and not feasible:
             status = Status.INFEASIBLE
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
             status = Status.FAILED

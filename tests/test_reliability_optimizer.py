@@ -54,8 +54,9 @@ def test_small_scara_synchronized_optima_at_fixed_cycle_times(small_scara):
     """optimize at 3.5, 4 and 4.5 s ended "failed (SNOPT info 41, a lower point nearby, after 4 restarts)":
     j3's velocity dips through zero over 0.35 % of segment 5, narrower than the root grid, so E jumped by
     1.4e-3 J; and where it only touches zero, the dip's energy has an infinite slope on which SNOPT stalls.
-    Now each is optimal, the free-cycle-time optimum (11.62 J at 3.806 s) is below all of them, and no
-    random feasible step of up to 10 ms lowers the energy at 4 s."""
+    Now each is optimal, the free-cycle-time optimum (11.62 J at 3.806 s) is below all of them, no random
+    feasible step of up to 10 ms lowers the energy at 4 s, and IPOPT (which took 27-96 s a start and failed)
+    reaches SNOPT's energy at 4.5 s."""
     case = Case(via_timing="synchronized")
     free = optimize(small_scara, case, cycle_time_range=(2.0, 7.0))
     assert free.success, free.detail
@@ -80,6 +81,9 @@ def test_small_scara_synchronized_optima_at_fixed_cycle_times(small_scara):
                         lowest = min(lowest, problem.energy(y) / rec.energy_total_J - 1)
             print(f"lowest relative change of E at 4 s: {lowest:.1e}")
             assert lowest > -1e-7  # measured -1.4e-8 (the stall, 4 restarts in: a point 1e-4 lower)
+    ipopt = optimize(small_scara, case, cycle_time=4.5, solver="ipopt")
+    assert ipopt.success, ipopt.detail
+    assert ipopt.energy_total_J == pytest.approx(rec.energy_total_J, rel=1e-6)  # rec: SNOPT's at 4.5 s
 
 
 # Where SNOPT stalled at 4 s (4 restarts in): j3's velocity dips through zero in segment 5, over 0.35 % of it.
