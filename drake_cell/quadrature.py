@@ -51,13 +51,15 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     rounding at a simple root; near a tangency Newton goes on, bisecting where it leaves the bracket.
     """
     nseg, nc, nj = coeffs.shape
-    grid, basis, third = _root_grid(nc)  # third: the basis of v'' (the third derivative of the position)
-    v = np.matmul(coeffs.transpose(0, 2, 1), basis)  # (nseg, nj, grid)
+    grid, bases = _root_grid(nc)
+    both = coeffs.transpose(0, 2, 1) @ bases  # (nseg, nj, 2 grid): the velocity, then v'' (the third derivative)
+    v, curve = both[..., : grid.size], np.abs(both[..., grid.size :])
     v = np.where(np.abs(v) > rest[:, :, None], v, 0.0)
+    left, right = v[..., :-1], v[..., 1:]
     # A sign change between grid points, or through a zero on one (the roots of a symmetric timing
     # often fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
-    seg, joint, k = np.nonzero(v[..., :-1] * v[..., 1:] < 0)
-    brackets = [(seg, joint, grid[k], grid[k + 1], v[seg, joint, k], v[seg, joint, k + 1])]
+    seg, joint, k = np.nonzero(left * right < 0)
+    brackets = [(seg, joint, grid[k], grid[k + 1], left[seg, joint, k], right[seg, joint, k])]
     zero = v[..., 1:-1] == 0
     if zero.any():
         zs, zj, zk = np.nonzero(zero & (v[..., :-2] * v[..., 2:] < 0))
@@ -65,27 +67,30 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     # A dip through zero between two grid points of one sign: the velocity is within max|v''| h^2 / 8 of its
     # chord there (v'' of a quartic is linear: its largest magnitude is at an end), so the nearer of the two
     # is that near zero; only then are its extremes needed (rarely).
-    curve = np.abs(np.matmul(coeffs.transpose(0, 2, 1), third))
-    curve = np.maximum(curve[..., :-1], curve[..., 1:]) / (8 * ROOT_GRID**2)
-    if np.any((np.minimum(np.abs(v[..., :-1]), np.abs(v[..., 1:])) <= curve) & (v[..., :-1] * v[..., 1:] > 0)):
+    near = np.minimum(np.abs(left), np.abs(right)) * (8 * ROOT_GRID**2) <= np.maximum(curve[..., :-1], curve[..., 1:])
+    if np.any(near & (left * right > 0)):
         brackets += _dip_brackets(coeffs, rest, v, grid)
-    seg, joint, lo, hi, v_lo, v_hi = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
+    if len(brackets) > 1:
+        seg, joint, lo, hi, v_lo, v_hi = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
+    else:
+        seg, joint, lo, hi, v_lo, v_hi = brackets[0]
     s = lo - v_lo * (hi - lo) / (v_hi - v_lo)
     c = coeffs[seg, 1:, joint] * np.arange(1, nc)  # the velocity's coefficients
+    noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the velocity on [0, 1]
     for _ in range(2):  # from the secant, two Newton steps kept in the bracket: a simple root to rounding
         f, slope = _value_and_slope(c, s)
-        step = np.clip(s - np.divide(f, slope, out=np.zeros_like(f), where=slope != 0), lo, hi) - s
+        step = np.clip(s - f / np.where(slope == 0, np.inf, slope), lo, hi) - s
         s = s + step
-    # Newton converges quadratically: after a step below NEWTON_DONE the root is within ~NEWTON_DONE^2. Near a
-    # tangency (two roots of a shallow dip) it is slow: on, bisecting where it leaves the bracket, until |f|
-    # is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE.
-    todo = np.nonzero((np.abs(step) > NEWTON_DONE) | (s == lo) | (s == hi))[0]
+    # Newton converges quadratically: after a step below NEWTON_DONE the root is within ~NEWTON_DONE^2, and where
+    # |f| was rounding before the step its sign said nothing: the root is found. Near a tangency (two roots of a
+    # shallow dip) or a triple root it is slow: on, bisecting where it leaves the bracket, until |f| is rounding
+    # or s moves less than ROOT_TOLERANCE.
+    todo = np.nonzero(((np.abs(step) > NEWTON_DONE) & (np.abs(f) > noise)) | (s == lo) | (s == hi))[0]
     for _ in range(NEWTON_ITERATIONS):
         if todo.size == 0:
             break
-        noise = 8 * np.finfo(float).eps * np.abs(c[todo]).sum(axis=1)  # rounding of the velocity on [0, 1]
         f, slope = _value_and_slope(c[todo], s[todo])
-        moves = np.abs(f) > noise
+        moves = np.abs(f) > noise[todo]
         todo, f, slope = todo[moves], f[moves], slope[moves]
         if todo.size == 0:
             break
@@ -114,10 +119,10 @@ def _dip_brackets(coeffs: np.ndarray, rest: np.ndarray, v: np.ndarray, grid: np.
 
 
 @lru_cache(maxsize=8)
-def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The grid, and the bases of the velocity and of its second derivative on it."""
+def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid, and the bases (nc, 2 grid) of the velocity and of its second derivative on it."""
     grid = np.linspace(0.0, 1.0, ROOT_GRID + 1)
-    return grid, derivative_basis(grid, 1, nc), derivative_basis(grid, 3, nc)
+    return grid, np.concatenate([derivative_basis(grid, 1, nc), derivative_basis(grid, 3, nc)], axis=1)
 
 
 def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
