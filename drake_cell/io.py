@@ -17,18 +17,28 @@ from drake_cell.errors import DrakeCellError
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Writes data to a temporary file beside ``path``, then renames it into place."""
+    """Writes data to a temporary file beside ``path``, then renames it into place. A path that exists and is not
+    a regular file (a device such as /dev/stdout, a pipe) is written directly: a rename would replace it. A
+    failed write is a DrakeCellError naming the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    payload = data.encode() if isinstance(data, str) else data
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; results are for everyone to read
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        if path.exists() and not path.is_file():
+            with open(path, "wb") as f:
+                f.write(payload)
+            return path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(payload)
+            os.chmod(tmp, 0o644)  # mkstemp makes it private; results are for everyone to read
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as e:
+        raise DrakeCellError(f"{path}: cannot write ({e.strerror or e})") from None
     return path
 
 

@@ -337,6 +337,15 @@ def test_unwritable_output_paths_are_one_line_before_any_work(tmp_path, capsys, 
     assert err.startswith(f"drake-cell {command[0]}: error: {path}: ")
 
 
+@pytest.mark.skipif(not Path("/dev/full").is_char_device(), reason="no /dev/full on this machine")
+def test_a_full_device_is_one_line_and_stays_a_device(capsys):
+    """`sweep -o /dev/full` printed "wrote /dev/full" and exit 0: the CSV was renamed over the device (as root,
+    /dev/full became a regular file). A path that is not a regular file is written directly, and its error shown."""
+    code, out, err = _run(capsys, "sweep", str(PRESET), "--from", "3", "--to", "3", "-o", "/dev/full")
+    assert code == 2 and out == "" and err == "drake-cell sweep: error: /dev/full: cannot write (No space left on device)\n"
+    assert Path("/dev/full").is_char_device()
+
+
 def test_animate_refuses_a_cycle_longer_than_a_page_shows_before_any_work(tmp_path, capsys, monkeypatch):
     """A 700 s optimum at 1 frame per second is few frames but 70,000 path points: refused before the scene."""
     assert cli.main(["optimize", "paper_literal", "--robot-only", "--cycle-time", "700", "--json"]) == 0
