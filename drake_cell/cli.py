@@ -14,6 +14,7 @@ import logging
 import os
 import signal
 import sys
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
@@ -343,6 +344,10 @@ def main(argv: list[str] | None = None) -> int:
         if isinstance(e, DrakeCellError):  # one line, whatever text of the user's it quotes
             print(f"drake-cell {args.command}: error: " + str(e).replace("\n", "\\n"), file=sys.stderr)
             return 2
+        if isinstance(e, BrokenProcessPool):  # not the user's mistake: no traceback, and not exit 2 either
+            print(f"drake-cell {args.command}: error: a worker process ended abruptly (killed, or out of memory); "
+                  "nothing was written", file=sys.stderr)  # fmt: skip
+            return 1
         raise
     finally:
         signal.signal(signal.SIGINT, previous_handler)

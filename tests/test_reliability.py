@@ -83,9 +83,12 @@ def workers_started(then_s: float = 0.0):
     return ready
 
 
-def _interrupt(argv: list[str], when, to_group: bool = True, ignored: bool = False, cwd=REPO):
-    """Runs the command in a new process group, sends SIGINT when ``when(pid)`` says so; returns (exit code,
-    seconds from the signal to the exit, stdout, stderr, the group's processes left 0.5 s later)."""
+def _interrupt(
+    argv: list[str], when, to_group: bool = True, ignored: bool = False, cwd=REPO, kill_worker: bool = False
+):
+    """Runs the command in a new process group, sends SIGINT when ``when(pid)`` says so (or, with ``kill_worker``,
+    SIGKILL to one of its pool's workers); returns (exit code, seconds from the signal to the exit, stdout,
+    stderr, the group's processes left 0.5 s later)."""
 
     def child_setup():  # a script's `cmd &` starts it with SIGINT ignored: it must stop all the same
         if ignored:
@@ -100,7 +103,10 @@ def _interrupt(argv: list[str], when, to_group: bool = True, ignored: bool = Fal
         time.sleep(0.02)
     assert p.poll() is None, f"the command ended before the interrupt: {p.communicate()}"
     t0 = time.monotonic()
-    (os.killpg if to_group else os.kill)(p.pid, signal.SIGINT)
+    if kill_worker:
+        os.kill(next(pid for pid, parent, _, cmd in _processes() if parent == p.pid and "spawn_main" in cmd), 9)
+    else:
+        (os.killpg if to_group else os.kill)(p.pid, signal.SIGINT)
     try:
         out, err = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:
@@ -152,6 +158,21 @@ def test_ctrl_c_stops_reproduce_and_keeps_the_earlier_results(tmp_path, when, to
     assert left == [], "the pool's workers outlived the interrupt"
     assert _files(out) == earlier  # the earlier folder, untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]  # no half-written folder beside it
+
+
+def test_a_killed_worker_is_one_line_and_keeps_the_earlier_results(tmp_path):
+    """A pool worker killed (by the OOM killer, say) ended reproduce with concurrent.futures' traceback."""
+    out = tmp_path / "results"
+    earlier = _earlier_results(out)
+    argv = ["reproduce", "-o", str(out), "--from", "7", "--to", "2", "--step", "0.1", "--no-animation"]
+    code, _, stdout, err, left = _interrupt(argv, workers_started(2.0), kill_worker=True)
+    assert code == 1 and stdout == ""
+    assert err == (
+        "drake-cell reproduce: error: a worker process ended abruptly (killed, or out of memory); nothing was written\n"
+    )
+    assert left == [], "the other worker outlived the pool"
+    assert _files(out) == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
 
 
 @pytest.mark.parametrize("ignored", [False, True], ids=["interactive", "started_ignoring_sigint"])
@@ -342,7 +363,8 @@ def test_a_full_device_is_one_line_and_stays_a_device(capsys):
     """`sweep -o /dev/full` printed "wrote /dev/full" and exit 0: the CSV was renamed over the device (as root,
     /dev/full became a regular file). A path that is not a regular file is written directly, and its error shown."""
     code, out, err = _run(capsys, "sweep", str(PRESET), "--from", "3", "--to", "3", "-o", "/dev/full")
-    assert code == 2 and out == "" and err == "drake-cell sweep: error: /dev/full: cannot write (No space left on device)\n"
+    assert code == 2 and out == ""
+    assert err == "drake-cell sweep: error: /dev/full: cannot write (No space left on device)\n"
     assert Path("/dev/full").is_char_device()
 
 
