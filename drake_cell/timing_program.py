@@ -222,9 +222,12 @@ class TimingProblem:
         t0 = time.perf_counter()
         x = np.asarray(x0, dtype=float)
         # Each duration in units of its start: SNOPT's first quasi-Newton steps are then of the
-        # right size for short and long segments alike (about 13 % fewer evaluations).
-        for v, scale in zip(self.vars, np.maximum(x, self.t_min), strict=True):
-            self.prog.SetVariableScaling(v, float(scale))
+        # right size for short and long segments alike (about 13 % fewer evaluations). IPOPT takes no
+        # scaling (Drake warns, and ignores it).
+        self.prog.ClearVariableScaling()
+        if solver == "snopt":
+            for v, scale in zip(self.vars, np.maximum(x, self.t_min), strict=True):
+                self.prog.SetVariableScaling(v, float(scale))
         x_start, steps, accepted, last_violation = x, [], False, None  # the violation where it last stopped short
         try:
             for _ in range(RESTARTS + 1):

@@ -8,6 +8,7 @@ optimum, scipy's finite differences of the functions handed to the solver.
 from __future__ import annotations
 
 import json
+import logging
 import subprocess
 import sys
 
@@ -80,9 +81,12 @@ def test_reported_energy_is_the_exact_energy_of_the_returned_timing(optima, mode
 
 
 @pytest.mark.parametrize("T", [2.6, 3.0, 4.5])
-def test_snopt_and_ipopt_reach_the_same_energy(models, T):
+def test_snopt_and_ipopt_reach_the_same_energy(models, T, caplog):
+    """...and IPOPT, which takes no variable scaling, is not given SNOPT's (Drake warned on every solve)."""
     model = models["redundant_regen"]
-    e = {s: optimize_model(model, cycle_time=T, solver=s) for s in ("snopt", "ipopt")}
+    with caplog.at_level(logging.WARNING, logger="drake"):
+        e = {s: optimize_model(model, cycle_time=T, solver=s) for s in ("snopt", "ipopt")}
+    assert [r.getMessage() for r in caplog.records if r.name == "drake"] == []
     assert all(r.success for r in e.values()), {s: r.detail for s, r in e.items()}
     es, ei = (e[s].evaluation.energy_total_J for s in ("snopt", "ipopt"))
     assert abs(es - ei) / min(es, ei) <= 0.005
