@@ -60,21 +60,21 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     # often fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
     seg, joint, k = np.nonzero(left * right < 0)
     brackets = [(seg, joint, grid[k], grid[k + 1], left[seg, joint, k], right[seg, joint, k])]
-    zero = v[..., 1:-1] == 0
+    zero, zero_at = v[..., 1:-1] == 0, None
     if zero.any():
         zs, zj, zk = np.nonzero(zero & (v[..., :-2] * v[..., 2:] < 0))
         brackets.append((zs, zj, grid[zk], grid[zk + 2], v[zs, zj, zk], v[zs, zj, zk + 2]))
+        zero_at = seg.size + np.arange(zs.size)
     # A dip through zero between two grid points of one sign: the velocity is within max|v''| h^2 / 8 of its
     # chord there (v'' of a quartic is linear: its largest magnitude is at an end), so the nearer of the two
     # is that near zero; only then are its extremes needed (rarely).
     near = np.minimum(np.abs(left), np.abs(right)) * (8 * ROOT_GRID**2) <= np.maximum(curve[..., :-1], curve[..., 1:])
     if np.any(near & (left * right > 0)):
         brackets += _dip_brackets(coeffs, rest, v, grid)
-    if len(brackets) > 1:
-        seg, joint, lo, hi, v_lo, v_hi = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
-    else:
-        seg, joint, lo, hi, v_lo, v_hi = brackets[0]
+    seg, joint, lo, hi, v_lo, v_hi = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
     s = lo - v_lo * (hi - lo) / (v_hi - v_lo)
+    if zero_at is not None:  # from the grid point itself: the root is within the rest band's width of it
+        s[zero_at] = 0.5 * (lo[zero_at] + hi[zero_at])
     c = coeffs[seg, 1:, joint] * np.arange(1, nc)  # the velocity's coefficients
     noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the velocity on [0, 1]
     for _ in range(2):  # from the secant, two Newton steps kept in the bracket: a simple root to rounding
