@@ -17,6 +17,7 @@ from drake_cell.config import get_field, load_config
 from drake_cell.io import write_atomic, write_json
 from drake_cell.layout import LayoutResult, Optimum
 from drake_cell.paper import PAPER_OPTIMA
+from drake_cell.solution import Solution
 from drake_cell.study import CASES, CONFIGS, CaseResult
 
 CONFIG_NAMES = {"robot_only": "robot alone", "redundant": "redundant cell"}
@@ -121,9 +122,10 @@ def write_outputs(
     printed: dict,
     wall_s: float,
     layout: LayoutResult | None = None,
+    shared_bus: dict[str, dict[str, Solution]] | None = None,
 ) -> dict:
     """summary.json, REPORT.md and index.html of a reproduce run (with the synchronized via timing where the
-    results have it, and the layout study if given)."""
+    results have it, the layout study and the shared DC bus's optima per preset and configuration if given)."""
     presets = sorted({p for p, _ in results}, key=lambda p: p != "paper_calibrated")
     summary: dict = {}
     claims, synchronized_claims = {}, {}
@@ -141,6 +143,8 @@ def write_outputs(
             summary[p]["synchronized_via_miss_mm"] = {c: _misses(r) for c, r in sync.items()}
             synchronized_claims[p] = _claims(sync)
             summary.setdefault("claims_synchronized", {})[p] = _claims_json(synchronized_claims[p])
+        if shared_bus and p in shared_bus:
+            summary[p]["shared_bus"] = {g: _entry(shared_bus[p][g]) for g in CONFIGS}
     if printed:
         summary["printed_eq21"] = {
             "paper_literal": {c: {"redundant": _entry(v["redundant"])} for c, v in printed.items()}
@@ -316,6 +320,59 @@ def via_miss_section(summary: dict, presets: list[str]) -> list[str]:
     return lines + ["", text]
 
 
+def _span(values: list[float], fmt: str) -> str:
+    """'a' or 'a to b' (lowest to highest)."""
+    lo, hi = fmt.format(min(values)), fmt.format(max(values))
+    return lo if lo == hi else f"{lo} to {hi}"
+
+
+def drives_section(summary: dict, presets: list[str]) -> list[str]:
+    """The three kinds of drive side by side at their free-cycle-time optima (the paper's via timing), and what
+    the shared DC bus saves against per-drive braking resistors and leaves against full regeneration."""
+    presets = [p for p in presets if "shared_bus" in summary[p]]
+    if not presets:
+        return []
+    kinds = ("regen", "shared_bus", "non_regen")
+    lines = [
+        "",
+        "## Three kinds of drive: a shared DC bus (beyond the paper)",
+        "",
+        "The free-cycle-time optima (via timing `paper`) with regenerative drives, non-regenerative drives on a "
+        "shared DC bus (`--drives shared-bus`: one axis's braking feeds the others before the braking resistor, "
+        "E = the integral of max(sum of every drive's power, the table's included, 0)) and per-drive braking "
+        "resistors (the paper's non-regenerative case: each robot drive burns its own braking energy; the "
+        "table's energy is Eq. 21, which credits its braking). The bus's optima are in "
+        "`<preset>/shared_bus/`.",
+        "",
+        "| preset | configuration | regenerative E [J] | T [s] | shared bus E [J] | T [s] | per-drive E [J] | T [s] "
+        "| bus against per-drive | bus against regenerative |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    saved, left, recovered = [], [], []
+    for p in presets:
+        for g in CONFIGS:
+            e = {k: summary[p][k][g] for k in kinds}
+            E = {k: e[k]["energy_J"] for k in kinds}
+            cells = " | ".join(f"{_num(E[k], 2)} | {_num(e[k]['cycle_time_s'], 3)}" for k in kinds)
+            lines.append(
+                f"| {p} | {CONFIG_NAMES[g]} | {cells} | {_pct(E['shared_bus'], E['non_regen'])} | "
+                f"{_pct(E['shared_bus'], E['regen'])} |"
+            )
+            if None not in E.values():
+                saved.append(100 * (1 - E["shared_bus"] / E["non_regen"]))
+                left.append(100 * (E["shared_bus"] / E["regen"] - 1))
+                recovered.append(100 * (E["non_regen"] - E["shared_bus"]) / (E["non_regen"] - E["regen"]))
+    if not saved:
+        return lines
+    return lines + [
+        "",
+        f"On the shared bus the optimum needs {_span(saved, '{:.1f}')} % less energy than with per-drive braking "
+        f"resistors and still {_span(left, '{:.1f}')} % more than with fully regenerative drives: the bus "
+        f"recovers {_span(recovered, '{:.0f}')} % of what the braking resistors lose against regeneration (what "
+        "one axis brakes while no other draws still goes to the resistor).",
+    ]
+
+
 def layout_section(layout: dict) -> list[str]:
     """The layout study: the heat maps, the grid, the best placement and what it saves against the preset's own."""
     x, y, H = layout["x_m"], layout["y_m"], layout["stroke_m"]
@@ -411,6 +468,7 @@ def report_markdown(
             r = summary[p][c]["redundant"].get("accel_ratio")
             lines.append(f"- {p}, {CASE_NAMES[c]}: t_a / T = {_num(r, 4)}")
     lines += via_miss_section(summary, presets)
+    lines += drives_section(summary, presets)
     limits = next(
         r.optima[g].evaluation.position_limits for r in results.values() for g in CONFIGS if r.optima[g].success
     )

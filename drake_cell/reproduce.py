@@ -5,8 +5,9 @@ reproduce: both cases (regenerative, non-regenerative) for both presets
 free-cycle-time optima, files, figures and animations of each case; then
 results/summary.json, results/REPORT.md and results/index.html. Beyond the paper
 (unless ``paper_only``), in the same pool: the redundant cell's sweeps with the
-synchronized via timing, and the layout study (drake_cell.layout) on the calibrated
-preset with regenerative drives, into results/layout/.
+synchronized via timing, the layout study (drake_cell.layout) on the calibrated
+preset with regenerative drives, into results/layout/, and the free-cycle-time optima on a
+shared DC bus, into results/<preset>/shared_bus/.
 
 The study is written into a new folder beside the results folder, which takes its place
 in one step at the end: an interrupted or failed run leaves the earlier results as they
@@ -32,7 +33,16 @@ from drake_cell.errors import DrakeCellError
 from drake_cell.io import replaced_folder
 from drake_cell.layout import DEFAULT_GRID, LayoutGrid, LayoutPlan, solve_column, write_layout
 from drake_cell.report import write_outputs
-from drake_cell.study import CASES, CONFIGS, CaseResult, printed_eq21_optima, run_sweep, solve_case, write_case
+from drake_cell.study import (
+    CASES,
+    CONFIGS,
+    CaseResult,
+    printed_eq21_optima,
+    run_shared_bus,
+    run_sweep,
+    solve_case,
+    write_case,
+)
 
 PRESETS = ("paper_literal", "paper_calibrated")
 LAYOUT_CASE = ("paper_calibrated", "regen")  # the preset and drives of the layout study
@@ -52,8 +62,9 @@ def reproduce(
 
     The sweeps go to the pool longest first (non-regenerative, about three times the
     regenerative ones); each case is finished as soon as all of its sweeps are in. Beyond the paper
-    (unless ``paper_only``): the synchronized via timing's sweeps, and the layout study on ``layout_grid``
-    (None: none), one unit of work per column of placements.
+    (unless ``paper_only``): the synchronized via timing's sweeps, the layout study on ``layout_grid``
+    (None: none), one unit of work per column of placements, and the shared DC bus's optima, one unit per
+    configuration as soon as both of its preset's cases are in (they start from their optima).
     """
     if not (isinstance(workers, int) and workers >= 1):
         raise DrakeCellError(f"workers: expected at least 1, got {workers}")
@@ -76,8 +87,8 @@ def reproduce(
             pending.update(
                 {pool.submit(solve_column, *unit, rng): ("layout", i) for i, unit in enumerate(plan.units())}
             )
-        steps = len(pending) + len(presets) * len(CASES)
-        sweeps, results, printed, layout_columns = {}, {}, {}, {}
+        steps = len(pending) + len(presets) * len(CASES) + (0 if paper_only else len(presets) * len(CONFIGS))
+        sweeps, results, printed, layout_columns, bus = {}, {}, {}, {}, {}
         with tqdm(total=steps, desc="reproduce", unit="step", disable=not progress, leave=False) as bar:
             while pending:
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -89,6 +100,15 @@ def reproduce(
                         printed[key[0]] = value
                     elif kind == "case":
                         results[tuple(key)] = value
+                        p = key[0]
+                        if not paper_only and all((p, c) in results for c in CASES):
+                            for g in CONFIGS:
+                                optima = {c: results[(p, c)].optima[g] for c in CASES}
+                                starts = {c: o.timing for c, o in optima.items() if o.success}
+                                args = (str(presets[p]), g, starts, new / p / "shared_bus", rng)
+                                pending[pool.submit(run_shared_bus, *args)] = ("bus", p, g)
+                    elif kind == "bus":
+                        bus.setdefault(key[0], {})[key[1]] = value
                     elif kind == "layout":
                         layout_columns[key[0]] = value
                         if len(layout_columns) == len(plan.units()):
@@ -104,7 +124,8 @@ def reproduce(
                             pending[pool.submit(finish_case, *args)] = ("case", p, c)
         results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
         printed = {c: printed[c] for c in CASES if c in printed}
-        return write_outputs(new, results, printed, time.perf_counter() - t0, layout)
+        bus = {p: {g: bus[p][g] for g in CONFIGS} for p in presets if p in bus}
+        return write_outputs(new, results, printed, time.perf_counter() - t0, layout, bus)
 
 
 @contextlib.contextmanager

@@ -6,7 +6,8 @@ the report and the figures need; :func:`write_case` renders it into ``<out>/<pre
 optimum_robot_only.json, optimum_redundant.json, the PNG figures of Figs. 2-10 and animation.html; beyond
 the paper, optimum_<configuration>_position_limits.json, the optima within the URDF's joint position limits,
 and optimum_redundant_synchronized.json, the redundant cell's optimum with the synchronized via timing (the
-robot alone is the same with either via timing: its table stands still).
+robot alone is the same with either via timing: its table stands still). :func:`run_shared_bus` adds the third
+kind of drive, a shared DC bus, into ``<out>/<preset>/shared_bus/``.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from drake_cell.evaluation import profiles
 from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
 from drake_cell.solution import Solution
-from drake_cell.solve import optimize_model
+from drake_cell.solve import default_starts, optimize_model
+from drake_cell.timing import Timing
 
 CONFIGS = ("robot_only", "redundant")
 CASES = {"regen": True, "non_regen": False}
@@ -151,6 +153,24 @@ def printed_eq21_optima(preset: str, case: str, rng: SweepRange) -> dict[str, So
     """The redundant cell's free-cycle-time optimum with the paper's Eq. 21 as printed (a unit of work)."""
     model = CaseModel.build(Cell.from_yaml(preset), case_of("redundant", CASES[case], "printed"))
     return {"redundant": free_optimum(model, None, rng)}
+
+
+def run_shared_bus(
+    preset: str, config: str, starts: dict[str, Timing], out_dir: Path, rng: SweepRange, solver: str = "snopt"
+) -> Solution:
+    """The free-cycle-time optimum of a configuration on a shared DC bus (the paper's via timing), written as
+    ``<out_dir>/optimum_<config>.json`` (a unit of work for a process pool).
+
+    Its starts are ``starts`` (the other kinds of drive's optima: the constraints of Eq. 22 do not involve the
+    drives, so their timings are feasible here) and the chord and centripetal guesses over the range. Starting
+    from the per-drive optimum, the solve ends no higher than that timing's energy on the bus."""
+    model = CaseModel.build(Cell.from_yaml(preset), Case.of_drives("shared-bus", robot_only=config == "robot_only"))
+    T_range = (rng.t_to, rng.t_from)
+    x0 = {f"{name} optimum": model.vector(t) for name, t in starts.items()} | default_starts(model, None, T_range)
+    solution = optimize_model(model, cycle_time_range=T_range, solver=solver, starts=x0)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_atomic(out_dir / f"optimum_{config}.json", solution.dumps() + "\n")
+    return solution
 
 
 def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:

@@ -17,6 +17,7 @@ import pytest
 from conftest import REPO
 from pydrake.math import RigidTransform
 
+from drake_cell.case import Case
 from drake_cell.cell import Cell
 from drake_cell.cli import main
 from drake_cell.cycle_time_sweep import SweepRange
@@ -316,12 +317,81 @@ def test_layout_best_is_the_least_of_its_grid(reproduced):
     assert (out / "layout" / "layout.png").is_file()
 
 
+DRIVE_FOLDERS = {"regenerative": "regen", "shared-bus": "shared_bus", "per-drive": "non_regen"}
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_shared_bus_lies_between_regenerative_and_per_drive_at_the_optima(reproduced, preset):
+    """regen <= shared bus <= per-drive for the optima, though they lie at different cycle times.
+
+    Eq. 22's constraints do not involve the drives (the same peaks at a timing whatever the drives), so each
+    optimum's timing is feasible under the other kinds. At one timing E_regen = int(sum P) <= E_bus =
+    int(max(sum P, 0)) <= E_per_drive + R, where sum P includes the table's power and R = int(max(-P_table, 0))
+    is the table's braking, which the per-drive case credits (its table's energy is Eq. 21, the integral of the
+    signed power) and the bus may not (R = 0 for the robot alone, whose table stands still). Hence the bus
+    optimum's timing is a regenerative timing with no more energy than the bus optimum, and the per-drive
+    optimum's timing a bus timing with at most the per-drive optimum's energy plus R: checked by evaluating
+    every optimum's timing under every kind of drive, which a solver's local optimum cannot fail."""
+    out, summary = reproduced
+    cell = Cell.from_yaml(MODELS / f"{preset}.yaml")
+    for g in CONFIGS:
+        entry = summary[preset]["shared_bus"][g]
+        files = {d: json.loads((out / preset / f / f"optimum_{g}.json").read_text()) for d, f in DRIVE_FOLDERS.items()}
+        assert files["shared-bus"]["case"]["shared_bus"] and files["shared-bus"]["status"] == "optimal"
+        assert entry["energy_J"] == files["shared-bus"]["evaluation"]["energy_J"]["total"]
+        assert entry["cycle_time_s"] == files["shared-bus"]["evaluation"]["cycle_time_s"]
+        optimum = {o: files[o]["evaluation"]["energy_J"]["total"] for o in DRIVE_FOLDERS}
+        E, braking = {}, {}  # E[drives][whose optimum's timing]
+        for o, sol in files.items():
+            timing = Timing.from_json(sol["timing"])
+            runs = {d: evaluate(cell, Case.of_drives(d, robot_only=g == "robot_only"), timing) for d in DRIVE_FOLDERS}
+            for d, e in runs.items():
+                E.setdefault(d, {})[o] = e.energy_total_J
+                np.testing.assert_array_equal(e.peaks.stacked(), runs["regenerative"].peaks.stacked())
+            assert E[o][o] == pytest.approx(optimum[o], rel=1e-9)
+            model = CaseModel.build(cell, Case.of_drives("per-drive", robot_only=g == "robot_only"))
+            t = np.linspace(0.0, timing.cycle_time_s, 40001)
+            braking[o] = -np.trapezoid(np.minimum(profiles(model, runs["per-drive"], t)["table_power"], 0.0), t)
+            assert E["regenerative"][o] <= E["shared-bus"][o] + 1e-9 <= E["per-drive"][o] + braking[o] + 2e-9
+        print(preset, g, "optima", optimum, "each optimum's timing under each kind of drive", E, "R", braking)
+        assert E["regenerative"]["shared-bus"] <= optimum["shared-bus"] + 1e-9
+        assert E["shared-bus"]["per-drive"] <= optimum["per-drive"] + braking["per-drive"] + 1e-9
+
+
+def test_report_drives_table_is_the_summary_numbers(reproduced):
+    """The three kinds of drive side by side in REPORT.md, and its sentence's ranges, are summary.json's."""
+    out, summary = reproduced
+    text = (out / "REPORT.md").read_text()
+    num, pct = r"([\d.]+)", r"([+-][\d.]+) %"
+    rows = re.findall(r"^\| (paper_\w+) \| ([\w ]+) \| " + " \\| ".join([num] * 6 + [pct] * 2) + " \\|$", text, re.M)
+    assert len(rows) == len(PRESETS) * len(CONFIGS)
+    saved, left, recovered = [], [], []
+    for preset, config, *cells in rows:
+        E = {k: summary[preset][k][CONFIG_OF[config]]["energy_J"] for k in ("regen", "shared_bus", "non_regen")}
+        T = {k: summary[preset][k][CONFIG_OF[config]]["cycle_time_s"] for k in E}
+        expected = [x for k in E for x in (round(E[k], 2), round(T[k], 3))]
+        saved.append(100 * (1 - E["shared_bus"] / E["non_regen"]))
+        left.append(100 * (E["shared_bus"] / E["regen"] - 1))
+        recovered.append(100 * (E["non_regen"] - E["shared_bus"]) / (E["non_regen"] - E["regen"]))
+        expected += [round(-saved[-1], 1), round(left[-1], 1)]
+        np.testing.assert_allclose([float(c) for c in cells], expected, atol=1e-9)
+    sentence = re.search(r"On the shared bus the optimum needs ([\d.]+) to ([\d.]+) % less energy .* still ([\d.]+) "
+                         r"to ([\d.]+) % more .* recovers (\d+) to (\d+) %", text)  # fmt: skip
+    assert sentence, "the drives section's sentence"
+    spans = [(min(v), max(v)) for v in (saved, left)]
+    np.testing.assert_allclose([float(g) for g in sentence.groups()[:4]], np.round(spans, 1).ravel(), atol=1e-9)
+    assert [int(g) for g in sentence.groups()[4:]] == [round(min(recovered)), round(max(recovered))]
+
+
 def test_paper_only_runs_the_paper_alone(tmp_path):
-    """--paper-only: no synchronized via timing, no layout study."""
+    """--paper-only: no synchronized via timing, no layout study, no shared DC bus."""
     summary = reproduce(tmp_path / "r", {"paper_literal": MODELS / "paper_literal.yaml"}, SweepRange(3.0, 2.5, 0.5),
                         animate=False, paper_only=True)  # fmt: skip
     assert "synchronized" not in summary["paper_literal"] and "layout" not in summary
     assert "claims_synchronized" not in summary and not (tmp_path / "r" / "layout").exists()
+    assert (
+        "shared_bus" not in summary["paper_literal"] and not (tmp_path / "r" / "paper_literal" / "shared_bus").exists()
+    )
     assert summary["paper_literal"]["paper_timing_via_miss_mm"]["regen"] is not None
     assert "(synchronized)" not in (tmp_path / "r" / "REPORT.md").read_text()
 
