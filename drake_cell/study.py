@@ -162,8 +162,8 @@ def run_shared_bus(
     ``<out_dir>/optimum_<config>.json`` (a unit of work for a process pool).
 
     Its starts are ``starts`` (the other kinds of drive's optima: the constraints of Eq. 22 do not involve the
-    drives, so their timings are feasible here) and the chord and centripetal guesses over the range. Starting
-    from the per-drive optimum, the solve ends no higher than that timing's energy on the bus."""
+    drives, so their timings are feasible here, the per-drive one with less energy on the bus but for the
+    table's braking) and the chord and centripetal guesses over the range."""
     model = CaseModel.build(Cell.from_yaml(preset), Case.of_drives("shared-bus", robot_only=config == "robot_only"))
     T_range = (rng.t_to, rng.t_from)
     x0 = {f"{name} optimum": model.vector(t) for name, t in starts.items()} | default_starts(model, None, T_range)
