@@ -44,12 +44,20 @@ def test_bus_energy_is_the_integral_of_what_the_bus_draws_motor_by_motor(cell, r
 @pytest.mark.parametrize("robot_only", [False, True])
 @pytest.mark.parametrize("timing", TIMINGS)
 def test_bus_energy_lies_between_regenerative_and_per_drive(cell, robot_only, timing):
+    """regenerative <= bus (max(sum, 0) >= sum) and bus <= per-drive + R at one timing, with R the table's braking
+    energy, the integral of max(-P_table, 0): per-drive counts the table by the signed Eq. 21 (the paper's), so
+    its braking is credited there, while on the bus it goes to the resistor whenever no drive draws it."""
     totals = {}
     for drives in ("regenerative", "shared-bus", "per-drive"):
         model = CaseModel.build(cell, Case.of_drives(drives, robot_only=robot_only))
-        totals[drives] = cell_energy(model, fit_motion(model, model.vector(timing))).total
-    print(totals)
-    assert totals["regenerative"] < totals["shared-bus"] < totals["per-drive"]
+        x = model.vector(timing)
+        totals[drives] = cell_energy(model, fit_motion(model, x)).total
+    evaluation = evaluate_vector(model, x)
+    t = np.linspace(0.0, evaluation.cycle_time_s, 200_001)
+    braking = float(np.trapezoid(np.maximum(-profiles(model, evaluation, t)["table_power"], 0.0), t))
+    print(totals, f"table braking {braking:.4f} J")
+    assert (braking == 0.0) == robot_only
+    assert totals["regenerative"] < totals["shared-bus"] <= totals["per-drive"] + braking * (1 + 1e-4)
 
 
 @pytest.mark.parametrize("timing", TIMINGS)
