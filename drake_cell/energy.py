@@ -14,9 +14,9 @@ import numpy as np
 
 from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, absolute_times, samples_at
+from drake_cell.piecewise import PiecewiseSpline
 from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_change_roots, velocity_roots
 from drake_cell.samples import Samples
-from drake_cell.spline434 import Spline434
 from drake_cell.table_motion import table_energy, table_power_partials
 
 
@@ -40,7 +40,7 @@ class CellEnergy:
         return None if self.d_per_motor is None else self.d_per_motor.sum(axis=1) + self.d_table
 
 
-def velocity_pieces(model: CaseModel, sp: Spline434):
+def velocity_pieces(model: CaseModel, sp: PiecewiseSpline):
     """The instants (segment, s, joint) where a velocity changes sign, and the quadrature points
     (segment, s, weight) of the pieces they cut the segments into."""
     nseg = len(sp.durations)

@@ -6,8 +6,10 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
+from drake_cell import freeform
+from drake_cell.bspline import to_drake
 from drake_cell.case import Case
 from drake_cell.cell import Cell
 from drake_cell.drives import motor_samples
@@ -21,8 +23,8 @@ from drake_cell.timing import Timing
 from drake_cell.trajectory_json import (
     double_s_from_json,
     double_s_to_json,
-    piecewise_polynomial_from_json,
-    piecewise_polynomial_to_json,
+    robot_trajectory_from_json,
+    robot_trajectory_to_json,
 )
 
 PEAK_FIELDS = ("motor_torque_Nm", "motor_power_W", "speed", "acceleration", "jerk")
@@ -32,7 +34,8 @@ PEAK_FIELDS = ("motor_torque_Nm", "motor_power_W", "speed", "acceleration", "jer
 class Evaluation:
     """The exact energy, peaks and ranges of one timing of one cell and case, and its motion.
 
-    ``robot_trajectory``: the joint positions q(t) (3 x 1, a PiecewisePolynomial over [0, T]);
+    ``robot_trajectory``: the joint positions q(t) (nj x 1 over [0, T]): the 434's PiecewisePolynomial, or the
+    free form's BsplineTrajectory (drake_cell.bspline);
     ``table_trajectory``: q4(t) of the linear unit (a 1 x 1 Trajectory; None for the robot alone).
     """
 
@@ -45,7 +48,7 @@ class Evaluation:
     limits: Peaks
     joint_range: np.ndarray  # (2, 3) lowest and highest position of each joint over the cycle
     position_limits: np.ndarray  # (2, 3) the URDF's lower and upper limits (not a constraint of Eq. 22)
-    robot_trajectory: PiecewisePolynomial
+    robot_trajectory: PiecewisePolynomial | BsplineTrajectory
     table_trajectory: DoubleSTrajectory | None
 
     @property
@@ -67,6 +70,11 @@ class Evaluation:
     @property
     def energy_total_J(self) -> float:
         return self.energy_robot_J + self.energy_table_J
+
+    @property
+    def bspline(self) -> BsplineTrajectory | None:
+        """The free form's B-spline (None for the 434)."""
+        return self.robot_trajectory if isinstance(self.robot_trajectory, BsplineTrajectory) else None
 
     @property
     def via_q(self) -> np.ndarray:
@@ -104,7 +112,7 @@ class Evaluation:
                 "lower": self.position_limits[0].tolist(),
                 "upper": self.position_limits[1].tolist(),
             },
-            "robot_trajectory": piecewise_polynomial_to_json(self.robot_trajectory),
+            "robot_trajectory": robot_trajectory_to_json(self.robot_trajectory),
             "table_trajectory": None if table is None else double_s_to_json(table.motion),
         }
 
@@ -123,7 +131,7 @@ class Evaluation:
             position_limits=np.array(
                 [data["joint_position_limit"]["lower"], data["joint_position_limit"]["upper"]], dtype=float
             ),
-            robot_trajectory=piecewise_polynomial_from_json(data["robot_trajectory"]),
+            robot_trajectory=robot_trajectory_from_json(data["robot_trajectory"]),
             table_trajectory=None if table is None else DoubleSTrajectory(double_s_from_json(table)),
         )
 
@@ -149,9 +157,13 @@ def exact_peaks(model: CaseModel, motion: Motion) -> Peaks:
 
 
 def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None) -> Evaluation:
-    """The Evaluation of a timing vector (exact sign and max; DrakeCellError on an unreachable via-point)."""
+    """The Evaluation of a decision vector (exact sign and max; DrakeCellError on an unreachable via-point)."""
     motion = fit_motion(model, x)
     energy = cell_energy(model, motion)
+    if model.control_points is None:
+        robot = motion.spline.to_piecewise_polynomial()
+    else:
+        robot = to_drake(freeform.split(model, x)[1], float(np.sum(x[: model.num_segments])))
     return Evaluation(
         case=model.case,
         timing=model.timing(x),
@@ -162,29 +174,41 @@ def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None)
         limits=model.limits,
         joint_range=joint_range(model, motion),
         position_limits=model.position_limits,
-        robot_trajectory=motion.spline.to_piecewise_polynomial(),
+        robot_trajectory=robot,
         table_trajectory=None if motion.table is None else DoubleSTrajectory(motion.table),
     )
 
 
-def evaluate(cell: Cell, case: Case, timing: Timing) -> Evaluation:
-    """Energy per motor and of the table (Eqs. 5, 21), peaks against limits and joint ranges of one timing."""
-    model = CaseModel.build(cell, case)
-    return evaluate_vector(model, model.vector(timing))
+def evaluate(cell: Cell, case: Case, timing: Timing, bspline: BsplineTrajectory | None = None) -> Evaluation:
+    """Energy per motor and of the table (Eqs. 5, 21), peaks against limits and joint ranges of one timing;
+    with ``bspline`` (a free-form optimum's robot trajectory), of that B-spline with the timing's pass times
+    and t_a."""
+    model = CaseModel.build(cell, case, control_points=None if bspline is None else bspline.num_control_points())
+    return evaluate_vector(model, freeform.decision_vector(model, timing, bspline))
+
+
+def joint_profiles(evaluation: Evaluation, t: np.ndarray) -> dict[str, np.ndarray]:
+    """The joints' motion at absolute times t (clamped to the cycle) from the evaluation's trajectories: "q"
+    (4, nj, n) position, velocity, acceleration and jerk of the robot's joints, "q4" (3, n) position, velocity
+    and acceleration of the table (zeros for the robot alone)."""
+    t = np.clip(np.asarray(t, dtype=float), 0.0, evaluation.cycle_time_s)
+    traj = evaluation.robot_trajectory
+    q = np.stack([traj.vector_values(t.tolist()) if d == 0 else traj.MakeDerivative(d).vector_values(t.tolist())
+                  for d in range(4)])  # fmt: skip
+    table = evaluation.table_trajectory
+    q4 = np.zeros((3, len(t))) if table is None else np.stack([table.motion.evaluate(t, d) for d in range(3)])
+    return {"t": t, "q": q, "q4": q4}
 
 
 def profiles(model: CaseModel, evaluation: Evaluation, t: np.ndarray) -> dict[str, np.ndarray]:
     """Time series at absolute times t from the evaluation's trajectories, for plots, the animation and export:
-    q, qd, qdd, qddd (n, 3); motor torque, current, voltage, power (n, 3) (Eqs. 1-4); q4, q4d, q4dd (n,) and the
+    q, qd, qdd, qddd (n, nj); motor torque, current, voltage, power (n, nj) (Eqs. 1-4); q4, q4d, q4dd (n,) and the
     table's power (Eq. 7; zeros for the robot alone)."""
-    t = np.clip(np.asarray(t, dtype=float), 0.0, evaluation.cycle_time_s)
-    traj = evaluation.robot_trajectory
-    q = np.stack([traj.vector_values(t.tolist()) if d == 0 else traj.derivative(d).vector_values(t.tolist())
-                  for d in range(4)])  # fmt: skip
+    joints = joint_profiles(evaluation, t)
+    t, q, q4 = joints["t"], joints["q"], joints["q4"]
     tau = model.dynamics.tau(q[0], q[1], q[2])
     motor = motor_samples(model.drive, tau, q[1])
     table = evaluation.table_trajectory
-    q4 = np.zeros((3, len(t))) if table is None else np.stack([table.motion.evaluate(t, d) for d in range(3)])
     P4 = np.zeros(len(t)) if table is None else table_power(model.linear_unit, q4[1], q4[2])
     return {
         "t": t,

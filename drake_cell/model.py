@@ -11,6 +11,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.multibody.tree import RevoluteJoint
 
+from drake_cell.bspline import DEGREE, checked_control_points
 from drake_cell.case import Case
 from drake_cell.cell import Cell, RobotDynamics
 from drake_cell.drives import DriveModel
@@ -56,10 +57,19 @@ class CaseModel:
     min_segment_time_s: float
     limits: Peaks
     position_limits: np.ndarray  # (2, 3) the URDF's lower and upper joint limits
+    control_points: int | None = None  # K of the free-form B-spline (drake_cell.bspline); None: the 434 spline
 
     @classmethod
-    def build(cls, cell: Cell, case: Case, nodes_per_segment: int | None = None, nodes_per_piece: int | None = None):
-        """The model of ``cell`` in ``case``; the node counts default to the preset's numerics."""
+    def build(
+        cls,
+        cell: Cell,
+        case: Case,
+        nodes_per_segment: int | None = None,
+        nodes_per_piece: int | None = None,
+        control_points: int | None = None,
+    ):
+        """The model of ``cell`` in ``case``; the node counts default to the preset's numerics. With
+        ``control_points``, the robot moves on the free-form B-spline of that many control points per joint."""
         cfg = cell.config
         lu = cfg.linear_unit
         task = cfg.task
@@ -110,6 +120,7 @@ class CaseModel:
                 jerk=np.array([j.max_jerk for j in lim]),
             ),
             position_limits=cell.position_limits,
+            control_points=None if control_points is None else checked_control_points(control_points),
         )
 
     @property
@@ -121,8 +132,23 @@ class CaseModel:
         return self.plan.num_via - 1
 
     @property
+    def num_joints(self) -> int:
+        return len(self.cell.joint_names)
+
+    @property
     def num_vars(self) -> int:
+        """The timing vector's length: T_1..T_{N-1}[, t_a] (the 434's durations, the B-spline's pass times)."""
         return self.plan.num_vars
+
+    @property
+    def num_spline_segments(self) -> int:
+        """The robot's polynomial pieces: the 434's segments between via-points, or the B-spline's knot intervals."""
+        return self.num_segments if self.control_points is None else self.control_points - DEGREE
+
+    @property
+    def num_decision_vars(self) -> int:
+        """The decision vector's length: the timing vector, then the B-spline's control points (K x nj, by row)."""
+        return self.num_vars + (0 if self.control_points is None else self.num_joints * self.control_points)
 
     def vector(self, timing: Timing) -> np.ndarray:
         """The timing vector x = (T_1..T_{N-1}[, t_a]) of a checked timing (t_a = T/3 unless given)."""
@@ -131,6 +157,6 @@ class CaseModel:
         return T if self.case.robot_only else np.append(T, t.accel_time_s)
 
     def timing(self, x: np.ndarray) -> Timing:
-        """The typed timing of a timing vector."""
+        """The typed timing of a timing (or decision) vector."""
         nseg = self.num_segments
-        return Timing(tuple(np.asarray(x[:nseg], dtype=float)), None if self.case.robot_only else float(x[-1]))
+        return Timing(tuple(np.asarray(x[:nseg], dtype=float)), None if self.case.robot_only else float(x[nseg]))

@@ -1,7 +1,8 @@
-"""Motion: a timing vector to the robot's 434 spline and the table's double-S, and joint samples of them.
+"""Motion: a decision vector to the robot's 434 spline (or free-form B-spline) and the table's double-S, and
+joint samples of them.
 
 :func:`fit_motion` is the one place that decides whether gradients are carried: a motion fitted
-with ``gradient=True`` holds the derivatives of its spline coefficients with respect to the timing
+with ``gradient=True`` holds the derivatives of its spline coefficients with respect to the decision
 vector x, and every later stage (samples, energy, peaks, ranges) returns gradients exactly when its
 motion has them.
 """
@@ -12,10 +13,12 @@ import dataclasses as dc
 
 import numpy as np
 
+from drake_cell import bspline
 from drake_cell.drives import drive_samples
 from drake_cell.model import CaseModel
+from drake_cell.piecewise import PiecewiseSpline, derivative_bases
 from drake_cell.samples import JointSamples, Samples
-from drake_cell.spline434 import Spline434, derivative_bases, fit_434
+from drake_cell.spline434 import fit_434
 from drake_cell.table_motion import DoubleS
 
 
@@ -24,7 +27,7 @@ class Motion:
     """The robot's spline (with d coeffs / dx when fitted with gradients) and the table's motion of one x."""
 
     x: np.ndarray
-    spline: Spline434
+    spline: PiecewiseSpline
     table: DoubleS | None
 
     @property
@@ -35,16 +38,29 @@ class Motion:
     def num_segments(self) -> int:
         return len(self.spline.durations)
 
+    @property
+    def num_vars(self) -> int:
+        """The length of the decision vector the gradients are taken with respect to."""
+        return self.spline.num_vars
+
     def without_gradient(self) -> Motion:
         """The same motion without its gradients (for searches whose result holds no derivative)."""
-        return self if not self.has_gradient else Motion(self.x, dc.replace(self.spline, d_coeffs=None), self.table)
+        if not self.has_gradient:
+            return self
+        return Motion(self.x, dc.replace(self.spline, d_coeffs=None, d_durations=None, slots=None), self.table)
 
 
 def fit_motion(model: CaseModel, x: np.ndarray, gradient: bool = False, clamp: bool = False) -> Motion:
-    """The motion of timing vector x: joint targets by the via plan, the 434 spline through them (Eq. 22's
+    """The motion of decision vector x: joint targets by the via plan, the 434 spline through them (Eq. 22's
     trajectory), the table's double-S (Eqs. 19-20). ``clamp``: the solver's mode, IK clamped at the edge
-    of the reach instead of raising (the solver constrains the reach)."""
+    of the reach instead of raising (the solver constrains the reach). With the free-form family, the
+    B-spline of the control points that follow the timing vector in x (its via-points are constraints)."""
     x = np.asarray(x, dtype=float)
+    if model.control_points is not None:
+        nv, nseg, nj = model.num_vars, model.num_segments, model.num_joints
+        d_T = np.concatenate([np.ones(nseg), np.zeros(nv - nseg)]) if gradient else None  # T = sum T_i
+        spline = bspline.to_piecewise(x[nv:].reshape(-1, nj), float(np.sum(x[:nseg])), d_T)
+        return Motion(x, spline, model.plan.table_motion(x[:nv]))
     if model.fixed_targets is not None:
         q_via = model.fixed_targets
         d_q_via = np.zeros((model.num_vars, *q_via.shape)) if gradient else None
@@ -75,21 +91,23 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
         return JointSamples(seg, s, flat, None)
     nvar = sp.d_coeffs.shape[0]
     d_by_point = (basis @ sp.d_coeffs[:, seg].transpose(1, 2, 0, 3).reshape(n, nc, nvar * nj)).reshape(n, 4, nvar, nj)
-    d_by_point[np.arange(n), :, seg, :] -= orders[None, :, None] / T[:, None, None] * by_point  # T_seg^-d in d/dt^d
-    return JointSamples(seg, s, flat, np.ascontiguousarray(d_by_point.transpose(1, 2, 3, 0)))
+    k, var, dT = sp.duration_terms(seg)  # T_seg^-d in d/dt^d, where T_seg depends on x_var
+    d_by_point[k, :, var, :] -= dT[:, None, None] * (orders[None, :, None] / T[k, None, None] * by_point[k])
+    slots = None if sp.slots is None else sp.slots.at(seg)
+    return JointSamples(seg, s, flat, np.ascontiguousarray(d_by_point.transpose(1, 2, 3, 0)), slots)
 
 
 def absolute_times(motion: Motion, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """The times t = t_i + s T_i of the points (seg, s), and dt/dx (nvar, n) if the motion has gradients
-    (t_i = sum of the durations before segment i; x starts with the durations)."""
-    T = motion.spline.durations
-    t = np.concatenate([[0.0], np.cumsum(T)])[seg] + s * T[seg]
+    (t_i = sum of the durations before segment i)."""
+    sp = motion.spline
+    T = sp.durations
+    t = sp.breaks[seg] + s * T[seg]
     if not motion.has_gradient:
         return t, None
-    nvar = motion.spline.d_coeffs.shape[0]
-    d = (np.arange(nvar)[:, None] < seg[None, :]).astype(float)  # d t_i / d T_k = 1 for k < i
-    d[seg, np.arange(seg.size)] = s
-    return t, d
+    d_T = sp.dense_d_durations()  # (nvar, nseg)
+    d_breaks = np.concatenate([np.zeros((len(d_T), 1)), np.cumsum(d_T, axis=1)], axis=1)
+    return t, d_breaks[:, seg] + s * d_T[:, seg]
 
 
 def samples_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndarray) -> Samples:

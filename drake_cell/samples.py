@@ -1,8 +1,9 @@
 """The samples the pipeline passes between its stages: joint motion, and motor quantities, at points.
 
 A point is (segment index, normalised time s in [0, 1] of that segment). Every array's last axis runs
-over the points; the gradients (``d_*``, None unless the motion carries them) have the timing vector's
-variables first.
+over the points; the gradients (``d_*``, None unless the motion carries them) have the decision vector's
+variables first, or, for a motion whose every point depends on a few variables (the free form's B-spline),
+slots that ``Slots`` maps to the variables point by point.
 """
 
 from __future__ import annotations
@@ -13,6 +14,39 @@ import numpy as np
 
 
 @dc.dataclass(frozen=True)
+class Slots:
+    """The decision variable of each slot of a gradient's first axis, at each point (or segment)."""
+
+    var_index: np.ndarray  # (num_slots, n)
+    num_vars: int
+
+    def at(self, idx) -> Slots:
+        """The slots at the points (or segments) ``idx`` along the last axis."""
+        return Slots(self.var_index[:, idx], self.num_vars)
+
+
+def dense(d: np.ndarray, slots: Slots | None) -> np.ndarray:
+    """A gradient (slots, ..., m) at m points as (num_vars, ..., m) over the variables (d itself without slots)."""
+    if slots is None:
+        return d
+    m = d.shape[-1]
+    out = np.zeros((slots.num_vars, m, *d.shape[1:-1]))
+    out[slots.var_index, np.arange(m)] = np.moveaxis(d, -1, 1)  # distinct variables per point
+    return np.moveaxis(out, 1, -1)
+
+
+def weighted_sum(d: np.ndarray, w: np.ndarray, slots: Slots | None) -> np.ndarray:
+    """sum_n d[..., n] w[n] of a gradient (slots, ..., n), over the variables: (num_vars, ...)."""
+    if slots is None:
+        return d @ w
+    rest = d.shape[1:-1]
+    flat = np.moveaxis(d * w, -1, 1).reshape(d.shape[0] * d.shape[-1], -1)  # (slots x points, prod(rest))
+    idx = slots.var_index.ravel()
+    out = [np.bincount(idx, weights=flat[:, c], minlength=slots.num_vars) for c in range(flat.shape[1])]
+    return np.stack(out, axis=-1).reshape(slots.num_vars, *rest)
+
+
+@dc.dataclass(frozen=True)
 class JointSamples:
     """Joint motion (orders 0..3: position, velocity, acceleration, jerk) at n points (segment, normalised time)."""
 
@@ -20,6 +54,7 @@ class JointSamples:
     s: np.ndarray  # (n,) normalised time in the segment
     q: np.ndarray  # (4, nj, n)
     d_q: np.ndarray | None  # (4, nvar, nj, n) when the motion has gradients
+    slots: Slots | None = None  # when d_q's variables are slots
 
 
 @dc.dataclass(frozen=True)
@@ -43,6 +78,7 @@ class Samples:
     q: np.ndarray  # (4, 3, n): position, velocity, acceleration, jerk
     motor: MotorSamples
     d_q: np.ndarray | None = None  # (4, nvar, 3, n)
+    slots: Slots | None = None  # when the gradients' variables are slots
 
     def take(self, idx) -> Samples:
         """The samples at positions ``idx`` (a slice or an index array) of the n points."""
@@ -51,7 +87,8 @@ class Samples:
             m.torque[..., idx], m.current[..., idx], m.voltage[..., idx], m.power[..., idx],
             _last(m.d_torque, idx), _last(m.d_power, idx),
         )  # fmt: skip
-        return Samples(self.seg[idx], self.s[idx], self.q[..., idx], motor, _last(self.d_q, idx))
+        slots = None if self.slots is None else self.slots.at(idx)
+        return Samples(self.seg[idx], self.s[idx], self.q[..., idx], motor, _last(self.d_q, idx), slots)
 
 
 def _last(a: np.ndarray | None, idx) -> np.ndarray | None:

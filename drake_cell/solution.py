@@ -8,7 +8,7 @@ import json
 import math
 
 import numpy as np
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from drake_cell.case import Case
 from drake_cell.errors import DrakeCellError
@@ -53,6 +53,7 @@ class Solution:
     timing: Timing
     evaluation: Evaluation | None
     preset: dict | None = None
+    trajectory: str = "434"  # the family: the paper's 434 spline, or the free-form "bspline"
 
     @property
     def success(self) -> bool:
@@ -90,7 +91,7 @@ class Solution:
         return self._result().limits
 
     @property
-    def robot_trajectory(self) -> PiecewisePolynomial:
+    def robot_trajectory(self) -> PiecewisePolynomial | BsplineTrajectory:
         return self._result().robot_trajectory
 
     @property
@@ -112,6 +113,7 @@ class Solution:
             "timing": self.timing.to_json(),
             "evaluation": None if self.evaluation is None else self.evaluation.to_json(),
             "preset": self.preset,
+            "trajectory": self.trajectory,
         }
         _check_finite(out, "solution")
         return out
@@ -140,6 +142,7 @@ class Solution:
                 timing=Timing.from_json(data["timing"]),
                 evaluation=evaluation,
                 preset=data.get("preset"),
+                trajectory=str(data.get("trajectory", "434")),
             )
         except KeyError as e:
             raise DrakeCellError(f"solution: missing field {e}") from None

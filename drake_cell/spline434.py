@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import dataclasses as dc
 from functools import lru_cache
-from math import factorial
 
 import numpy as np
-from pydrake.polynomial import Polynomial
-from pydrake.trajectories import PiecewisePolynomial
+
+from drake_cell.piecewise import PiecewiseSpline, derivative_basis
 
 
 def segment_degrees(num_via: int) -> np.ndarray:
@@ -32,33 +31,6 @@ def segment_degrees(num_via: int) -> np.ndarray:
     deg = np.full(num_via - 1, 3)
     deg[[0, -1]] = 4
     return deg
-
-
-def derivative_basis(s: np.ndarray, order: int, num_coeffs: int) -> np.ndarray:
-    """D[k, n] = d^order/ds^order of s^k at s[n] (shape num_coeffs x len(s))."""
-    s = np.asarray(s, dtype=float)
-    coef, power = _falling_factorials(order, num_coeffs)
-    return coef[:, None] * s[None, :] ** power[:, None]
-
-
-def derivative_bases(s: np.ndarray, num_coeffs: int, orders: int = 4) -> np.ndarray:
-    """derivative_basis for the orders 0 .. orders - 1 at once: (orders, num_coeffs, len(s))."""
-    coef, power = _all_falling_factorials(orders, num_coeffs)
-    return coef[:, :, None] * np.asarray(s, dtype=float)[None, None, :] ** power[:, :, None]
-
-
-@lru_cache(maxsize=16)
-def _all_falling_factorials(orders: int, num_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
-    tables = [_falling_factorials(d, num_coeffs) for d in range(orders)]
-    return np.stack([c for c, _ in tables]), np.stack([p for _, p in tables])
-
-
-@lru_cache(maxsize=64)
-def _falling_factorials(order: int, num_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
-    """k! / (k - order)! (0 for k < order) and the power k - order (clamped at 0), for k < num_coeffs."""
-    k = np.arange(num_coeffs)
-    coef = np.array([factorial(i) / factorial(i - order) if i >= order else 0.0 for i in k])
-    return coef, np.maximum(k - order, 0).astype(float)
 
 
 @dc.dataclass(frozen=True)
@@ -124,43 +96,15 @@ def _pattern(num_via: int) -> _Pattern:
     return _Pattern(nc, *(np.array(x) for x in (rows, cols, base, seg, order, rhs)))
 
 
-@dc.dataclass(frozen=True)
-class Spline434:
-    """Normalised coefficients a[i, k, j] of the spline and its segment durations T[i]."""
-
-    durations: np.ndarray  # (nseg,)
-    coeffs: np.ndarray  # (nseg, num_coeffs, num_joints)
-    d_coeffs: np.ndarray | None = None  # (nvar, nseg, num_coeffs, num_joints), if asked for
-
-    @property
-    def breaks(self) -> np.ndarray:
-        return np.concatenate([[0.0], np.cumsum(self.durations)])
-
-    def sample(self, s: np.ndarray, order: int) -> np.ndarray:
-        """d^order q / dt^order at the normalised times s (K,) of every segment: (nseg, K, nj)."""
-        D = derivative_basis(s, order, self.coeffs.shape[1])
-        return np.einsum("ikj,kn->inj", self.coeffs, D) / self.durations[:, None, None] ** order
-
-    def to_piecewise_polynomial(self) -> PiecewisePolynomial:
-        """The spline as a Drake PiecewisePolynomial in absolute time (local time t - t_i)."""
-        nseg, nc, nj = self.coeffs.shape
-        scale = self.durations[:, None] ** -np.arange(nc)[None, :]  # a_k s^k = (a_k / T^k) tau^k
-        polys = []
-        for i in range(nseg):
-            c = self.coeffs[i] * scale[i][:, None]
-            polys.append(np.array([[Polynomial(c[:, j])] for j in range(nj)]))
-        return PiecewisePolynomial(polys, self.breaks.tolist())
-
-
 def fit_434(
     via_q: np.ndarray,
     durations: np.ndarray,
     d_via_q: np.ndarray | None = None,
     with_gradient: bool = False,
-) -> Spline434:
+) -> PiecewiseSpline:
     """Solves the 434 spline through via_q (N x nj) for durations T (N-1,).
 
-    With ``with_gradient``, also returns d a / d x for x = (T_1..T_{N-1}, extra...),
+    With ``with_gradient``, also returns d a / d x and d T / dx for x = (T_1..T_{N-1}, extra...),
     where ``d_via_q`` (nvar, N, nj), if given, is the derivative of the via-points
     with respect to x (its first N-1 variables are the durations).
     """
@@ -180,7 +124,7 @@ def fit_434(
     lu = np.linalg.solve if not with_gradient else None
     if not with_gradient:
         a = lu(A, b)
-        return Spline434(T, a.reshape(num_via - 1, p.num_coeffs, nj))
+        return PiecewiseSpline(T, a.reshape(num_via - 1, p.num_coeffs, nj))
     # One factorisation for the coefficients and all their derivatives.
     nvar = (num_via - 1) if d_via_q is None else d_via_q.shape[0]
     a = np.linalg.solve(A, b)
@@ -193,18 +137,5 @@ def fit_434(
     da = np.linalg.solve(A, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))
     da = da.reshape(n, nvar, nj).transpose(1, 0, 2)
     shape = (num_via - 1, p.num_coeffs, nj)
-    return Spline434(T, a.reshape(shape), da.reshape((nvar, *shape)))
-
-
-def locate(breaks: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Segment index and normalised time s of absolute times t (clamped to the spline's span)."""
-    t = np.clip(np.asarray(t, dtype=float), breaks[0], breaks[-1])
-    seg = np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, len(breaks) - 2)
-    return seg, (t - breaks[seg]) / (breaks[seg + 1] - breaks[seg])
-
-
-def evaluate_at(spline: Spline434, t: np.ndarray, order: int) -> np.ndarray:
-    """d^order q / dt^order at absolute times t: (len(t), nj)."""
-    seg, s = locate(spline.breaks, t)
-    basis = derivative_basis(s, order, spline.coeffs.shape[1])  # (nc, n)
-    return np.einsum("kn,nkj->nj", basis, spline.coeffs[seg]) / spline.durations[seg, None] ** order
+    # Segment i's duration is x_i.
+    return PiecewiseSpline(T, a.reshape(shape), da.reshape((nvar, *shape)), np.eye(nvar, num_via - 1))

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.math import BsplineBasis
 from pydrake.polynomial import Polynomial
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from drake_cell.errors import DrakeCellError
 from drake_cell.table_motion import DoubleS
@@ -52,3 +53,43 @@ def double_s_from_json(data: dict) -> DoubleS:
         return DoubleS(float(data["stroke_m"]), float(data["cycle_time_s"]), float(data["accel_time_s"]))
     except (KeyError, TypeError, ValueError) as e:
         raise DrakeCellError(f"table_trajectory: expected stroke_m, cycle_time_s and accel_time_s ({e})") from None
+
+
+def bspline_to_json(traj: BsplineTrajectory) -> dict:
+    """{"order": k, "knots": [...], "control_points": [point][row]} of a column BsplineTrajectory."""
+    points = [np.asarray(p, dtype=float)[:, 0].tolist() for p in traj.control_points()]
+    return {"order": traj.basis().order(), "knots": list(traj.basis().knots()), "control_points": points}
+
+
+def bspline_from_json(data: dict) -> BsplineTrajectory:
+    """The BsplineTrajectory of bspline_to_json's data; checked first, since Drake's own checks end the process."""
+    try:
+        order, knots = int(data["order"]), np.asarray(data["knots"], dtype=float)
+        points = np.asarray(data["control_points"], dtype=float)
+        if not (
+            order >= 1
+            and knots.ndim == 1
+            and points.ndim == 2
+            and points.shape[1] >= 1
+            and len(knots) == len(points) + order
+            and np.all(np.isfinite(knots))
+            and np.all(np.diff(knots) >= 0)
+            and knots[-order] - knots[order - 1] > 0
+            and np.all(np.isfinite(points))
+        ):
+            raise ValueError("non-decreasing finite knots, as many as the control points and the order")
+        return BsplineTrajectory(BsplineBasis(order, knots.tolist()), [p[:, None] for p in points])
+    except (KeyError, TypeError, ValueError, RuntimeError) as e:
+        raise DrakeCellError(f"robot_trajectory: expected order, knots and control_points ({e})") from None
+
+
+def robot_trajectory_to_json(traj: PiecewisePolynomial | BsplineTrajectory) -> dict:
+    """The robot's trajectory of either family as JSON data."""
+    return bspline_to_json(traj) if isinstance(traj, BsplineTrajectory) else piecewise_polynomial_to_json(traj)
+
+
+def robot_trajectory_from_json(data: dict) -> PiecewisePolynomial | BsplineTrajectory:
+    """The robot's trajectory of robot_trajectory_to_json's data (a B-spline holds control points)."""
+    if isinstance(data, dict) and "control_points" in data:
+        return bspline_from_json(data)
+    return piecewise_polynomial_from_json(data)
