@@ -159,8 +159,8 @@ def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
     cell = Cell.from_dict(solution.preset, path.parent)
     # The motion shown is the one its timing gives on its cell, re-evaluated: an edited file cannot
     # show one motion under another's numbers.
-    evaluation = evaluate(cell, solution.case, solution.timing)
     stored = solution.evaluation
+    evaluation = evaluate(cell, solution.case, solution.timing, stored.bspline)
     if stored.timing != evaluation.timing or not math.isclose(
         stored.energy_total_J, evaluation.energy_total_J, rel_tol=1e-9
     ):

@@ -1,4 +1,4 @@
-"""The ``drake-cell`` command line: evaluate, optimize, sweep, animate, reproduce, calibrate.
+"""The ``drake-cell`` command line: evaluate, optimize, sweep, animate, trajectory, reproduce, calibrate.
 
 A thin layer over the library: it parses options, calls the public functions, and prints. A
 user's mistake (a bad preset, a wrong number of segment times, an infeasible request) ends
@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_cell.bspline import TRAJECTORIES
 from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case
 from drake_cell.cell import Cell
 from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
@@ -86,10 +87,14 @@ def format_evaluation(e: Evaluation) -> str:
     each joint's range against the URDF's position limits."""
     p, lim, names = e.peaks, e.limits, e.joint_names
     ta = e.accel_time_s
+    family, times = "", "segment times"
+    if e.bspline is not None:
+        family = f"; free-form B-spline of {e.bspline.num_control_points()} control points"
+        times = "pass-time intervals"
     lines = [
         f"case: {e.case.configuration}, {e.case.drives} drives, via timing {e.case.via_timing}, "
-        f"table formula {e.case.table_formula}",
-        f"cycle time T = {e.cycle_time_s:.4f} s; segment times "
+        f"table formula {e.case.table_formula}{family}",
+        f"cycle time T = {e.cycle_time_s:.4f} s; {times} "
         + ", ".join(f"{t:.4f}" for t in e.segment_times_s)
         + (f" s; t_a = {ta:.4f} s (t_a/T = {ta / e.cycle_time_s:.3f})" if ta is not None else " s"),
         "",
@@ -147,10 +152,12 @@ def format_solution(s: Solution) -> str:
 def cmd_optimize(args: argparse.Namespace) -> int:
     cell, case = Cell.from_yaml(args.config), case_from_args(args)
     if args.free_cycle_time:
-        rec = optimize(cell, case, cycle_time_range=(args.t_min, args.t_max), solver=args.solver)
+        rec = optimize(
+            cell, case, cycle_time_range=(args.t_min, args.t_max), solver=args.solver, trajectory=args.trajectory
+        )
         what = f"cycle time in [{args.t_min:g}, {args.t_max:g}] s"
     else:
-        rec = optimize(cell, case, cycle_time=args.cycle_time, solver=args.solver)
+        rec = optimize(cell, case, cycle_time=args.cycle_time, solver=args.solver, trajectory=args.trajectory)
         what = f"cycle time {args.cycle_time:g} s"
     if args.json:
         print_json(rec.to_json())
@@ -164,8 +171,12 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     rng = SweepRange.from_arguments(args)
     check_writable(args.output)
-    result = sweep(Cell.from_yaml(args.config), case_from_args(args), rng, args.solver, progress=sys.stderr.isatty())
-    write_sweep_csv({case_from_args(args).label: result}, args.output)
+    case = case_from_args(args)
+    result = sweep(
+        Cell.from_yaml(args.config), case, rng, args.solver, progress=sys.stderr.isatty(), trajectory=args.trajectory
+    )
+    label = case.label if args.trajectory == "434" else f"{case.label}, {args.trajectory}"
+    write_sweep_csv({label: result}, args.output)
     best = result.best()
     summary = {
         "output": args.output,
@@ -204,6 +215,23 @@ def cmd_animate(args: argparse.Namespace) -> int:
     except OSError as e:
         raise DrakeCellError(f"{args.output}: cannot write the page ({e.strerror or e})") from None
     print(f"written: {out}")
+    return 0
+
+
+def cmd_trajectory(args: argparse.Namespace) -> int:
+    """``drake-cell trajectory OPTIMUM.json --rate HZ -o FILE.csv``: the optimum's motion sampled for a controller."""
+    from drake_cell.animate import load_optimum
+    from drake_cell.export import check_rate, trajectory_csv
+    from drake_cell.io import write_atomic
+
+    rate, out = check_rate(args.rate), check_writable(args.output)
+    cell, evaluation = load_optimum(args.optimum)
+    text = trajectory_csv(cell, evaluation, rate)
+    try:
+        write_atomic(out, text)
+    except OSError as e:
+        raise DrakeCellError(f"{out}: cannot write the trajectory ({e.strerror or e})") from None
+    print(f"wrote {out}: {text.count(chr(10)) - 1} samples at {rate:g} Hz over T = {evaluation.cycle_time_s:g} s")
     return 0
 
 
@@ -269,6 +297,10 @@ def build_parser() -> argparse.ArgumentParser:
             "--position-limits", action="store_true",
             help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",
         )  # fmt: skip
+        p.add_argument(
+            "--trajectory", choices=TRAJECTORIES, default="434",
+            help="the paper's 434 spline (default), or beyond it a free-form B-spline through the via-points",
+        )  # fmt: skip
 
     p = sub.add_parser("optimize", help="energy-optimal timing for a cycle time, or the optimal cycle time")
     solve_options(p)
@@ -291,6 +323,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--label", action="append", help="a label per optimum, in order (default: from its case)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second of trajectory time (default 30)")
     p.set_defaults(func=cmd_animate)
+
+    p = sub.add_parser("trajectory", help="an optimum's joint motion at a fixed rate, as CSV for a controller")
+    p.add_argument("optimum", help="optimum JSON (drake-cell optimize --json)")
+    p.add_argument("--rate", type=float, required=True, help="samples per second (Hz)")
+    p.add_argument("-o", "--output", required=True, help="the CSV file to write")
+    p.set_defaults(func=cmd_trajectory)
 
     p = sub.add_parser("reproduce", help="the paper's study end to end, both presets, into a folder")
     p.add_argument("-o", "--output", default="results", help="output folder (default results)")

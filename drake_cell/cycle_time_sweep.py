@@ -13,6 +13,8 @@ import io
 import numpy as np
 from tqdm import tqdm
 
+from drake_cell import freeform
+from drake_cell.bspline import control_points_for
 from drake_cell.case import Case
 from drake_cell.cell import Cell
 from drake_cell.errors import DrakeCellError
@@ -20,7 +22,7 @@ from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
 from drake_cell.paper import PAPER_SWEEP_S
 from drake_cell.solution import Solution
-from drake_cell.solve import best_of_starts, initial_guesses, scale_to
+from drake_cell.solve import best_of_starts, free_form_starts, initial_guesses, scale_to
 from drake_cell.timing import MAX_DURATION_S
 from drake_cell.timing_program import TimingProblem
 
@@ -98,33 +100,42 @@ class SweepRange:
 def sweep_model(
     model: CaseModel, rng: SweepRange = SweepRange(), solver: str = "snopt", progress: bool = True, label: str = "sweep"
 ) -> SweepResult:
-    """Optimum at each T from rng.t_from down to rng.t_to; halts at the first T with no feasible solution."""
-    nseg = model.num_segments
+    """Optimum at each T from rng.t_from down to rng.t_to; halts at the first T with no feasible solution.
+    The free form starts from the 434's optimum at T (fitted) and from its previous optimum."""
     solutions, times = [], []
     previous: np.ndarray | None = None
     bar = tqdm(rng.cycle_times(), desc=label, unit="T", disable=not progress, leave=False)
     for T in bar:
         starts = initial_guesses(model, float(T))
+        if model.control_points is not None:
+            starts = free_form_starts(model, float(T), None, solver, starts)
         if previous is not None:
-            starts = {"previous": scale_to(previous, nseg, float(T)), **starts}
+            starts = {"previous": scale_to(model, previous, float(T)), **starts}
         rec = best_of_starts(TimingProblem(model, cycle_time=float(T)), starts, solver)
         solutions.append(rec)
         times.append(float(T))
         if not rec.success:
             break
-        previous = model.vector(rec.timing)
+        previous = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
         bar.set_postfix(E=f"{rec.evaluation.energy_total_J:.3f} J")
     bar.close()
     return SweepResult(tuple(solutions), tuple(times))
 
 
 def sweep(
-    cell: Cell, case: Case = Case(), rng: SweepRange = SweepRange(), solver: str = "snopt", progress: bool = False
+    cell: Cell,
+    case: Case = Case(),
+    rng: SweepRange = SweepRange(),
+    solver: str = "snopt",
+    progress: bool = False,
+    trajectory: str = "434",
 ) -> SweepResult:
     """The energy-optimal timing at each cycle time of the range, from long to short (paper Figs. 2 and 7),
     each started from the previous optimum and from the chord-length and centripetal guesses; it stops at
-    the first cycle time without a feasible solution."""
-    return sweep_model(CaseModel.build(cell, case), rng, solver, progress)
+    the first cycle time without a feasible solution. ``trajectory="bspline"``: the free form's optima."""
+    return sweep_model(
+        CaseModel.build(cell, case, control_points=control_points_for(trajectory)), rng, solver, progress
+    )
 
 
 CSV_FIELDS = (

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
 from collections.abc import Mapping
 
 import numpy as np
 
+from drake_cell import freeform
+from drake_cell.bspline import control_points_for
 from drake_cell.case import Case
 from drake_cell.cell import Cell
 from drake_cell.errors import DrakeCellError
 from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
+from drake_cell.motion import fit_motion
 from drake_cell.solution import Solution
 from drake_cell.timing import MAX_DURATION_S, Timing
 from drake_cell.timing_program import SOLVERS, TimingProblem
@@ -38,16 +42,18 @@ def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray
     return out
 
 
-def scale_to(x: np.ndarray, nseg: int, cycle_time: float) -> np.ndarray:
-    """A timing vector scaled to a new cycle time (segment times and t_a in proportion)."""
-    return x * (cycle_time / np.sum(x[:nseg]))
+def scale_to(model: CaseModel, x: np.ndarray, cycle_time: float) -> np.ndarray:
+    """A decision vector scaled to a new cycle time (segment times and t_a in proportion; control points kept)."""
+    nv = model.num_vars
+    return np.concatenate([x[:nv] * (cycle_time / np.sum(x[: model.num_segments])), x[nv:]])
 
 
 def best_of_starts(problem: TimingProblem, starts: Mapping[str, np.ndarray], solver: str = "snopt") -> Solution:
     """Solves from every start; the optimal solution of least energy, or, when none is optimal, the one
-    nearest to feasibility. Before it says so, what a careful user would try next (fallback_starts)."""
+    nearest to feasibility. Before it says so, what a careful user would try next (fallback_starts; the free
+    form's starts come from the 434's optima, which had theirs)."""
     solutions = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
-    if not any(s.success for s in solutions):
+    if not any(s.success for s in solutions) and problem.model.control_points is None:
         more = fallback_starts(problem, solutions, solver)
         solutions += [problem.solve(x0, solver, name) for name, x0 in more.items()]
     good = [s for s in solutions if s.success]
@@ -69,7 +75,7 @@ def fallback_starts(problem: TimingProblem, failed: list[Solution], solver: str)
         )
         if free.success:
             starts[f"free cycle time {free.timing.cycle_time_s:.4g} s, scaled"] = scale_to(
-                model.vector(free.timing), model.num_segments, T
+                model, model.vector(free.timing), T
             )
     return starts
 
@@ -92,11 +98,38 @@ def optimize_model(
     solver: str = "snopt",
     starts: Mapping[str, np.ndarray] | None = None,
 ) -> Solution:
-    """optimize() on a built case model, from timing vectors (default: the chord and centripetal guesses)."""
-    problem = TimingProblem(model, cycle_time, cycle_time_range)
-    return best_of_starts(
-        problem, default_starts(model, cycle_time, cycle_time_range) if starts is None else starts, solver
-    )
+    """optimize() on a built case model, from decision vectors (default: the chord and centripetal guesses;
+    for the free form, the B-spline fitted to each distinct 434 optimum from them, and without regeneration
+    the regenerative free form's optimum too: from the 434's shape the non-regenerative free form finds
+    poorer local optima)."""
+    if starts is None:
+        starts = default_starts(model, cycle_time, cycle_time_range)
+        if model.control_points is not None:
+            starts = free_form_starts(model, cycle_time, cycle_time_range, solver, starts)
+            if not model.case.regenerative:
+                regen = dc.replace(model, case=dc.replace(model.case, regenerative=True, shared_bus=False))
+                rec = optimize_model(regen, cycle_time, cycle_time_range, solver)
+                if rec.success:
+                    x = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
+                    starts = {"regenerative optimum": x, **starts}
+    return best_of_starts(TimingProblem(model, cycle_time, cycle_time_range), starts, solver)
+
+
+def free_form_starts(
+    model: CaseModel,
+    cycle_time: float | None,
+    cycle_time_range: tuple[float, float] | None,
+    solver: str,
+    timing_starts: Mapping[str, np.ndarray],
+) -> dict[str, np.ndarray]:
+    """The free form's starts: the B-spline fitted (least squares, through the via-points) to the 434 optimum
+    from the timing starts, at its pass times; where the 434 solve is not optimal (a cycle time too short for
+    the 434), to the 434 where it stopped."""
+    model_434 = dc.replace(model, control_points=None)
+    rec = optimize_model(model_434, cycle_time, cycle_time_range, solver, timing_starts)
+    x = model_434.vector(rec.timing)
+    spline = fit_motion(model_434, x, clamp=True).spline
+    return {f"434 {rec.status.value} from {rec.start}": freeform.fit(model, x, spline.to_piecewise_polynomial())}
 
 
 def check_cycle_times(cycle_time: float | None, cycle_time_range: tuple[float, float] | None) -> None:
@@ -122,15 +155,20 @@ def optimize(
     cycle_time_range: tuple[float, float] | None = None,
     solver: str = "snopt",
     starts: Mapping[str, Timing] | None = None,
+    trajectory: str = "434",
 ) -> Solution:
     """The energy-optimal timing of Eq. 22 at a cycle time, or with the cycle time free in a range.
 
     The best of several starts (default: the chord-length and centripetal guesses, paper Section 3), each
     answer re-checked with the exact model. A solve that ends failed or infeasible says so in its status.
+    ``trajectory="bspline"`` (beyond the paper): the free-form B-spline through the via-points instead of
+    the 434, its shape, pass times and t_a optimised from the 434's optimum.
     """
     check_cycle_times(cycle_time, cycle_time_range)
     if solver not in SOLVERS:
         raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
-    model = CaseModel.build(cell, case)
+    model = CaseModel.build(cell, case, control_points=control_points_for(trajectory))
     x0 = None if starts is None else {k: model.vector(t) for k, t in starts.items()}
+    if x0 is not None and model.control_points is not None:
+        x0 = free_form_starts(model, cycle_time, cycle_time_range, solver, x0)
     return optimize_model(model, cycle_time, cycle_time_range, solver, x0)

@@ -190,9 +190,8 @@ def test_sweep_has_no_poor_local_optima(models, name):
     result = sweep_model(model, SweepRange(4.0, 2.5, 0.5), progress=False)
     pts = result.feasible
     assert len(pts) >= 3
-    nseg = model.num_segments
     for (T, rec), (_, shorter) in zip(pts[:-1], pts[1:], strict=True):
-        x0 = scale_to(model.vector(shorter.timing), nseg, T)
+        x0 = scale_to(model, model.vector(shorter.timing), T)
         again = TimingProblem(model, cycle_time=T).solve(x0, start="shorter")
         if again.success:
             assert rec.evaluation.energy_total_J <= again.evaluation.energy_total_J * (1 + 1e-6), T

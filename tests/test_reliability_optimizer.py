@@ -145,7 +145,7 @@ def test_small_scara_sweep_agrees_with_the_free_cycle_time_optimum(small_scara):
     best_T, best = result.best()
     assert abs(best_T - free.timing.cycle_time_s) <= 0.5
     model = CaseModel.build(small_scara, case)
-    slowed = scale_to(model.vector(free.timing), model.num_segments, best_T)
+    slowed = scale_to(model, model.vector(free.timing), best_T)
     slowed_energy = TimingProblem(model, cycle_time=best_T).energy(slowed)
     assert free.energy_total_J <= best.energy_total_J <= slowed_energy * (1 + 1e-9)
 
@@ -199,7 +199,7 @@ def test_random_task_has_no_false_failure(cell, seed):
     print(f"{model.num_via} via-points, {case.label}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
     for T in (T_star, 1.1 * T_star):
         problem = TimingProblem(model, cycle_time=T)
-        proof = scale_to(x_star, model.num_segments, T)
+        proof = scale_to(model, x_star, T)
         assert problem.exact_violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
         rec = optimize(task_cell, case, cycle_time=T)
         assert rec.success, f"{T:.4f} s: {rec.detail}"
