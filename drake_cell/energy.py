@@ -16,7 +16,7 @@ from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, absolute_times, samples_at
 from drake_cell.piecewise import PiecewiseSpline
 from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_change_roots, velocity_roots
-from drake_cell.samples import Samples
+from drake_cell.samples import Samples, dense, weighted_sum
 from drake_cell.table_motion import table_energy, table_power_partials
 
 
@@ -63,10 +63,10 @@ def cell_energy(model: CaseModel, motion: Motion, extra: tuple[np.ndarray, np.nd
     tab = table_energy_of(model, motion.x)
     d_tab = None
     if motion.has_gradient:
-        d_tab = np.zeros(model.num_vars)
+        d_tab = np.zeros(motion.num_vars)  # T = the sum of the first num_segments variables, t_a the next
         if model.plan.table_moves:
             d_tab[: model.num_segments] = tab[1]
-            d_tab[-1] = tab[2]
+            d_tab[model.num_segments] = tab[2]
     return CellEnergy(E_m, float(tab[0]), dE_m, d_tab, extra_samples)
 
 
@@ -78,7 +78,7 @@ def table_power_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndar
         return P, None
     d = dP[0] * dt  # through t = t_i + s T_i
     d[: model.num_segments] += dP[1]  # T = sum of the durations
-    d[-1] += dP[2]  # t_a
+    d[model.num_segments] += dP[2]  # t_a
     return P, d
 
 
@@ -96,7 +96,7 @@ def table_energy_of(model: CaseModel, x: np.ndarray) -> np.ndarray:
         return np.zeros(3)
     T = float(np.sum(x[: model.num_segments]))
     printed = model.case.table_formula == "printed"
-    return table_energy(model.linear_unit, model.plan.stroke_m, T, float(x[-1]), printed)
+    return table_energy(model.linear_unit, model.plan.stroke_m, T, float(x[model.num_segments]), printed)
 
 
 def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra_s: np.ndarray):
@@ -146,17 +146,19 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
     table_part = None if not bus else (float((P_tab[:n] * drawn[0]) @ wT), None)
     if not motion.has_gradient:
         return E, None, table_part, extra
-    at = every.take(slice(n, n + m))
-    dE = (every.motor.d_power[..., :n] * drawn) @ wT  # (nvar, nj)
-    np.add.at(dE, (seg,), (P * drawn * w).T)  # d/dT_i of the factor T_i
+    at, nodes = every.take(slice(n, n + m)), every.take(slice(0, n))
+    dE = weighted_sum(nodes.motor.d_power * drawn, wT, nodes.slots)  # (nvar, nj)
+    k, var, dT = sp.duration_terms(seg)  # d/dx of the factor T_seg
+    var = var if nodes.slots is None else nodes.slots.var_index[var, k]
+    np.add.at(dE, (var,), dT[:, None] * (P * drawn * w).T[k])
     if bus:
         dE_tab = (d_tab[:, :n] * drawn[0]) @ wT
-        np.add.at(dE_tab, seg, P_tab[:n] * drawn[0] * w)
+        np.add.at(dE_tab, var, dT * (P_tab[:n] * drawn[0] * w)[k])
         table_part = (table_part[0], dE_tab)
     if m:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
         k = np.arange(m)
         slope = at.q[2][root_joint, k] * sp.durations[root_seg]  # d qd / ds at the root
-        ds_dx = -at.d_q[1][:, root_joint, k] / slope  # (nvar, m)
+        ds_dx = dense(-at.d_q[1][:, root_joint, k] / slope, at.slots)  # (nvar, m)
         tau_c = at.motor.torque[root_joint, k]  # sign(0) = 0: the torque without the Coulomb term
         d = model.drive
         R, kt, Fc = (v[root_joint, 0] for v in (d.resistance, d.torque_constant, d.coulomb))

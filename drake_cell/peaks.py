@@ -19,7 +19,7 @@ import numpy as np
 from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, every_segment, samples_at
 from drake_cell.quadrature import parabola_vertex
-from drake_cell.samples import Samples
+from drake_cell.samples import Samples, dense
 
 QUANTITIES = ("joint speed", "joint acceleration", "joint jerk", "motor torque", "motor power")
 NQ = len(QUANTITIES)
@@ -75,6 +75,8 @@ class PeakNodes:
             d_peak[:, q, j, sg] = side * np.einsum(
                 "mi,vmi->vm", weight * np.sign(y), df[:, q[:, None], j[:, None], cols]
             )
+        if d_peak is not None and sm.slots is not None:  # slots per segment: the first grid nodes are segments 0, 1, ..
+            d_peak = dense(d_peak, sm.slots.at(np.arange(shape[-1])))
         return peak, d_peak
 
 

@@ -14,7 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from drake_cell.spline434 import derivative_basis
+from drake_cell.piecewise import derivative_basis
 
 ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
 ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
@@ -42,49 +42,74 @@ def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
 def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
-    ``coeffs`` (nseg, nc <= 5, nj) are the normalised spline coefficients (a velocity of degree at most
-    3); ``rest`` (nseg, nj) the velocity, in these units, at or below which a joint counts as
-    at rest. Sign changes are bracketed on a uniform grid; the velocity is monotone between its
-    extremes (the roots of the acceleration, a quadratic), so a dip through zero between two grid
-    points, however narrow, is an extreme of the other sign than both: its two roots are bracketed
-    between the extreme and each point. From the secant, two Newton steps kept in the bracket reach
-    rounding at a simple root; near a tangency Newton goes on, bisecting where it leaves the bracket.
+    ``coeffs`` (nseg, nc, nj) are the normalised coefficients of a piecewise polynomial of any degree (the
+    434's quartics and cubics, the free form's quintics); ``rest`` (nseg, nj) the velocity, in these units,
+    at or below which a joint counts as at rest. Sign changes are bracketed on a uniform grid. Between two
+    grid points the velocity can hold more roots than a sign change shows only where it can turn back
+    there: where it may come within reach of zero (it strays from its chord by at most max|v''| h^2 / 8)
+    and its slope may vanish (the same bound on the acceleration). On those rows (rarely) the velocity's
+    extremes, the roots of its acceleration, join the grid: between neighbouring samples the velocity is
+    monotone, and every sign change is one root, however narrow its dip. Each is polished to rounding.
     """
     nseg, nc, nj = coeffs.shape
-    grid, bases = _root_grid(nc)
-    both = coeffs.transpose(0, 2, 1) @ bases  # (nseg, nj, 2 grid): the velocity, then v'' (the third derivative)
-    v, curve = both[..., : grid.size], np.abs(both[..., grid.size :])
-    v = np.where(np.abs(v) > rest[:, :, None], v, 0.0)
-    left, right = v[..., :-1], v[..., 1:]
-    # A sign change between grid points, or through a zero on one (the roots of a symmetric timing
-    # often fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
-    seg, joint, k = np.nonzero(left * right < 0)
-    brackets = [(seg, joint, grid[k], grid[k + 1], left[seg, joint, k], right[seg, joint, k])]
-    zero, zero_at = v[..., 1:-1] == 0, None
-    if zero.any():
-        zs, zj, zk = np.nonzero(zero & (v[..., :-2] * v[..., 2:] < 0))
-        brackets.append((zs, zj, grid[zk], grid[zk + 2], v[zs, zj, zk], v[zs, zj, zk + 2]))
-        zero_at = seg.size + np.arange(zs.size)
-    # A dip through zero between two grid points of one sign: the velocity is within max|v''| h^2 / 8 of its
-    # chord there (v'' of a quartic is linear: its largest magnitude is at an end), so the nearer of the two
-    # is that near zero; only then are its extremes needed (rarely).
-    near = np.minimum(np.abs(left), np.abs(right)) * (8 * ROOT_GRID**2) <= np.maximum(curve[..., :-1], curve[..., 1:])
-    if np.any(near & (left * right > 0)):
-        brackets += _dip_brackets(coeffs, rest, v, grid)
-    seg, joint, lo, hi, v_lo, v_hi = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
-    s = lo - v_lo * (hi - lo) / (v_hi - v_lo)
-    if zero_at is not None:  # from the grid point itself: the root is within the rest band's width of it
-        s[zero_at] = 0.5 * (lo[zero_at] + hi[zero_at])
-    c = coeffs[seg, 1:, joint] * np.arange(1, nc)  # the velocity's coefficients
-    noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the velocity on [0, 1]
-    for _ in range(2):  # from the secant, two Newton steps kept in the bracket: a simple root to rounding
+    c = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)  # a row per (segment, joint)
+    grid, bases, tails = _root_grid(nc)
+    f = np.einsum("rk,dkg->drg", c, bases)  # (4, rows, grid): the velocity and its next three derivatives
+    v = np.where(np.abs(f[0]) > rest.reshape(-1, 1), f[0], 0.0)
+    chord = 1 / (8 * ROOT_GRID**2)
+    # The largest |v''| and |v'''| on each interval: the larger end value, plus their own chord's error (with
+    # the derivatives two orders up bounded on [0, 1] by the sum of their coefficients' magnitudes: exact, 0,
+    # for the quartic's v'' and the quintic's v''').
+    top = np.maximum(np.abs(f[2:, :, :-1]), np.abs(f[2:, :, 1:])) + chord * (np.abs(c) @ tails.T).T[:, :, None]
+    near = [
+        (g[:, :-1] * g[:, 1:] <= 0) | (np.minimum(np.abs(g[:, :-1]), np.abs(g[:, 1:])) <= chord * bound)
+        for g, bound in ((v, top[0]), (f[1], top[1]))
+    ]
+    turn = np.flatnonzero(np.any(near[0] & near[1], axis=1))
+    pts = np.broadcast_to(grid, v.shape)
+    if turn.size:  # the extremes join the grid (1.0 where there are fewer: repeats of the end)
+        ext = unit_roots(c[turn, 2:] * (np.arange(2, nc) * np.arange(1, nc - 1)))
+        pts = np.concatenate([pts, np.ones((len(v), ext.shape[1]))], axis=1)
+        v = np.concatenate([v, np.repeat(v[:, -1:], ext.shape[1], axis=1)], axis=1)
+        pts[turn] = np.sort(np.concatenate([pts[turn, : len(grid)], ext], axis=1), axis=1)
+        d1 = np.repeat(c[turn, 1:] * np.arange(1, nc), pts.shape[1], axis=0)
+        vt = _value_and_slope(d1, pts[turn].ravel())[0].reshape(turn.size, -1)
+        v[turn] = np.where(np.abs(vt) > rest.reshape(-1, 1)[turn], vt, 0.0)
+    # A sign change between samples, or through a zero on one (the roots of a symmetric timing often
+    # fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
+    row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
+    brackets = [(row, pts[row, k], pts[row, k + 1], v[row, k], v[row, k + 1], np.full(row.size, np.nan))]
+    zero = v[:, 1:-1] == 0
+    if zero.any():  # from the sample itself: the root is within the rest band's width of it
+        zr, zk = np.nonzero(zero & (v[:, :-2] * v[:, 2:] < 0))
+        brackets.append((zr, pts[zr, zk], pts[zr, zk + 2], v[zr, zk], v[zr, zk + 2], pts[zr, zk + 1]))
+    row, lo, hi, v_lo, v_hi, start = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
+    s = bracketed_roots(c[row, 1:] * np.arange(1, nc), lo, hi, v_lo, v_hi, start)
+    seg, joint = np.divmod(row, nj)
+    return seg, s, joint
+
+
+def bracketed_roots(
+    c: np.ndarray, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray, start: np.ndarray | None = None
+) -> np.ndarray:
+    """The root of each row's polynomial sum_k c[:, k] s^k in its bracket [lo, hi], where it changes sign (f_lo,
+    f_hi at the ends), to rounding; from ``start`` where it is given (not NaN), else from the secant.
+
+    From the secant, two Newton steps kept in the bracket reach rounding at a simple root: Newton converges
+    quadratically, after a step below NEWTON_DONE the root is within ~NEWTON_DONE^2. Near a tangency (two
+    roots of a shallow dip) it is slow: on, bisecting where it leaves the bracket, until |f| is rounding (its
+    sign then says nothing) or s moves less than ROOT_TOLERANCE."""
+    lo, hi = lo.copy(), hi.copy()
+    s = lo - f_lo * (hi - lo) / (f_hi - f_lo)
+    if start is not None:
+        s = np.where(np.isnan(start), s, start)
+    noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the polynomial on [0, 1]
+    f, step = np.zeros_like(s), np.zeros_like(s)
+    for _ in range(2):
         f, slope = _value_and_slope(c, s)
         step = np.clip(s - f / np.where(slope == 0, np.inf, slope), lo, hi) - s
         s = s + step
-    # Newton converges quadratically: after a step below NEWTON_DONE the root is within ~NEWTON_DONE^2, and where
-    # |f| was rounding before the step its sign said nothing: the root is found. Near a tangency (two roots of a
-    # shallow dip) or a triple root it is slow: on, bisecting where it leaves the bracket, until |f| is rounding
-    # or s moves less than ROOT_TOLERANCE.
+    # Where |f| was rounding before the last step, its sign said nothing: the root is found.
     todo = np.nonzero(((np.abs(step) > NEWTON_DONE) & (np.abs(f) > noise)) | (s == lo) | (s == hi))[0]
     for _ in range(NEWTON_ITERATIONS):
         if todo.size == 0:
@@ -94,55 +119,52 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
         todo, f, slope = todo[moves], f[moves], slope[moves]
         if todo.size == 0:
             break
-        x, right = s[todo], np.sign(f) == np.sign(v_lo[todo])  # the root lies right of x
+        x, right = s[todo], np.sign(f) == np.sign(f_lo[todo])  # the root lies right of x
         lo[todo], hi[todo] = np.where(right, x, lo[todo]), np.where(right, hi[todo], x)
         newton = x - np.divide(f, slope, out=np.full_like(f, np.inf), where=slope != 0)
         s[todo] = np.where((newton > lo[todo]) & (newton < hi[todo]), newton, 0.5 * (lo[todo] + hi[todo]))
         todo = todo[np.abs(s[todo] - x) > ROOT_TOLERANCE]
-    return seg, s, joint
-
-
-def _dip_brackets(coeffs: np.ndarray, rest: np.ndarray, v: np.ndarray, grid: np.ndarray) -> list[tuple]:
-    """Brackets (segment, joint, a, b, v(a), v(b)) of the two roots of every dip through zero between two
-    grid points: an extreme of the velocity of the other sign than the grid values around it."""
-    nc = coeffs.shape[1]
-    ext = velocity_extremes(coeffs)
-    es, ej, ew = np.nonzero(ext < 1)
-    e = ext[es, ej, ew]
-    ke = np.minimum((e * ROOT_GRID).astype(int), ROOT_GRID - 1)  # the grid interval of each extreme
-    ve = _value_and_slope(coeffs[es, 1:, ej] * np.arange(1, nc), e)[0]
-    ve = np.where(np.abs(ve) > rest[es, ej], ve, 0.0)
-    left, right = v[es, ej, ke], v[es, ej, ke + 1]
-    dip = (ve * left < 0) & (ve * right < 0)
-    es, ej, ke, e, ve, left, right = (a[dip] for a in (es, ej, ke, e, ve, left, right))
-    return [(es, ej, grid[ke], e, left, ve), (es, ej, e, grid[ke + 1], ve, right)]
+    return s
 
 
 @lru_cache(maxsize=8)
-def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray]:
-    """The grid, and the bases (nc, 2 grid) of the velocity and of its second derivative on it."""
+def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid; the bases of the velocity and its next three derivatives on it (4, nc, grid); and the factors
+    (2, nc) whose products with |coefficients| bound the fourth and fifth derivatives of the velocity on [0, 1]."""
     grid = np.linspace(0.0, 1.0, ROOT_GRID + 1)
-    return grid, np.concatenate([derivative_basis(grid, 1, nc), derivative_basis(grid, 3, nc)], axis=1)
+    bases = np.stack([derivative_basis(grid, d, nc) for d in range(1, 5)])
+    tails = np.stack([derivative_basis(np.ones(1), d, nc)[:, 0] for d in (5, 6)])
+    return grid, bases, tails
 
 
 def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
-    """The normalised times (nseg, nj, 2) of each velocity's extremes in (0, 1), the roots of its acceleration
-    (``coeffs`` (nseg, nc <= 5, nj) as in velocity_roots); 1.0 where there is none."""
+    """The normalised times (nseg, nj, nc - 3) of each velocity's extremes in (0, 1), the real roots of its
+    acceleration, sorted (``coeffs`` (nseg, nc, nj) as in velocity_roots); 1.0 where there are fewer."""
     nseg, nc, nj = coeffs.shape
     d2 = coeffs.transpose(0, 2, 1)[..., 2:] * (np.arange(2, nc) * np.arange(1, nc - 1))
-    return _unit_roots(d2.reshape(nseg * nj, nc - 2)).reshape(nseg, nj, 2)
+    return unit_roots(d2.reshape(nseg * nj, nc - 2)).reshape(nseg, nj, nc - 3)
 
 
-def _unit_roots(c: np.ndarray) -> np.ndarray:
-    """The real roots in (0, 1) of each row's polynomial sum_k c[:, k] s^k (degree <= 2), as (rows, 2);
-    1.0 where there is none (a zero-length interval at the end of [0, 1])."""
-    a0, a1, a2 = (c[:, k] if k < c.shape[1] else np.zeros(len(c)) for k in range(3))
-    disc = a1 * a1 - 4 * a2 * a0
-    q = -0.5 * (a1 + np.where(a1 < 0, -1.0, 1.0) * np.sqrt(np.maximum(disc, 0.0)))  # no cancellation
-    r = np.stack(
-        [np.divide(q, a2, out=np.ones_like(q), where=a2 != 0), np.divide(a0, q, out=np.ones_like(q), where=q != 0)]
-    )
-    return np.where((disc >= 0) & (r > 0) & (r < 1), r, 1.0).T
+def unit_roots(c: np.ndarray) -> np.ndarray:
+    """The real roots in (0, 1) of each row's polynomial sum_k c[:, k] s^k, sorted, as (rows, degree); 1.0
+    where there are fewer (zero-length intervals at the end of [0, 1]).
+
+    Degree 2 in closed form (without cancellation); a higher degree is monotone between the roots of its
+    derivative (found so, recursively): each sign change between them (and 0, 1) is one root, polished."""
+    rows, nc = c.shape
+    if nc <= 3:
+        a0, a1, a2 = (c[:, k] if k < nc else np.zeros(rows) for k in range(3))
+        disc = a1 * a1 - 4 * a2 * a0
+        q = -0.5 * (a1 + np.copysign(np.sqrt(np.maximum(disc, 0.0)), a1))  # the roots q / a2, a0 / q
+        r = np.stack([q / np.where(a2 == 0, np.inf, a2), a0 / np.where(q == 0, np.inf, q)], axis=-1)
+        return np.sort(np.where((disc >= 0)[:, None] & (r > 0) & (r < 1), r, 1.0), axis=1)[:, : nc - 1]
+    inner = unit_roots(c[:, 1:] * np.arange(1, nc))
+    ends = np.concatenate([np.zeros((rows, 1)), inner, np.ones((rows, 1))], axis=1)
+    f = _value_and_slope(np.repeat(c, ends.shape[1], axis=0), ends.ravel())[0].reshape(ends.shape)
+    row, k = np.nonzero(f[:, :-1] * f[:, 1:] < 0)
+    out = np.ones((rows, nc - 1))
+    out[row, k] = bracketed_roots(c[row], ends[row, k], ends[row, k + 1], f[row, k], f[row, k + 1])
+    return np.sort(out, axis=1)
 
 
 def _value_and_slope(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

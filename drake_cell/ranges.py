@@ -7,6 +7,7 @@ import numpy as np
 from drake_cell.energy import velocity_pieces
 from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, every_segment, samples_at
+from drake_cell.samples import dense
 
 
 def position_extremes(model: CaseModel, motion: Motion) -> tuple[np.ndarray, np.ndarray | None]:
@@ -36,7 +37,8 @@ def position_extremes(model: CaseModel, motion: Motion) -> tuple[np.ndarray, np.
     ext = ext.reshape(2, nj, nseg)
     if not motion.has_gradient:
         return ext, None
-    d = sm.d_q[0][:, c_joint[pick], c_idx[pick]]  # (nvar, 2, nj nseg)
+    d = sm.d_q[0][:, c_joint[pick], c_idx[pick]].reshape(-1, 2 * nj * nseg)  # (nvar, 2 x nj nseg)
+    d = dense(d, None if sm.slots is None else sm.slots.at(c_idx[pick].ravel()))
     return ext, d.reshape(-1, 2, nj, nseg)
 
 

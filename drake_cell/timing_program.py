@@ -18,6 +18,10 @@ touches zero there (the root of an infinite slope of E) kept on its side. Every 
 re-checked with the exact model before it is accepted, and polished if just past a bound.
 The timing vector x lives only here and in the pipeline's stages; the answer is a Solution
 holding a typed Timing.
+
+Beyond the paper, the free form (CaseModel.control_points): x holds the B-spline's control points after the
+timing vector (drake_cell.freeform), its interior via-points are equality constraints at the pass times, and
+SNOPT moves the free control points in units that whiten the energy's curvature at its start.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
+from drake_cell import freeform
 from drake_cell.energy import cell_energy
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import evaluate_vector, exact_peaks
@@ -36,6 +41,7 @@ from drake_cell.motion import Motion, every_segment, fit_motion, joint_samples, 
 from drake_cell.peaks import QUANTITIES, peak_nodes
 from drake_cell.quadrature import velocity_extremes
 from drake_cell.ranges import position_excess
+from drake_cell.samples import dense
 from drake_cell.solution import Solution, Status, violation_text
 
 SOLVERS = {"snopt": SnoptSolver, "ipopt": IpoptSolver}
@@ -54,10 +60,12 @@ TANGENT_MARGIN = 1e-7
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
 IPOPT_ITERATIONS = 100  # IPOPT crawled for 27,000 evaluations (98 s) along a tangency before it failed
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
+FREE_FORM_MAJOR_ITERATIONS = 300  # the free form's hundreds of variables (SNOPT stops earlier, at a kink)
+FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
 
 
-def _solver(solver: str):
-    """The solver and its options."""
+def _solver(solver: str, free_form: bool = False):
+    """The solver and its options (the free form's: more major iterations, a full quasi-Newton Hessian)."""
     if solver not in SOLVERS:
         raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
     options = SolverOptions()
@@ -67,6 +75,9 @@ def _solver(solver: str):
         options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
         options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
         options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
+        if free_form:
+            options.SetOption(s.solver_id(), "Major iterations limit", FREE_FORM_MAJOR_ITERATIONS)
+            options.SetOption(s.solver_id(), "Hessian full memory", 1)
     else:
         options.SetOption(s.solver_id(), "tol", 1e-9)
         options.SetOption(s.solver_id(), "max_iter", IPOPT_ITERATIONS)
@@ -97,6 +108,8 @@ class TimingProblem:
         self.model = model
         self.cycle_time, self.cycle_time_range = cycle_time, cycle_time_range
         self.nseg = model.num_segments
+        self.npieces = model.num_spline_segments
+        self.free_form = model.control_points is not None
         self.redundant = model.plan.table_moves
         self.t_min = model.min_segment_time_s
         T_lo = cycle_time if cycle_time is not None else cycle_time_range[0]
@@ -117,6 +130,14 @@ class TimingProblem:
         self._kept_binding = None
         self.num_evaluations = 0
         self._preset = model.cell.to_dict()
+        # The solver's variables y: the timing vector, then (free form) the free control points in units that
+        # whiten the energy's curvature, x = offset + basis y (set at each start); the held control points are
+        # no variables. The 434's y is x.
+        self._basis: np.ndarray | None = None
+        self._offset = np.zeros(model.num_decision_vars)
+        if self.free_form:
+            held, self._offset[held] = freeform.held_entries(model)
+            self._free = np.setdiff1d(np.arange(model.num_vars, model.num_decision_vars), held)
         self.prog = self._build()
 
     # ---- the functions, with gradients, computed once per x ---------------------
@@ -137,7 +158,7 @@ class TimingProblem:
     def _functions(self, x: np.ndarray, gradient: bool):
         model = self.model
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
-        grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.nseg, self.grid))
+        grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.npieces, self.grid))
         where = peak_nodes(model, motion, self.grid, grid_samples, self.refine_floor)
         energy = cell_energy(model, motion, where.points())
         peak, d_peak = where.peaks(energy.extra)
@@ -146,11 +167,16 @@ class TimingProblem:
         if gradient:
             dg_peak = (np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]).reshape(len(x), -1)
         parts = [(g_peak, dg_peak)]
+        nv = model.num_vars
         if self.reach_constrained:
-            parts.append(model.plan.reach_excess(x, gradient))
+            r, dr = model.plan.reach_excess(x[:nv], gradient)
+            parts.append((r, None if dr is None else np.pad(dr, ((0, len(x) - nv), (0, 0)))))
         if model.case.position_limits:
             p, dp = position_excess(model, motion)
             parts.append((p.ravel(), None if dp is None else dp.reshape(len(x), -1)))
+        if self.free_form:  # the via-points, equalities
+            e, de = freeform.via_errors(model, x, gradient, clamp=True)
+            parts.append((e.ravel(), None if de is None else de.reshape(len(x), -1)))
         if self._kept is not None:
             parts.append(self._kept_excess(motion))
         g = np.concatenate([v for v, _ in parts])
@@ -158,25 +184,45 @@ class TimingProblem:
             return energy.total, None, g, None
         return energy.total, energy.d_total, g, np.concatenate([d for _, d in parts], axis=1).T
 
+    def decision(self, y: np.ndarray) -> np.ndarray:
+        """The decision vector x of the solver's variables y."""
+        return y if self._basis is None else self._offset + self._basis @ y
+
+    def _solver_vector(self, x: np.ndarray) -> np.ndarray:
+        """The solver's variables of a decision vector, with the free control points' units whitened at x."""
+        if not self.free_form:
+            return x
+        nv = self.model.num_vars
+        L = np.linalg.cholesky(freeform.control_point_metric(self.model, x)[np.ix_(self._free, self._free)])
+        self._basis = np.zeros((len(x), nv + len(self._free)))
+        self._basis[:nv, :nv] = np.eye(nv)
+        self._basis[self._free, nv:] = np.linalg.inv(L).T
+        return np.concatenate([x[:nv], L.T @ x[self._free]])
+
     def _wrap(self, which: int, rows: slice = slice(None)):
         """The cost (which = 0) or the constraints ``rows`` of g (which = 2) as a function for the program."""
 
         def f(z):
             if z.dtype != object:
-                out = self.functions(np.asarray(z, dtype=float))
+                out = self.functions(self.decision(np.asarray(z, dtype=float)))
                 return np.atleast_1d(out[0] if which == 0 else out[2][rows])
-            x = ExtractValue(z).ravel()
-            dz = ExtractGradient(z)
-            out = self.functions(x)
+            out = self.functions(self.decision(ExtractValue(z).ravel()))
+            grad = out[1] if which == 0 else out[3][rows]
+            if self._basis is not None:
+                grad = grad @ self._basis
+            dz = ExtractGradient(z)  # the solver's variable scaling, a diagonal: a product with it scales columns
+            d = np.diag(dz)
+            grad = grad * d if np.count_nonzero(dz) == np.count_nonzero(d) else grad @ dz
             if which == 0:
-                return AutoDiffXd(out[0], out[1] @ dz)
-            return InitializeAutoDiff(out[2][rows], out[3][rows] @ dz)
+                return AutoDiffXd(out[0], grad)
+            return InitializeAutoDiff(out[2][rows], grad)
 
         return f
 
     def _build(self) -> MathematicalProgram:
         prog = MathematicalProgram()
-        nvar = self.model.num_vars
+        model = self.model
+        nvar = model.num_vars + len(self._free) if self.free_form else model.num_vars
         x = prog.NewContinuousVariables(nvar, "x")
         self.vars = x
         Ti = x[: self.nseg]
@@ -187,22 +233,30 @@ class TimingProblem:
             lo, hi = self.cycle_time_range
             prog.AddLinearConstraint(np.ones((1, self.nseg)), [lo], [hi], Ti)
         if self.redundant:  # t_min <= t_a <= T / 2
-            prog.AddBoundingBoxConstraint(self.t_min, np.inf, x[-1])
-            prog.AddLinearConstraint(np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x)
+            ta = x[self.nseg : self.nseg + 1]
+            prog.AddBoundingBoxConstraint(self.t_min, np.inf, ta)
+            prog.AddLinearConstraint(
+                np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x[: self.nseg + 1]
+            )
         prog.AddCost(self._wrap(0), vars=x)
-        nj = len(self.model.cell.joint_names)
-        n_g = 5 * nj * self.nseg + (self.model.num_via if self.reach_constrained else 0)
-        n_g += 2 * nj * self.nseg if self.model.case.position_limits else 0
+        nj, npieces = model.num_joints, self.npieces
+        n_g = 5 * nj * npieces + (model.num_via if self.reach_constrained else 0)
+        n_g += 2 * nj * npieces if model.case.position_limits else 0
         ub = np.ones(n_g)
-        ub[5 * nj * self.nseg :] = 0.0  # reach excess (m) <= 0, position excess <= 0
+        ub[5 * nj * npieces :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         self.n_g, self.limits_ub = n_g, ub
         self.limits = prog.AddConstraint(
             self._wrap(2, slice(n_g)), np.full(n_g, -np.inf), ub, vars=x, description="limits"
         )
+        self.n_eq = nj * (model.num_via - 2) if self.free_form else 0  # the free form's interior via-points
+        if self.n_eq:
+            rows = slice(n_g, n_g + self.n_eq)
+            zero = np.zeros(self.n_eq)
+            prog.AddConstraint(self._wrap(2, rows), zero, zero, vars=x, description="via-points")
         # The unit of each g in the relative violations of exact_violation (the reach in m, of the arm's length).
         self.g_unit = np.ones(n_g)
         if self.reach_constrained:
-            first = 5 * nj * self.nseg
+            first = 5 * nj * npieces
             self.g_unit[first : first + self.model.num_via] = self.model.plan.kinematics.reach_scale_m
         return prog
 
@@ -217,22 +271,26 @@ class TimingProblem:
         bounds that much inside. A point is accepted as optimal only if the exact model finds it feasible and,
         where the solver did not converge on the program itself, no small feasible step lowers its energy.
         """
-        s, options = _solver(solver)
+        s, options = _solver(solver, self.free_form)
         self.num_evaluations = 0
         t0 = time.perf_counter()
         x = np.asarray(x0, dtype=float)
-        # Each duration in units of its start: SNOPT's first quasi-Newton steps are then of the
-        # right size for short and long segments alike (about 13 % fewer evaluations). IPOPT takes no
-        # scaling (Drake warns, and ignores it).
-        self.prog.ClearVariableScaling()
-        if solver == "snopt":
-            for v, scale in zip(self.vars, np.maximum(x, self.t_min), strict=True):
-                self.prog.SetVariableScaling(v, float(scale))
+        self.prog.ClearVariableScaling()  # IPOPT takes no scaling (Drake warns, and ignores it)
         x_start, steps, accepted, last_violation = x, [], False, None  # the violation where it last stopped short
+        energy = np.inf  # of the last stop at a feasible point
         try:
-            for _ in range(RESTARTS + 1):
-                result = s.Solve(self.prog, x, options)
-                x = np.asarray(result.GetSolution(self.vars), dtype=float)
+            for restart in range(RESTARTS + 1):
+                y = self._solver_vector(x)  # the free form's control points in units at x
+                if solver == "snopt" and (restart == 0 or self.free_form):
+                    # Each duration in units of its start: SNOPT's first quasi-Newton steps are then of the
+                    # right size for short and long segments alike (about 13 % fewer evaluations).
+                    nv = self.model.num_vars
+                    for v, scale in zip(self.vars[:nv], np.maximum(x[:nv], self.t_min), strict=True):
+                        self.prog.SetVariableScaling(v, float(scale))
+                result = s.Solve(self.prog, y, options)
+                x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
+                if self.free_form:  # the via-points exactly (the solver meets its equalities to its tolerance)
+                    x = freeform.project(self.model, x)
                 violation, binding = self.exact_violation(x)
                 feasible = violation <= FEASIBILITY_TOLERANCE
                 stalled, at_limit, outcome = _stop(solver, result)
@@ -255,7 +313,13 @@ class TimingProblem:
                 # The exact energy has kinks (where a joint's Coulomb sign flips, where a drive's power
                 # touches zero); the solver stalls on a minimum at a kink, or crawls along one. Such a
                 # point (or a solution with velocities kept off zero) is accepted only if no small
-                # feasible step lowers E.
+                # feasible step lowers E. The free form's solver stalls on kinks it cannot leave: it ends
+                # when a restart gains less than FREE_FORM_GAIN of E.
+                previous, energy = energy, self.energy(x)
+                if self.free_form and previous - energy < FREE_FORM_GAIN * energy:
+                    accepted = True
+                    steps.append(f"a restart gains < {FREE_FORM_GAIN:g} of E")
+                    break
                 step = self.lowering_step(x)
                 if step is None:
                     accepted = True
@@ -290,6 +354,7 @@ class TimingProblem:
             timing=self.model.timing(x),
             evaluation=evaluation,
             preset=self._preset,
+            trajectory="434" if not self.free_form else "bspline",
         )
 
     # ---- tangencies: a velocity touching zero, kept on its side ------------------------
@@ -303,14 +368,15 @@ class TimingProblem:
         the tangency becomes a bound that SNOPT moves along.
         """
         motion = fit_motion(self.model, x, clamp=True)
-        ext = velocity_extremes(motion.spline.coeffs)  # (nseg, 3, 2)
+        ext = velocity_extremes(motion.spline.coeffs)  # (nseg, nj, ne), sorted, 1.0 where there are fewer
         seg, joint, which = np.nonzero((ext > 1e-6) & (ext < 1 - 1e-6))
-        s0, other = ext[seg, joint, which], ext[seg, joint, 1 - which]
+        s0 = ext[seg, joint, which]
         k = np.arange(seg.size)
         js = joint_samples(motion, seg, s0)
         qd, jerk = js.q[1][joint, k], js.q[3][joint, k]
-        a = np.where(other < s0, other, 0.0)  # the window between the neighbouring extremes (or the ends)
-        b = np.where((other > s0) & (other < 1), other, 1.0)
+        # The window between the neighbouring extremes (or the segment's ends).
+        bounded = np.concatenate([np.zeros((*ext.shape[:2], 1)), ext, np.ones((*ext.shape[:2], 1))], axis=-1)
+        a, b = bounded[seg, joint, which], bounded[seg, joint, which + 2]
         side = np.sign(jerk)  # +1: a minimum of qd, kept >= 0
         near = TANGENT_BELOW * self._exact_peaks(x).speed[joint]
         ends = joint_samples(motion, np.concatenate([seg, seg]), np.concatenate([a, b])).q[1]
@@ -329,7 +395,7 @@ class TimingProblem:
             self.prog.RemoveConstraint(self._kept_binding)
         n = len(self._kept[0])
         self._kept_binding = self.prog.AddConstraint(
-            self._wrap(2, slice(self.n_g, None)),
+            self._wrap(2, slice(self.n_g + self.n_eq, None)),
             np.full(n, -np.inf),
             np.full(n, -TANGENT_MARGIN),
             vars=self.vars,
@@ -343,13 +409,14 @@ class TimingProblem:
         side), and its gradient (the point is an extremum or a window's end: the gradient there is exact)."""
         seg, joint, a, b, side = self._kept
         k = np.arange(seg.size)
-        ext = velocity_extremes(motion.spline.coeffs)[seg, joint]  # (K, 2)
+        ext = velocity_extremes(motion.spline.coeffs)[seg, joint]  # (K, ne)
         cand = np.column_stack([a, b, np.where((ext > a[:, None]) & (ext < b[:, None]), ext, a[:, None])])
-        qd = joint_samples(motion.without_gradient(), np.repeat(seg, 4), cand.ravel()).q[1]
-        low = cand[k, np.argmin(side[:, None] * qd[np.repeat(joint, 4), np.arange(4 * k.size)].reshape(-1, 4), axis=1)]
+        n = cand.shape[1]
+        qd = joint_samples(motion.without_gradient(), np.repeat(seg, n), cand.ravel()).q[1]
+        low = cand[k, np.argmin(side[:, None] * qd[np.repeat(joint, n), np.arange(n * k.size)].reshape(-1, n), axis=1)]
         js = joint_samples(motion, seg, low)
         scale = -side / self.model.limits.speed[joint]
-        return scale * js.q[1][joint, k], None if js.d_q is None else scale * js.d_q[1][:, joint, k]
+        return scale * js.q[1][joint, k], None if js.d_q is None else scale * dense(js.d_q[1][:, joint, k], js.slots)
 
     def _release(self) -> None:
         """Drops the kept tangencies and restores the bounds of a solve."""
@@ -379,7 +446,9 @@ class TimingProblem:
                 d[:nseg] -= 1.0 / nseg  # keep the cycle time
             dirs += [d, -d]
         for d in dirs:
-            y = x + step * d / np.linalg.norm(d)
+            y = x + step * np.pad(d, (0, len(x) - n)) / np.linalg.norm(d)
+            if self.free_form:  # the control points follow to keep the via-points
+                y = freeform.project(self.model, y)
             if self.energy(y) < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
                 if kept is None or np.all(self._kept_excess(fit_motion(self.model, y, clamp=True))[0] <= kept):
                     return y - x
@@ -405,12 +474,16 @@ class TimingProblem:
             lo, hi = self.cycle_time_range
             viol["cycle time in range"] = max(lo - Tsum, Tsum - hi) / lo
         if self.redundant:
-            viol["t_a <= T/2"] = (x[-1] - Tsum / 2) / Tsum
-            viol["t_a > 0"] = -x[-1] / Tsum
+            viol["t_a <= T/2"] = (x[nseg] - Tsum / 2) / Tsum
+            viol["t_a > 0"] = -x[nseg] / Tsum
             if self.reach_constrained:
-                r, _ = model.plan.reach_excess(x)
+                r, _ = model.plan.reach_excess(x[: model.num_vars])
                 k = int(np.argmax(r))
                 viol[f"via-point {k + 1} within reach"] = float(r[k]) / model.plan.kinematics.reach_scale_m
+        if self.free_form:
+            miss = freeform.via_point_misses(model, x)
+            k = int(np.argmax(miss))
+            viol[f"via-point {k + 1} passed ({miss[k]:.2g} m off)"] = float(miss[k]) / freeform.VIA_POINT_SCALE_M
         if model.case.position_limits:
             p, _ = position_excess(model, fit_motion(model, x, clamp=True))
             side, j, i = np.unravel_index(int(np.argmax(p)), p.shape)
