@@ -62,6 +62,10 @@ IPOPT_ITERATIONS = 100  # IPOPT crawled for 27,000 evaluations (98 s) along a ta
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
 FREE_FORM_MAJOR_ITERATIONS = 300  # the free form's hundreds of variables (SNOPT stops earlier, at a kink)
 FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
+# The free form's program holds the limit rows that matter near its start: peaks above this fraction of their
+# bound, every reach and position row (the rest are re-checked on the answer, and bring the solve back with them
+# if one comes near).
+SCREEN = 0.5
 
 
 def _solver(solver: str, free_form: bool = False):
@@ -78,6 +82,9 @@ def _solver(solver: str, free_form: bool = False):
         if free_form:
             options.SetOption(s.solver_id(), "Major iterations limit", FREE_FORM_MAJOR_ITERATIONS)
             options.SetOption(s.solver_id(), "Hessian full memory", 1)
+            # On function values alone it stalls on the Coulomb kinks lower (K = 60, robot alone, T = 3 s:
+            # 15.8037 J in 162 evaluations, against 15.8087 J in 103 with the derivative line search).
+            options.SetOption(s.solver_id(), "Nonderivative linesearch", 0)
     else:
         options.SetOption(s.solver_id(), "tol", 1e-9)
         options.SetOption(s.solver_id(), "max_iter", IPOPT_ITERATIONS)
@@ -244,9 +251,10 @@ class TimingProblem:
         n_g += 2 * nj * npieces if model.case.position_limits else 0
         ub = np.ones(n_g)
         ub[5 * nj * npieces :] = 0.0  # reach excess (m) <= 0, position excess <= 0
-        self.n_g, self.limits_ub = n_g, ub
+        self.n_g, self.n_peaks, self.limits_ub = n_g, 5 * nj * npieces, ub
+        self.rows = np.arange(n_g)  # the limit rows in the program (the free form's: screened at each start)
         self.limits = prog.AddConstraint(
-            self._wrap(2, slice(n_g)), np.full(n_g, -np.inf), ub, vars=x, description="limits"
+            self._wrap(2, self.rows), np.full(n_g, -np.inf), ub, vars=x, description="limits"
         )
         self.n_eq = nj * (model.num_via - 2) if self.free_form else 0  # the free form's interior via-points
         if self.n_eq:
@@ -280,6 +288,8 @@ class TimingProblem:
         energy = np.inf  # of the last stop at a feasible point
         try:
             for restart in range(RESTARTS + 1):
+                if self.free_form and restart == 0:
+                    self._screen(x, fresh=True)
                 y = self._solver_vector(x)  # the free form's control points in units at x
                 if solver == "snopt" and (restart == 0 or self.free_form):
                     # Each duration in units of its start: SNOPT's first quasi-Newton steps are then of the
@@ -294,6 +304,9 @@ class TimingProblem:
                 violation, binding = self.exact_violation(x)
                 feasible = violation <= FEASIBILITY_TOLERANCE
                 stalled, at_limit, outcome = _stop(solver, result)
+                if self.free_form and not feasible and self._screen(x, fresh=False):
+                    steps.append("again with the limits that came near")
+                    continue
                 if feasible and not stalled and self._kept is None:
                     accepted = result.is_success()
                     break
@@ -301,7 +314,7 @@ class TimingProblem:
                     before = self.exact_violation(x_start)[0] if last_violation is None else last_violation
                     if violation <= POLISHED_UP_TO and result.get_solution_result().name not in INFEASIBLE_OUTCOMES:
                         self.limits.evaluator().UpdateUpperBound(
-                            self.limits.evaluator().upper_bound() - 2 * violation * self.g_unit
+                            self.limits.evaluator().upper_bound() - 2 * violation * self.g_unit[self.rows]
                         )
                         steps.append(f"polished ({violation:.2g} past)")
                     elif at_limit and violation < 0.5 * before:  # out of iterations, and getting nearer
@@ -325,7 +338,9 @@ class TimingProblem:
                     accepted = True
                     steps.append("no lower point nearby")
                     break
-                if self._keep_tangencies(x):
+                # The free form moves a dip's control points itself: kept tangencies cost it ten times the
+                # evaluations and a higher energy (15.8205 against 15.8087 J at K = 60, T = 3 s, robot alone).
+                if not self.free_form and self._keep_tangencies(x):
                     steps.append("velocities kept off zero")
                 else:
                     x = x + step
@@ -356,6 +371,25 @@ class TimingProblem:
             preset=self._preset,
             trajectory="434" if not self.free_form else "bspline",
         )
+
+    def _screen(self, x: np.ndarray, fresh: bool) -> bool:
+        """Puts the limit rows that matter at x into the program (peaks above SCREEN of their bound, every other
+        row), and, unless ``fresh``, keeps those already there with their bounds; whether the rows changed."""
+        keep = (np.arange(self.n_g) >= self.n_peaks) | (self.values(x)[1][: self.n_g] >= SCREEN)
+        if not fresh:
+            keep[self.rows] = True
+        rows = np.flatnonzero(keep)
+        if np.array_equal(rows, self.rows):
+            return False
+        ub = self.limits_ub[rows]
+        if not fresh:  # the rows already there keep their (polished) bounds
+            ub[np.isin(rows, self.rows)] = self.limits.evaluator().upper_bound()
+        self.prog.RemoveConstraint(self.limits)
+        self.rows = rows
+        self.limits = self.prog.AddConstraint(
+            self._wrap(2, rows), np.full(len(rows), -np.inf), ub, vars=self.vars, description="limits"
+        )
+        return True
 
     # ---- tangencies: a velocity touching zero, kept on its side ------------------------
     def _keep_tangencies(self, x: np.ndarray) -> bool:
@@ -423,7 +457,7 @@ class TimingProblem:
         if self._kept_binding is not None:
             self.prog.RemoveConstraint(self._kept_binding)
         self._kept = self._kept_binding = self._cache_key = None
-        self.limits.evaluator().UpdateUpperBound(self.limits_ub)
+        self.limits.evaluator().UpdateUpperBound(self.limits_ub[self.rows])
 
     def energy(self, x: np.ndarray) -> float:
         """The exact energy of x (IK clamped, as in the solver)."""
@@ -445,12 +479,24 @@ class TimingProblem:
             if k < nseg and self.cycle_time is not None:
                 d[:nseg] -= 1.0 / nseg  # keep the cycle time
             dirs += [d, -d]
-        for d in dirs:
-            y = x + step * np.pad(d, (0, len(x) - n)) / np.linalg.norm(d)
+
+        def moved(h: float, d: np.ndarray) -> tuple[np.ndarray, float]:
+            y = x + h * np.pad(d, (0, len(x) - n)) / np.linalg.norm(d)
             if self.free_form:  # the control points follow to keep the via-points
                 y = freeform.project(self.model, y)
-            if self.energy(y) < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
+            return y, self.energy(y)
+
+        for d in dirs:
+            y, e = moved(step, d)
+            if e < e0 * (1 - tol) and self.exact_violation(y)[0] <= 0:
                 if kept is None or np.all(self._kept_excess(fit_motion(self.model, y, clamp=True))[0] <= kept):
+                    # The free form stalls farther from its optimum in timing: the step doubles while E falls.
+                    h = step
+                    while self.free_form:
+                        z, ez = moved(2 * h, d)
+                        if not (ez < e and self.exact_violation(z)[0] <= 0):
+                            break
+                        y, e, h = z, ez, 2 * h
                     return y - x
         return None
 
