@@ -33,9 +33,12 @@ from drake_cell.solution import Solution  # noqa: E402
 DPI = 110
 SAMPLES = 600
 CONFIGS = ("redundant", "robot_only")  # drawing order: the redundant cell first, under the dashes
+FAMILIES = ("434", "bspline")  # or the trajectory families of one configuration overlaid (beyond the 434)
 STYLE = {
     "redundant": {"color": "C0", "linestyle": "-", "label": "redundant cell"},
     "robot_only": {"color": "C1", "linestyle": "--", "label": "robot alone"},
+    "434": {"color": "C2", "linestyle": "-", "label": "434 spline"},
+    "bspline": {"color": "C3", "linestyle": "--", "label": "free-form B-spline"},
 }
 SHADE = {"color": "0.55", "alpha": 0.45, "linewidth": 0, "zorder": 1}
 SHADE_LABEL = "dissipated (not regenerated)"
@@ -87,10 +90,11 @@ def _top_legend(fig, handles, y_in: float = 0.42) -> None:
 
 
 def _present(optima: Optima) -> list[str]:
-    keys = [k for k in CONFIGS if k in optima]
-    unknown = set(optima) - set(CONFIGS)
+    order = FAMILIES if set(optima) & set(FAMILIES) else CONFIGS
+    keys = [k for k in order if k in optima]
+    unknown = set(optima) - set(order)
     if unknown:
-        raise ValueError(f"optima: unknown configuration {sorted(unknown)}; expected {', '.join(CONFIGS)}")
+        raise ValueError(f"optima: unknown configuration {sorted(unknown)}; expected {', '.join(order)}")
     if not keys:
         raise ValueError("optima: nothing to plot")
     return keys

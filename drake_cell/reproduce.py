@@ -28,6 +28,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from drake_cell import beyond434
 from drake_cell.cycle_time_sweep import SweepRange, SweepResult
 from drake_cell.errors import DrakeCellError
 from drake_cell.io import replaced_folder
@@ -87,8 +88,11 @@ def reproduce(
             pending.update(
                 {pool.submit(solve_column, *unit, rng): ("layout", i) for i, unit in enumerate(plan.units())}
             )
+        if not paper_only:  # Beyond the 434 (drake_cell.beyond434)
+            pending.update({pool.submit(beyond434.comparison_unit, *args): ("beyond", key)
+                            for key, args in beyond434.units(presets).items()})  # fmt: skip
         steps = len(pending) + len(presets) * len(CASES) + (0 if paper_only else len(presets) * len(CONFIGS))
-        sweeps, results, printed, layout_columns, bus = {}, {}, {}, {}, {}
+        sweeps, results, printed, layout_columns, bus, beyond = {}, {}, {}, {}, {}, {}
         with tqdm(total=steps, desc="reproduce", unit="step", disable=not progress, leave=False) as bar:
             while pending:
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -109,6 +113,8 @@ def reproduce(
                                 pending[pool.submit(run_shared_bus, *args)] = ("bus", p, g)
                     elif kind == "bus":
                         bus.setdefault(key[0], {})[key[1]] = value
+                    elif kind == "beyond":
+                        beyond[key[0]] = value
                     elif kind == "layout":
                         layout_columns[key[0]] = value
                         if len(layout_columns) == len(plan.units()):
@@ -125,7 +131,10 @@ def reproduce(
         results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
         printed = {c: printed[c] for c in CASES if c in printed}
         bus = {p: {g: bus[p][g] for g in CONFIGS} for p in presets if p in bus}
-        return write_outputs(new, results, printed, time.perf_counter() - t0, layout, bus)
+        summary = write_outputs(new, results, printed, time.perf_counter() - t0, layout, bus)
+        if beyond:
+            beyond434.write_section(new, presets, {k: beyond[k] for k in beyond434.units(presets)})
+        return summary
 
 
 @contextlib.contextmanager
