@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_cell.quadrature import ROOT_GRID, sign_change_roots, velocity_roots
+from drake_cell.quadrature import ROOT_GRID, sign_change_roots, unit_roots, velocity_roots
 
 
 class Counted:
@@ -82,3 +82,33 @@ def test_velocity_roots_of_a_dip_narrower_than_the_grid_to_rounding():
     seg, s, joint = velocity_roots(np.stack([touch, dip], axis=-1)[None], np.full((1, 2), 1e-14))  # rounding: rest
     assert not np.any(joint == 0)
     np.testing.assert_allclose(np.sort(s[joint == 1]), 0.4 + np.array([-1, 1]) * np.sqrt(1e-12 / 2.6), atol=1e-13)
+
+
+def test_velocity_roots_of_the_free_forms_quintics_to_rounding():
+    """Quintic positions (the free form's B-spline pieces, a velocity of degree 4): three sign changes within one
+    grid interval (the grid sees one), a narrow dip beside a simple root, and four spread roots; every root to
+    rounding, against numpy's roots of the velocity."""
+    h = 1 / ROOT_GRID
+    cases = {  # the roots, and the accuracy rounding allows (its noise in v over v's slope at the roots)
+        "three in one interval": ([0.5 + 0.1 * h, 0.5 + 0.4 * h, 0.5 + 0.8 * h, 2.0], 1e-9),  # slope 8e-5
+        "narrow dip and a root": ([0.2 - 0.02 * h, 0.2 + 0.02 * h, 0.75, -1.0], 1e-12),
+        "four roots": ([0.1, 0.35, 0.6, 0.9], 1e-12),
+    }
+    coeffs = np.stack([_position(r) for r, _ in cases.values()], axis=-1)[None]  # (1 segment, 6, 3 joints)
+    assert coeffs.shape == (1, 6, 3)
+    seg, s, joint = velocity_roots(coeffs, np.full((1, 3), 1e-15))
+    for j, (r, atol) in enumerate(cases.values()):
+        exact = np.sort([x for x in r if 0 < x < 1])
+        np.testing.assert_allclose(np.sort(s[joint == j]), exact, rtol=0, atol=atol)
+    assert np.all(seg == 0)
+
+
+def test_unit_roots_of_cubics_and_quartics_against_numpy(rng):
+    """unit_roots (the velocity's extremes of a quintic are a cubic's roots) against numpy's companion matrix."""
+    c = rng.normal(size=(200, 5))
+    for nc in (3, 4, 5):
+        got = unit_roots(c[:, :nc])
+        for row, g in zip(c[:, :nc], got, strict=True):
+            r = np.polynomial.polynomial.polyroots(row)
+            r = np.sort(r.real[(np.abs(r.imag) < 1e-9) & (r.real > 0) & (r.real < 1)])
+            np.testing.assert_allclose(g[g < 1], r, rtol=0, atol=1e-9)

@@ -1,0 +1,267 @@
+"""The free-form trajectory (beyond the paper): the B-spline against Drake's, exact gradients against finite
+differences (every drive mode), and its optima at T = 3 s on the paper preset: below the 434's energy, every
+via-point passed to 1e-9 m in the plant's forward kinematics, every limit met on a grid ten times the solver's,
+the JSON exact, the exported samples' energy the reported one."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from conftest import PRESET
+from pydrake.math import RigidTransform
+
+import drake_cell.cli as cli
+from drake_cell import Case, DrakeCellError, Solution, evaluate, optimize
+from drake_cell.beyond434 import compare_free_form
+from drake_cell.bspline import DEFAULT_CONTROL_POINTS, basis_matrix, interval_matrices, to_drake, to_piecewise
+from drake_cell.drives import motor_samples
+from drake_cell.evaluation import evaluate_vector
+from drake_cell.export import trajectory_table
+from drake_cell.freeform import decision_vector, fit, via_errors
+from drake_cell.model import CaseModel
+from drake_cell.motion import every_segment, fit_motion, samples_at
+from drake_cell.peaks import quantities
+from drake_cell.piecewise import evaluate_at
+from drake_cell.solve import optimize_model
+from drake_cell.table_motion import table_power
+from drake_cell.timing_program import TimingProblem
+
+# The targets of issue 12 (an independent SLSQP study, K = 60) at T = 3 s; the README gives the exact figures.
+TARGETS = {
+    "robot_regen": (Case(robot_only=True), 15.80),
+    "redundant_regen": (Case(), 16.65),
+    "robot_non_regen": (Case(robot_only=True, regenerative=False), 20.50),
+}
+TARGET_SLACK = 0.002  # measured: 15.8037 (+0.02 %) and 16.6717 J (+0.13 %) against 15.80 and 16.65 J (README)
+
+
+# ---- the B-spline ---------------------------------------------------------------------------------------
+
+
+def test_piecewise_form_is_drakes_bspline(rng):
+    """The knot intervals' quintics (exact Cox-de Boor) against Drake's BsplineTrajectory, orders 0-4, to 1e-12;
+    the basis sums to one; equal first and last three control points give rest at both ends."""
+    K, T = 17, 2.7
+    P = rng.normal(size=(K, 3))
+    P[1:3], P[-3:-1] = P[0], P[-1]
+    spline, drake = to_piecewise(P, T), to_drake(P, T)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0, T, 60)), [T]])
+    for d in range(5):
+        ref = np.array([drake.EvalDerivative(tk, d)[:, 0] for tk in t])
+        scale = np.abs(ref).max()
+        np.testing.assert_allclose(evaluate_at(spline, t, d), ref, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(basis_matrix(K, t / T, d) @ P / T**d, ref, rtol=0, atol=1e-12 * scale)
+        if d in (1, 2):
+            np.testing.assert_allclose(ref[[0, -1]], 0.0, atol=1e-12 * scale)
+    np.testing.assert_allclose(interval_matrices(K).sum(axis=-1), np.eye(6)[0][None].repeat(K - 5, axis=0), atol=1e-15)
+
+
+# ---- exact gradients ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        Case(robot_only=True),
+        Case(via_timing="synchronized", regenerative=False),
+        Case.of_drives("shared-bus", via_timing="synchronized"),
+        Case(robot_only=True, position_limits=True),
+    ],
+    ids=["robot_regen", "synchronized_per_drive", "synchronized_shared_bus", "robot_position_limits"],
+)
+def test_free_form_gradients_match_finite_differences(cell, rng, case):
+    """The program's cost and every constraint row (peaks, reach, position limits, via-points) against central
+    differences, in the pass times, t_a and a sample of the control points, at a generic motion."""
+    model_434 = CaseModel.build(cell, case)
+    model = CaseModel.build(cell, case, control_points=20)
+    rec = optimize_model(model_434, cycle_time=3.0)
+    x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
+    x[model.num_vars :] += 1e-3 * rng.normal(size=x.size - model.num_vars)  # off the 434's fit
+    problem = TimingProblem(model, cycle_time=3.0)
+    cost, d_cost, g, d_g = problem._functions(x, gradient=True)
+    held = np.arange(model.num_vars, model.num_vars + 9)
+    free = np.setdiff1d(np.arange(model.num_vars, x.size), held)
+    for k in [*range(model.num_vars), *rng.choice(free, 8, replace=False)]:
+        h = 1e-8  # small enough that no peak's point leaves its cell of the lattice
+        e = np.zeros_like(x)
+        e[k] = h
+        (cp, gp), (cm, gm) = problem.values(x + e), problem.values(x - e)
+        assert d_cost[k] == pytest.approx((cp - cm) / (2 * h), rel=1e-5, abs=1e-5), k
+        np.testing.assert_allclose(d_g[:, k], (gp - gm) / (2 * h), rtol=1e-4, atol=1e-5, err_msg=str(k))
+    _, d_err = via_errors(model, x, gradient=True)
+    assert d_err.shape == (x.size, model.num_via - 2, 3)
+
+
+# ---- the optima at T = 3 s --------------------------------------------------------------------------------
+
+
+CASES = {**{name: case for name, (case, _) in TARGETS.items()}, "synchronized_regen": Case(via_timing="synchronized")}
+
+
+@pytest.fixture(scope="module")
+def optima(cell):
+    """(434 optimum, free-form optimum) of each case at T = 3 s."""
+    return {
+        name: (optimize(cell, case, cycle_time=3.0), optimize(cell, case, cycle_time=3.0, trajectory="bspline"))
+        for name, case in CASES.items()
+    }
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_free_form_needs_less_energy_than_the_434(optima, name):
+    s434, free = optima[name]
+    assert free.success, free.detail
+    assert free.trajectory == "bspline" and free.evaluation.bspline.num_control_points() == DEFAULT_CONTROL_POINTS
+    print(f"{name}: 434 {s434.energy_total_J:.4f} J, free form {free.energy_total_J:.4f} J; {free.detail}")
+    assert free.energy_total_J < s434.energy_total_J - 0.1
+    if name in TARGETS:  # the independent study's energies, within the measured miss (README)
+        assert free.energy_total_J <= TARGETS[name][1] * (1 + TARGET_SLACK)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_free_form_passes_every_via_point_in_the_plants_kinematics(cell, optima, name):
+    """The tool frame's origin at each pass time t_k, by the plant with the table where the via plan puts it
+    (synchronized: where it is at t_k; paper: at its start for the pick half, at its end for the place half),
+    against the via-point in the workpiece frame that the plant carries there."""
+    evaluation = optima[name][1].evaluation
+    t = evaluation.timing.via_times_s
+    q = evaluation.robot_trajectory.vector_values(t.tolist()).T
+    model = CaseModel.build(cell, evaluation.case)
+    q4, _ = model.plan.table_positions(model.vector(evaluation.timing))
+    if evaluation.case.via_timing == "synchronized" and not evaluation.case.robot_only:
+        np.testing.assert_allclose(q4, evaluation.table_trajectory.motion.evaluate(t), rtol=0, atol=1e-15)
+    plant, context = cell.plant, cell.plant.CreateDefaultContext()
+    tool, workpiece = cell.roles.tool_frame, cell.roles.workpiece_frame
+    offset = RigidTransform(np.asarray(cell.config.linear_unit.workpiece_offset_m, dtype=float))
+    p_TV = np.asarray(cell.config.task.via_points_m)
+    for k in range(len(t)):
+        full = np.zeros(plant.num_positions())
+        full[cell.robot_q_index], full[cell.table_q_index] = q[k], q4[k]
+        plant.SetPositions(context, full)
+        X_WT = workpiece.CalcPoseInWorld(context) @ offset
+        miss = tool.CalcPoseInWorld(context).translation() - X_WT.multiply(p_TV[k])
+        assert np.linalg.norm(miss) <= 1e-9, (k, miss)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_free_form_meets_every_limit_on_a_grid_ten_times_the_solvers(cell, optima, name):
+    free = optima[name][1]
+    model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
+    x = decision_vector(model, free.timing, free.robot_trajectory)
+    s = np.linspace(0.0, 1.0, 10 * (len(model.solver_nodes) + 2))
+    f, _ = quantities(samples_at(model, fit_motion(model, x), *every_segment(model.num_spline_segments, s)))
+    bounds = model.limits.stacked()
+    assert float(np.max(np.abs(f).max(axis=-1) / bounds - 1.0)) <= 1e-6
+    assert free.max_violation <= 1e-6
+
+
+def test_free_form_json_round_trip_and_reevaluation_are_exact(cell, optima):
+    free = optima["redundant_regen"][1]
+    back = Solution.from_json(json.loads(free.dumps()))
+    assert back.to_json() == free.to_json()
+    np.testing.assert_array_equal(back.evaluation.bspline.control_points(), free.evaluation.bspline.control_points())
+    again = evaluate(cell, back.case, back.timing, back.evaluation.bspline)
+    assert again.energy_total_J == free.energy_total_J
+    np.testing.assert_array_equal(again.joint_range, free.evaluation.joint_range)
+
+
+@pytest.mark.parametrize("drives", ["regenerative", "per-drive", "shared-bus"])
+def test_a_free_form_is_evaluated_under_every_drive_mode(cell, optima, drives):
+    """The redundant optimum's B-spline evaluated with each drive mode: the energy of its JSON round trip is the
+    same, and the drives order as they must (regenerative <= shared bus <= per-drive)."""
+    free = optima["redundant_regen"][1]
+    case = Case.of_drives(drives)
+    e = evaluate(cell, case, free.timing, free.evaluation.bspline)
+    back = type(e).from_json(json.loads(json.dumps(e.to_json())))
+    assert back.energy_total_J == e.energy_total_J
+    energies = {d: evaluate(cell, Case.of_drives(d), free.timing, free.evaluation.bspline).energy_total_J
+                for d in ("regenerative", "per-drive", "shared-bus")}  # fmt: skip
+    assert energies["regenerative"] <= energies["shared-bus"] <= energies["per-drive"]
+
+
+@pytest.mark.parametrize("name", ["robot_regen", "robot_non_regen"])
+@pytest.mark.parametrize("family", [0, 1], ids=["434", "bspline"])
+def test_exported_samples_integrate_to_the_reported_energy(cell, optima, name, family):
+    """The motor and table power from the exported 1 kHz positions, velocities and accelerations (Eqs. 1-4, 7),
+    integrated by the trapezoid rule: the reported energy to 1e-3."""
+    rec = optima[name][family]
+    header, rows = trajectory_table(cell, rec.evaluation, 1000.0)
+    assert header[0] == "t [s]" and header[1] == "q j1 [rad]" and header[3] == "q j3 [m]" and len(header) == 13
+    t, q, qd, qdd = rows[:, 0], rows[:, 1:5], rows[:, 5:9], rows[:, 9:13]
+    assert np.allclose(np.diff(t[:-1]), 1e-3) and t[-1] == pytest.approx(rec.evaluation.cycle_time_s, abs=1e-12)
+    model = CaseModel.build(cell, rec.case)
+    P = motor_samples(model.drive, model.dynamics.tau(q[:, :3].T, qd[:, :3].T, qdd[:, :3].T), qd[:, :3].T).power
+    if not rec.case.regenerative:
+        P = np.maximum(P, 0.0)
+    P_total = P.sum(axis=0) + table_power(model.linear_unit, qd[:, 3], qdd[:, 3])
+    assert np.trapezoid(P_total, t) == pytest.approx(rec.energy_total_J, rel=1e-3)
+
+
+# ---- the command line ---------------------------------------------------------------------------------------
+
+
+def test_optimize_and_trajectory_commands(tmp_path, capsys, optima):
+    """`optimize --trajectory bspline --json` prints the free form's Solution; `trajectory` writes its samples;
+    a bad rate or output path is one line and exit code 2."""
+    argv = ["optimize", str(PRESET), "--robot-only", "--cycle-time", "3", "--trajectory", "bspline", "--json"]
+    assert cli.main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["trajectory"] == "bspline" and "control_points" in data["evaluation"]["robot_trajectory"]
+    assert data["evaluation"]["energy_J"]["total"] == pytest.approx(optima["robot_regen"][1].energy_total_J, rel=1e-9)
+    optimum = tmp_path / "optimum.json"
+    optimum.write_text(json.dumps(data))
+    out = tmp_path / "deep" / "trajectory.csv"
+    assert cli.main(["trajectory", str(optimum), "--rate", "250", "-o", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("t [s],q j1 [rad],q j2 [rad],q j3 [m],q j4 [m],qd j1 [rad/s]")
+    assert len(lines) == 1 + 751
+    capsys.readouterr()
+    for argv in (
+        ["--rate", "0", "-o", str(out)],
+        ["--rate", "nan", "-o", str(out)],
+        ["--rate", "100", "-o", str(tmp_path)],
+    ):
+        assert cli.main(["trajectory", str(optimum), *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "error" in err, err
+
+
+def test_evaluate_rejects_a_bspline_that_is_not_the_timings(cell, optima):
+    free = optima["robot_regen"][1]
+    other = optima["redundant_regen"][1]
+    with pytest.raises(DrakeCellError, match="end via-points|control points over"):
+        evaluate(cell, other.case, other.timing, free.evaluation.bspline)
+
+
+def test_reported_energy_is_the_exact_energy_of_the_returned_motion(cell, optima):
+    for _, free in optima.values():
+        model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
+        x = decision_vector(model, free.timing, free.robot_trajectory)
+        assert evaluate_vector(model, x).energy_total_J == pytest.approx(free.energy_total_J, rel=1e-12)
+
+
+def test_sweep_command_with_the_free_form(tmp_path, optima):
+    out = tmp_path / "sweep.csv"
+    argv = ["sweep", str(PRESET), "--robot-only", "--from", "3", "--to", "3", "--trajectory", "bspline", "-o", str(out)]
+    assert cli.main(argv) == 0
+    rows = list(csv.DictReader(out.read_text().splitlines()))
+    assert len(rows) == 1 and rows[0]["configuration"] == "robot_only, regen, bspline"
+    assert rows[0]["status"] == "optimal"
+    assert float(rows[0]["energy_total_J"]) == pytest.approx(optima["robot_regen"][1].energy_total_J, rel=1e-6)
+
+
+def test_beyond_the_434_comparison(cell):
+    """The study's numbers: the free form against the 434 at T and with T free, savings in J and %."""
+    c = compare_free_form(cell, Case(robot_only=True), 3.0, (2.8, 3.6), control_points=20)
+    data = c.to_json()
+    assert set(data["status"].values()) == {"optimal"}
+    for key, saving in (("at_cycle_time", c.saving_at_cycle_time), ("free_cycle_time", c.saving_free_cycle_time)):
+        d = data[key]
+        assert d["saving_J"] == pytest.approx(d["energy_434_J"] - d["energy_free_form_J"], rel=1e-12)
+        assert d["saving_percent"] == pytest.approx(100 * d["saving_J"] / d["energy_434_J"], rel=1e-12)
+        assert saving.saving_J > 0.1  # the free form of only 20 control points already saves > 0.1 J
+    assert 2.8 <= data["free_cycle_time"]["cycle_time_free_form_s"] <= 3.6
+    assert c.free_cycle_time[1].energy_total_J <= c.at_cycle_time[1].energy_total_J * (1 + 1e-9)
