@@ -1,4 +1,6 @@
-"""One energy-optimal solve (paper task, redundant cell, regenerative, T = 3 s, cold start), against SLSQP.
+"""One energy-optimal solve (paper task, redundant cell, regenerative, T = 3 s, cold start), against SLSQP;
+and one free-form solve of the same case (the B-spline of the default K, warm-started from the 434 optimum),
+against the 434's solve time of the same run.
 
 Ours: the MathematicalProgram with exact gradients, solved by SNOPT. Baseline, in
 the same run: scipy's SLSQP on finite-difference gradients of the same model
@@ -14,17 +16,33 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_cell import Case, Cell
+from drake_cell import Case, Cell, freeform
+from drake_cell.bspline import DEFAULT_CONTROL_POINTS
 from drake_cell.evaluation import evaluate_vector
 from drake_cell.model import CaseModel
 from drake_cell.presets import MODELS_DIR
-from drake_cell.solve import initial_guesses
+from drake_cell.solve import initial_guesses, optimize_model
 from drake_cell.timing_program import TimingProblem
 
 PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
 CASES = [Case(robot_only=r, regenerative=g) for r in (True, False) for g in (True, False)]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
+BSPLINE_RUNS = 3
+
+
+def solve_bspline(cell: Cell, case: Case, T: float) -> list[float]:
+    """Wall times of the free-form solve at the default K from the B-spline fitted to the 434 optimum at T."""
+    model_434 = CaseModel.build(cell, case)
+    rec = optimize_model(model_434, cycle_time=T)
+    model = CaseModel.build(cell, case, control_points=DEFAULT_CONTROL_POINTS)
+    x0 = freeform.fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
+    times = []
+    for _ in range(BSPLINE_RUNS):
+        t0 = time.perf_counter()
+        TimingProblem(model, cycle_time=T).solve(x0, "snopt", "434 optimum")
+        times.append(time.perf_counter() - t0)
+    return times
 
 
 def solve_ours(model: CaseModel, T: float) -> tuple[float, float | None]:
@@ -82,6 +100,7 @@ def run() -> dict:
     solve_ours(model, 3.0)  # warm up
     ours = [solve_ours(model, 3.0)[0] for _ in range(RUNS)]
     slsqp = [solve_slsqp(model, 3.0)[0] for _ in range(max(3, RUNS // 3))]
+    bspline = solve_bspline(cell, Case(), 3.0)
     excess = 0.0
     for case in CASES:
         model_c = CaseModel.build(cell, case)
@@ -95,4 +114,6 @@ def run() -> dict:
         "solve_slsqp_median_s": float(np.median(slsqp)),
         "solve_speedup": float(np.median(slsqp) / np.median(ours)),
         "energy_excess_vs_slsqp": float(excess),
+        "bspline_solve_median_s": float(np.median(bspline)),
+        "bspline_vs_434_solve": float(np.median(bspline) / np.median(ours)),
     }
