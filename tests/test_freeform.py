@@ -35,7 +35,6 @@ TARGETS = {
     "redundant_regen": (Case(), 16.65),
     "robot_non_regen": (Case(robot_only=True, regenerative=False), 20.50),
 }
-TARGET_SLACK = 0.002  # measured: 15.8037 (+0.02 %) and 16.6717 J (+0.13 %) against 15.80 and 16.65 J (README)
 
 
 # ---- the B-spline ---------------------------------------------------------------------------------------
@@ -117,8 +116,23 @@ def test_free_form_needs_less_energy_than_the_434(optima, name):
     assert free.trajectory == "bspline" and free.evaluation.bspline.num_control_points() == DEFAULT_CONTROL_POINTS
     print(f"{name}: 434 {s434.energy_total_J:.4f} J, free form {free.energy_total_J:.4f} J; {free.detail}")
     assert free.energy_total_J < s434.energy_total_J - 0.1
-    if name in TARGETS:  # the independent study's energies, within the measured miss (README)
-        assert free.energy_total_J <= TARGETS[name][1] * (1 + TARGET_SLACK)
+
+
+MISSED = {  # the issue's targets this model does not reach (measured, README): expected failures, strictly
+    "robot_regen": "15.8037 J against 15.80 J",
+    "redundant_regen": "16.6717 J against 16.65 J",
+}
+
+
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(n, marks=pytest.mark.xfail(n in MISSED, reason=MISSED.get(n, ""), strict=True)) for n in TARGETS],
+)
+def test_free_form_reaches_the_independent_studys_energy(optima, name):
+    """The issue's targets at T = 3 s, from an independent SLSQP study of the same model (a quintic B-spline of 60
+    control points): met without regeneration; with it missed by 0.02 % and 0.13 % (xfail, strict: a solver that
+    reaches them makes these tests fail, to be updated here and in the README)."""
+    assert optima[name][1].energy_total_J <= TARGETS[name][1]
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -263,5 +277,5 @@ def test_beyond_the_434_comparison(cell):
         assert d["saving_J"] == pytest.approx(d["energy_434_J"] - d["energy_free_form_J"], rel=1e-12)
         assert d["saving_percent"] == pytest.approx(100 * d["saving_J"] / d["energy_434_J"], rel=1e-12)
         assert saving.saving_J > 0.1  # the free form of only 20 control points already saves > 0.1 J
-    assert 2.8 <= data["free_cycle_time"]["cycle_time_free_form_s"] <= 3.6
+    assert 2.8 - 1e-9 <= data["free_cycle_time"]["cycle_time_free_form_s"] <= 3.6 + 1e-9  # at a bound to rounding
     assert c.free_cycle_time[1].energy_total_J <= c.at_cycle_time[1].energy_total_J * (1 + 1e-9)
