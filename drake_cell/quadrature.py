@@ -65,7 +65,15 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
         (g[:, :-1] * g[:, 1:] <= 0) | (np.minimum(np.abs(g[:, :-1]), np.abs(g[:, 1:])) <= chord * bound)
         for g, bound in ((v, top[0]), (f[1], top[1]))
     ]
-    turn = np.flatnonzero(np.any(near[0] & near[1], axis=1))
+    # Where v'' keeps its sign on an interval (its value at the start beats the bound on v''' times h), v' is
+    # monotone there: v turns at most once, and by at most |v'| h from either end's value. Where that keeps the
+    # turn within the rest band (a rest-to-rest end: v = v' = 0 there), or v' keeps its sign, it holds no root
+    # the samples miss.
+    h = 1 / ROOT_GRID
+    convex = np.abs(f[2, :, :-1]) > h * top[1]
+    reach = np.minimum(np.abs(f[0, :, :-1]) + h * np.abs(f[1, :, :-1]), np.abs(f[0, :, 1:]) + h * np.abs(f[1, :, 1:]))
+    monotone = convex & ((f[1, :, :-1] * f[1, :, 1:] >= 0) | (reach <= rest.reshape(-1, 1)))
+    turn = np.flatnonzero(np.any(near[0] & near[1] & ~monotone, axis=1))
     pts = np.broadcast_to(grid, v.shape)
     if turn.size:  # the extremes join the grid (1.0 where there are fewer: repeats of the end)
         ext = unit_roots(c[turn, 2:] * (np.arange(2, nc) * np.arange(1, nc - 1)))
