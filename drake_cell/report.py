@@ -154,7 +154,7 @@ def write_outputs(
     summary["reproduce_wall_s"] = wall_s
     write_json(out / "summary.json", summary)
     write_atomic(out / "REPORT.md", report_markdown(summary, results, claims, presets, synchronized_claims))
-    write_atomic(out / "index.html", index_html(results, presets, layout is not None))
+    write_atomic(out / "index.html", index_html(results, presets, layout is not None, tuple(shared_bus or ())))
     return summary
 
 
@@ -578,7 +578,9 @@ def report_markdown(
     return "\n".join(lines) + "\n"
 
 
-def index_html(results: dict, presets: list[str], layout: bool = False) -> str:
+def index_html(results: dict, presets: list[str], layout: bool = False, shared_bus: tuple[str, ...] = ()) -> str:
+    """The results folder's index page: the report, the layout study, each case's files and figures, and the
+    shared DC bus's optima of the presets ``shared_bus``."""
     items = ['<li><a href="REPORT.md">REPORT.md</a> (the report) and <a href="summary.json">summary.json</a></li>']
     if layout:
         items.append(
@@ -593,6 +595,9 @@ def index_html(results: dict, presets: list[str], layout: bool = False) -> str:
                 f'<li>{p}, {CASE_NAMES[c]}: <a href="{base}/animation.html">animation</a>, '
                 f'<a href="{base}/sweep.csv">sweep.csv</a>; figures: {figs}</li>'
             )
+        if p in shared_bus:
+            optima = ", ".join(f'<a href="{p}/shared_bus/optimum_{g}.json">{CONFIG_NAMES[g]}</a>' for g in CONFIGS)
+            items.append(f"<li>{p}, shared DC bus: the optima of the {optima}</li>")
     return (
         "<!doctype html><html><head><meta charset='utf-8'><title>drake-cell results</title></head><body>"
         "<h1>drake-cell results</h1><ul>" + "".join(items) + "</ul></body></html>\n"

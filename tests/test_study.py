@@ -338,6 +338,7 @@ def test_shared_bus_lies_between_regenerative_and_per_drive_at_the_optima(reprod
         entry = summary[preset]["shared_bus"][g]
         files = {d: json.loads((out / preset / f / f"optimum_{g}.json").read_text()) for d, f in DRIVE_FOLDERS.items()}
         assert files["shared-bus"]["case"]["shared_bus"] and files["shared-bus"]["status"] == "optimal"
+        assert f'href="{preset}/shared_bus/optimum_{g}.json"' in (out / "index.html").read_text()
         assert entry["energy_J"] == files["shared-bus"]["evaluation"]["energy_J"]["total"]
         assert entry["cycle_time_s"] == files["shared-bus"]["evaluation"]["cycle_time_s"]
         optimum = {o: files[o]["evaluation"]["energy_J"]["total"] for o in DRIVE_FOLDERS}
