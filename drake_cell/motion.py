@@ -90,7 +90,7 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
     if not motion.has_gradient:
         return JointSamples(seg, s, flat, None)
     nvar = sp.d_coeffs.shape[0]
-    d_by_point = (basis @ sp.d_coeffs[:, seg].transpose(1, 2, 0, 3).reshape(n, nc, nvar * nj)).reshape(n, 4, nvar, nj)
+    d_by_point = (basis @ sp.d_coeffs_by_segment[seg]).reshape(n, 4, nvar, nj)
     k, var, dT = sp.duration_terms(seg)  # T_seg^-d in d/dt^d, where T_seg depends on x_var
     d_by_point[k, :, var, :] -= dT[:, None, None] * (orders[None, :, None] / T[k, None, None] * by_point[k])
     slots = None if sp.slots is None else sp.slots.at(seg)

@@ -38,45 +38,52 @@ def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
 @dc.dataclass(frozen=True)
 class PeakNodes:
     """Where each peak (quantity, joint, segment) is read: its largest grid node, and for each refined peak three
-    points STEP apart about its refined vertex (the peak is then the top of the parabola through them)."""
+    points STEP apart about its refined vertex (the peak is then the top of the parabola through them). All the
+    peaks, or those that only() chose."""
 
-    on_grid: np.ndarray  # (5, nj, nseg) normalised times of the largest grid value
-    which: tuple[np.ndarray, np.ndarray, np.ndarray]  # (m,) quantity, joint and segment of each refined peak
+    shape: tuple[int, int, int]  # (5, nj, nseg): every peak
+    index: np.ndarray  # (p,) the peaks read, flat indices into shape, ascending
+    on_grid: np.ndarray  # (p,) normalised time of each one's largest grid value
+    refined: np.ndarray  # (m,) positions in index of the refined peaks
     near: np.ndarray  # (m, 3) normalised times STEP apart, on the lattice
+
+    def only(self, rows: np.ndarray) -> PeakNodes:
+        """The nodes of the peaks ``rows`` (flat indices into shape, ascending) alone."""
+        keep = np.isin(self.index, rows)
+        kept = keep[self.refined]
+        position = np.cumsum(keep) - 1
+        return PeakNodes(
+            self.shape, self.index[keep], self.on_grid[keep], position[self.refined[kept]], self.near[kept]
+        )
 
     def points(self) -> tuple[np.ndarray, np.ndarray]:
         """The points (segment, s) to sample: every peak's grid node, then the three of each refined peak."""
-        nseg = self.on_grid.shape[-1]
-        seg = np.broadcast_to(np.arange(nseg), self.on_grid.shape).ravel()
-        return np.concatenate([seg, np.repeat(self.which[2], 3)]), np.concatenate(
-            [self.on_grid.ravel(), self.near.ravel()]
-        )
+        seg = np.unravel_index(self.index, self.shape)[2]
+        return np.concatenate([seg, np.repeat(seg[self.refined], 3)]), np.concatenate([self.on_grid, self.near.ravel()])
 
     def peaks(self, sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
-        """Signed value at the peak of |f| (5, nj, nseg), and its gradient if sampled so, from samples at points().
+        """Signed value at the peak of |f| (p,) of each peak read, and its gradient (nvar, p) if sampled so, from
+        samples at points().
 
         Where the grid node is higher than the refined top (a peak at a segment end), it is kept.
         """
-        shape = self.on_grid.shape
         f, df = quantities(sm)
-        q, j, _ = (i.ravel() for i in np.indices(shape))
-        k = np.arange(q.size)
-        peak = f[q, j, k].reshape(shape)
-        d_peak = None if df is None else df[:, q, j, k].reshape(-1, *shape)
-        q, j, sg = self.which
-        cols = (k.size + np.arange(3 * q.size)).reshape(-1, 3)  # each refined peak's three samples
-        y = f[q[:, None], j[:, None], cols]
+        q, j, _ = np.unravel_index(self.index, self.shape)
+        k = np.arange(self.index.size)
+        peak = f[q, j, k]
+        d_peak = None if df is None else df[:, q, j, k]
+        r = self.refined
+        cols = (k.size + np.arange(3 * r.size)).reshape(-1, 3)  # each refined peak's three samples
+        y = f[q[r, None], j[r, None], cols]
         top, weight = _parabola_top(np.abs(y))
-        higher = top > np.abs(peak[q, j, sg])
-        q, j, sg, y, top, weight, cols = (v[higher] for v in (q, j, sg, y, top, weight, cols))
+        higher = top > np.abs(peak[r])
+        r, y, top, weight, cols = (v[higher] for v in (r, y, top, weight, cols))
         side = np.sign(y[:, 1])
-        peak[q, j, sg] = side * top
+        peak[r] = side * top
         if d_peak is not None:  # d|y_i| = sign(y_i) dy_i
-            d_peak[:, q, j, sg] = side * np.einsum(
-                "mi,vmi->vm", weight * np.sign(y), df[:, q[:, None], j[:, None], cols]
-            )
-        if d_peak is not None and sm.slots is not None:  # slots per segment: the first grid nodes are segments 0, 1, ..
-            d_peak = dense(d_peak, sm.slots.at(np.arange(shape[-1])))
+            d_peak[:, r] = side * np.einsum("mi,vmi->vm", weight * np.sign(y), df[:, q[r, None], j[r, None], cols])
+        if d_peak is not None and sm.slots is not None:  # slots per point: the first p are the peaks' grid nodes
+            d_peak = dense(d_peak, sm.slots.at(k))
         return peak, d_peak
 
 
@@ -112,9 +119,12 @@ def peak_nodes(
     a_grid = np.abs(g_grid).reshape(NQ, g_grid.shape[1], nseg, len(grid))
     k_max = np.argmax(a_grid, axis=-1)
     top = np.take_along_axis(a_grid, k_max[..., None], -1)[..., 0]
+    shape = top.shape
+    every = np.arange(top.size)
     which = np.nonzero(top >= (0.0 if floor is None else floor[:, :, None]))
-    if which[0].size == 0:
-        return PeakNodes(on_grid=grid[k_max], which=which, near=np.zeros((0, 3)))
+    refined = np.ravel_multi_index(which, shape)
+    if refined.size == 0:
+        return PeakNodes(shape, every, grid[k_max].ravel(), refined, np.zeros((0, 3)))
     k = np.clip(k_max[which], 1, len(grid) - 2)
     a = a_grid[which]  # (m, grid)
     y = [np.take_along_axis(a, (k + o)[:, None], -1)[:, 0] for o in (-1, 0, 1)]
@@ -129,7 +139,7 @@ def peak_nodes(
     # Snapped to a fixed lattice, the points are piecewise constant in x: the gradient of the top is the
     # exact gradient of the function the solver sees.
     centre = np.clip(np.round(s2 * LATTICE) / LATTICE, STEP, 1 - STEP)
-    return PeakNodes(on_grid=grid[k_max], which=which, near=centre[:, None] + np.array([-STEP, 0.0, STEP]))
+    return PeakNodes(shape, every, grid[k_max].ravel(), refined, centre[:, None] + np.array([-STEP, 0.0, STEP]))
 
 
 def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -137,4 +147,5 @@ def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[n
     if the motion has them."""
     nseg = motion.num_segments
     where = peak_nodes(model, motion, grid, samples_at(model, motion.without_gradient(), *every_segment(nseg, grid)))
-    return where.peaks(samples_at(model, motion, *where.points()))
+    peak, d_peak = where.peaks(samples_at(model, motion, *where.points()))
+    return peak.reshape(where.shape), None if d_peak is None else d_peak.reshape(-1, *where.shape)

@@ -10,7 +10,7 @@ with respect to the decision vector x ride along.
 from __future__ import annotations
 
 import dataclasses as dc
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from math import factorial
 
 import numpy as np
@@ -62,6 +62,12 @@ class PiecewiseSpline:
     def num_vars(self) -> int:
         """The length of the decision vector the gradients are taken with respect to."""
         return self.d_coeffs.shape[0] if self.slots is None else self.slots.num_vars
+
+    @cached_property
+    def d_coeffs_by_segment(self) -> np.ndarray:
+        """d_coeffs segment-major (nseg, num_coeffs, nvar * num_joints): a segment's gradients in one row to gather."""
+        nvar, nseg, nc, nj = self.d_coeffs.shape
+        return np.ascontiguousarray(self.d_coeffs.transpose(1, 2, 0, 3).reshape(nseg, nc, nvar * nj))
 
     @property
     def breaks(self) -> np.ndarray:

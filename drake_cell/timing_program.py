@@ -128,6 +128,7 @@ class TimingProblem:
         # Grid for the peaks: Gauss-Legendre nodes and the segment ends.
         self.grid = np.concatenate([[0.0], model.solver_nodes, [1.0]])
         self.bounds = model.limits.stacked()
+        self.peak_bounds = np.repeat(self.bounds.ravel(), self.npieces)  # of each peak (quantity, joint, segment)
         self.refine_floor = REFINED_FROM * self.bounds
         self.reach_constrained = model.plan.targets_move
         self._cache_key: bytes | None = None
@@ -167,12 +168,22 @@ class TimingProblem:
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
         grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.npieces, self.grid))
         where = peak_nodes(model, motion, self.grid, grid_samples, self.refine_floor)
-        energy = cell_energy(model, motion, where.points())
-        peak, d_peak = where.peaks(energy.extra)
-        g_peak = (np.abs(peak) / self.bounds[:, :, None]).reshape(-1)
-        dg_peak = None
-        if gradient:
-            dg_peak = (np.sign(peak)[None] * d_peak / self.bounds[None, :, :, None]).reshape(len(x), -1)
+        # The peaks of the program's rows are sampled with the energy (with its gradients); with gradients and rows
+        # left out (the free form's screening), the others are sampled without, and their Jacobian rows are NaN.
+        rows = self.rows[self.rows < self.n_peaks]
+        read = where if not gradient or rows.size == self.n_peaks else where.only(rows)
+        energy = cell_energy(model, motion, read.points())
+        peak, d_peak = read.peaks(energy.extra)
+        g_peak = np.abs(peak) / self.peak_bounds[read.index]
+        dg_peak = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
+        if read is not where:
+            rest = where.only(np.setdiff1d(np.arange(self.n_peaks), rows))
+            g = np.empty(self.n_peaks)
+            g[rows] = g_peak
+            g[rest.index] = np.abs(rest.peaks(samples_at(model, motion.without_gradient(), *rest.points()))[0])
+            g[rest.index] /= self.peak_bounds[rest.index]
+            g_peak, dg_peak = g, np.full((len(x), self.n_peaks), np.nan)
+            dg_peak[:, rows] = np.sign(peak)[None] * d_peak / self.peak_bounds[rows]
         parts = [(g_peak, dg_peak)]
         nv = model.num_vars
         if self.reach_constrained:
@@ -385,7 +396,7 @@ class TimingProblem:
         if not fresh:  # the rows already there keep their (polished) bounds
             ub[np.isin(rows, self.rows)] = self.limits.evaluator().upper_bound()
         self.prog.RemoveConstraint(self.limits)
-        self.rows = rows
+        self.rows, self._cache_key = rows, None  # the Jacobian's new rows were not computed
         self.limits = self.prog.AddConstraint(
             self._wrap(2, rows), np.full(len(rows), -np.inf), ub, vars=self.vars, description="limits"
         )
