@@ -4,7 +4,7 @@ section of `drake-cell reproduce` that shows it.
 At a cycle time T, the 434 optimum (Eq. 22) against the free form's at the same T; and the free form's
 own free-cycle-time optimum against the 434's. The free form starts from the 434 optimum at T (its
 B-spline fitted through the via-points); its free-cycle-time solve from the 434's free-cycle-time
-optimum and from its own optimum at T.
+optimum, and from its own optimum at T where that needs less.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from drake_cell.cell import Cell
 from drake_cell.io import merge_json, write_atomic, write_json
 from drake_cell.model import CaseModel
 from drake_cell.solution import Solution
-from drake_cell.solve import optimize_model
+from drake_cell.solve import best_solution, optimize_model
 from drake_cell.study import CASES, CONFIGS, case_of
 
 CYCLE_TIME_S = 3.0  # the issue's comparison point (paper Section 4's T range holds it for both configurations)
@@ -122,12 +122,19 @@ def compare_free_form(
         )
 
     at_free = optimize_model(model, cycle_time=cycle_time, solver=solver, starts=fitted(at_434) or None)
-    starts = fitted(free_434)
+    at_start = {}
     if at_free.success:
-        starts[f"free form at {cycle_time:g} s"] = freeform.decision_vector(
+        at_start[f"free form at {cycle_time:g} s"] = freeform.decision_vector(
             model, at_free.timing, at_free.robot_trajectory
         )
-    free_free = optimize_model(model, cycle_time_range=cycle_time_range, solver=solver, starts=starts or None)
+    first = fitted(free_434) or at_start
+    free_free = optimize_model(model, cycle_time_range=cycle_time_range, solver=solver, starts=first or None)
+    # With T free the optimum needs at most the energy at T: from the optimum at T too, where it does not (from the
+    # 434's start it needs less in every case of reproduce, and the second solve cost up to 34 s).
+    needs_less = free_free.success and at_start and free_free.energy_total_J <= at_free.energy_total_J
+    if at_start and first is not at_start and not needs_less:
+        again = optimize_model(model, cycle_time_range=cycle_time_range, solver=solver, starts=at_start)
+        free_free = best_solution([free_free, again])
     return FreeFormComparison(case, cycle_time, cycle_time_range, (at_434, at_free), (free_434, free_free))
 
 

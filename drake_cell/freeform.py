@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.trajectories import Trajectory
+from scipy.linalg.lapack import dpbtrf, dtbtrs
 
-from drake_cell.bspline import REST_POINTS, basis_matrix, from_drake
+from drake_cell.bspline import DEGREE, REST_POINTS, basis_matrix, from_drake
 from drake_cell.energy import velocity_pieces
 from drake_cell.errors import DrakeCellError
 from drake_cell.model import CaseModel
@@ -114,6 +115,16 @@ def via_point_misses(model: CaseModel, x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(model.cell.tool_positions(q) - p_W, axis=1)
 
 
+def perturbed(model: CaseModel, x: np.ndarray, scale: float, rng: np.random.Generator) -> np.ndarray:
+    """x with its free control points moved by normal noise of ``scale`` times their largest magnitude, projected
+    onto the via-points again (a restart off the kink where a solve stalled)."""
+    index, _ = held_entries(model)
+    free = np.setdiff1d(np.arange(model.num_vars, len(x)), index)
+    y = x.copy()
+    y[free] += scale * np.max(np.abs(x[free])) * rng.normal(size=free.size)
+    return project(model, y)
+
+
 def control_point_metric(model: CaseModel, x: np.ndarray) -> np.ndarray:
     """The Gauss-Newton Hessian (nvar, nvar) at x of the drives' copper losses, sum_j R_j / k_t,j^2 times the
     integral of tau_m,j^2 (Eq. 5's dominant term) on the energy's quadrature nodes: the solver measures the
@@ -126,6 +137,29 @@ def control_point_metric(model: CaseModel, x: np.ndarray) -> np.ndarray:
     weight = (2 * d.resistance / d.torque_constant**2) * (w * motion.spline.durations[seg])[None, :]  # (nj, n)
     flat = (d_tau * np.sqrt(weight)[None]).reshape(len(x), -1)
     return flat @ flat.T
+
+
+def whitening(model: CaseModel, x: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """U and its inverse (len(free), len(free)): the upper Cholesky factor of control_point_metric at x on the free
+    control points ``free`` (ascending), U^T U = the metric. A control point shares knot intervals with the next
+    five only: the metric is banded, and LAPACK's banded factor and triangular solve (unthreaded, unlike the dense
+    ones, which stall for tenths of a second on a busy machine) give U and U^-1."""
+    metric = control_point_metric(model, x)[np.ix_(free, free)]
+    n, kd = len(free), DEGREE * model.num_joints + model.num_joints - 1
+    band = np.zeros((kd + 1, n))  # LAPACK's upper band storage: band[kd + i - j, j] = metric[i, j]
+    for d in range(kd + 1):
+        band[kd - d, d:] = np.diagonal(metric, d)
+    factor, info = dpbtrf(band)
+    inverse, info_inv = dtbtrs(factor, np.eye(n))
+    if info or info_inv:
+        raise DrakeCellError(
+            f"free-form whitening: the control points' metric is singular (LAPACK info {info or info_inv})"
+        )
+    U = np.zeros((n, n))
+    i = np.arange(n)
+    for d in range(kd + 1):
+        U[i[: n - d], i[d:]] = factor[kd - d, d:]
+    return U, inverse
 
 
 def fit(model: CaseModel, timing: np.ndarray, trajectory: Trajectory, samples_per_interval: int = 8) -> np.ndarray:

@@ -19,6 +19,15 @@ from drake_cell.timing import MAX_DURATION_S, Timing
 from drake_cell.timing_program import SOLVERS, TimingProblem
 
 FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time solve starts
+# The free form stalls on a Coulomb kink (a velocity touching zero) that its optimum's neighbours pass: with
+# regeneration, after its best start, it restarts this many times from the best optimum so far with its control
+# points perturbed at random (a fixed seed: the answer is reproducible) by PERTURBATION of their largest magnitude
+# (at K = 60, T = 3 s: robot alone 15.8037 -> 15.8018 J, redundant 16.6717 -> 16.6490 J). Without regeneration
+# it starts from the regenerative optimum instead (a solve costs it about five times as much), the one before
+# those restarts (from the later one the robot alone's ends at 20.5198 J, not 20.4599 J: the kinks' luck).
+PERTURBED_RESTARTS = 2
+PERTURBATION = 1e-3
+PERTURBATION_SEED = 0
 
 
 def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray]:
@@ -56,6 +65,11 @@ def best_of_starts(problem: TimingProblem, starts: Mapping[str, np.ndarray], sol
     if not any(s.success for s in solutions) and problem.model.control_points is None:
         more = fallback_starts(problem, solutions, solver)
         solutions += [problem.solve(x0, solver, name) for name, x0 in more.items()]
+    return best_solution(solutions)
+
+
+def best_solution(solutions: list[Solution]) -> Solution:
+    """The optimal solution of least energy, or, when none is optimal, the one nearest to feasibility."""
     good = [s for s in solutions if s.success]
     if good:
         return min(good, key=lambda s: s.evaluation.energy_total_J)
@@ -97,22 +111,42 @@ def optimize_model(
     cycle_time_range: tuple[float, float] | None = None,
     solver: str = "snopt",
     starts: Mapping[str, np.ndarray] | None = None,
+    restarts: int = PERTURBED_RESTARTS,
 ) -> Solution:
     """optimize() on a built case model, from decision vectors (default: the chord and centripetal guesses;
     for the free form, the B-spline fitted to each distinct 434 optimum from them, and without regeneration
-    the regenerative free form's optimum too: from the 434's shape the non-regenerative free form finds
-    poorer local optima)."""
+    the regenerative free form's optimum from there too, before any perturbed restart: from the 434's shape the
+    non-regenerative free form finds poorer local optima). The regenerative free form then restarts ``restarts``
+    times from its optimum perturbed (perturbed_restarts)."""
     if starts is None:
         starts = default_starts(model, cycle_time, cycle_time_range)
         if model.control_points is not None:
             starts = free_form_starts(model, cycle_time, cycle_time_range, solver, starts)
             if not model.case.regenerative:
                 regen = dc.replace(model, case=dc.replace(model.case, regenerative=True, shared_bus=False))
-                rec = optimize_model(regen, cycle_time, cycle_time_range, solver)
+                rec = optimize_model(regen, cycle_time, cycle_time_range, solver, restarts=0)
                 if rec.success:
                     x = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
                     starts = {"regenerative optimum": x, **starts}
-    return best_of_starts(TimingProblem(model, cycle_time, cycle_time_range), starts, solver)
+    problem = TimingProblem(model, cycle_time, cycle_time_range)
+    best = best_of_starts(problem, starts, solver)
+    if model.control_points and model.case.regenerative:
+        return perturbed_restarts(problem, best, solver, restarts)
+    return best
+
+
+def perturbed_restarts(problem: TimingProblem, best: Solution, solver: str, restarts: int) -> Solution:
+    """The free form's optimum after ``restarts`` solves from the best one so far perturbed (freeform.perturbed):
+    the least energy of those that end optimal."""
+    model, rng = problem.model, np.random.default_rng(PERTURBATION_SEED)
+    for _ in range(restarts if best.success else 0):
+        x = freeform.perturbed(
+            model, freeform.decision_vector(model, best.timing, best.robot_trajectory), PERTURBATION, rng
+        )
+        rec = problem.solve(x, solver, f"{best.start}, perturbed")
+        if rec.success and rec.energy_total_J < best.energy_total_J:
+            best = rec
+    return best
 
 
 def free_form_starts(

@@ -211,11 +211,11 @@ class TimingProblem:
         if not self.free_form:
             return x
         nv = self.model.num_vars
-        L = np.linalg.cholesky(freeform.control_point_metric(self.model, x)[np.ix_(self._free, self._free)])
+        U, inverse = freeform.whitening(self.model, x, self._free)
         self._basis = np.zeros((len(x), nv + len(self._free)))
         self._basis[:nv, :nv] = np.eye(nv)
-        self._basis[self._free, nv:] = np.linalg.inv(L).T
-        return np.concatenate([x[:nv], L.T @ x[self._free]])
+        self._basis[self._free, nv:] = inverse
+        return np.concatenate([x[:nv], U @ x[self._free]])
 
     def _wrap(self, which: int, rows: slice = slice(None)):
         """The cost (which = 0) or the constraints ``rows`` of g (which = 2) as a function for the program."""

@@ -20,7 +20,7 @@ from drake_cell.bspline import DEFAULT_CONTROL_POINTS, basis_matrix, interval_ma
 from drake_cell.drives import motor_samples
 from drake_cell.evaluation import evaluate_vector
 from drake_cell.export import trajectory_table
-from drake_cell.freeform import decision_vector, fit, via_errors
+from drake_cell.freeform import control_point_metric, decision_vector, fit, via_errors, whitening
 from drake_cell.model import CaseModel
 from drake_cell.motion import every_segment, fit_motion, samples_at
 from drake_cell.peaks import quantities
@@ -94,6 +94,41 @@ def test_free_form_gradients_match_finite_differences(cell, rng, case):
     assert d_err.shape == (x.size, model.num_via - 2, 3)
 
 
+def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
+    """With the limit rows screened (only those near their bound in the program), the cost, every value and the
+    program's Jacobian rows are the full program's; the rows left out hold no gradient (NaN)."""
+    case = Case(robot_only=True)
+    model_434 = CaseModel.build(cell, case)
+    model = CaseModel.build(cell, case, control_points=20)
+    rec = optimize_model(model_434, cycle_time=3.0)
+    x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
+    full, screened = TimingProblem(model, cycle_time=3.0), TimingProblem(model, cycle_time=3.0)
+    screened._screen(x, fresh=True)
+    assert 0 < len(screened.rows) < full.n_g
+    cost, d_cost, g, d_g = full._functions(x, gradient=True)
+    s_cost, s_d_cost, s_g, s_d_g = screened._functions(x, gradient=True)
+    assert s_cost == cost
+    np.testing.assert_array_equal(s_d_cost, d_cost)
+    np.testing.assert_array_equal(s_g, g)
+    program = np.concatenate([screened.rows, np.arange(full.n_g, len(g))])
+    np.testing.assert_array_equal(s_d_g[program], d_g[program])
+    assert np.isnan(np.delete(s_d_g, program, axis=0)).all()
+
+
+def test_whitening_is_the_metrics_cholesky_factor(cell):
+    """U^T U is the control points' metric, and U times its inverse the identity."""
+    model_434 = CaseModel.build(cell, Case())
+    model = CaseModel.build(cell, Case(), control_points=20)
+    rec = optimize_model(model_434, cycle_time=3.0)
+    x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
+    free = TimingProblem(model, cycle_time=3.0)._free
+    U, inverse = whitening(model, x, free)
+    metric = control_point_metric(model, x)[np.ix_(free, free)]
+    np.testing.assert_allclose(U.T @ U, metric, rtol=0, atol=1e-12 * np.abs(metric).max())
+    np.testing.assert_allclose(U @ inverse, np.eye(len(free)), rtol=0, atol=1e-10)
+    assert np.array_equal(U, np.triu(U))
+
+
 # ---- the optima at T = 3 s --------------------------------------------------------------------------------
 
 
@@ -119,8 +154,7 @@ def test_free_form_needs_less_energy_than_the_434(optima, name):
 
 
 MISSED = {  # the issue's targets this model does not reach (measured, README): expected failures, strictly
-    "robot_regen": "15.8037 J against 15.80 J",
-    "redundant_regen": "16.6717 J against 16.65 J",
+    "robot_regen": "15.8018 J against 15.80 J",
 }
 
 
@@ -130,8 +164,8 @@ MISSED = {  # the issue's targets this model does not reach (measured, README): 
 )
 def test_free_form_reaches_the_independent_studys_energy(optima, name):
     """The issue's targets at T = 3 s, from an independent SLSQP study of the same model (a quintic B-spline of 60
-    control points): met without regeneration; with it missed by 0.02 % and 0.13 % (xfail, strict: a solver that
-    reaches them makes these tests fail, to be updated here and in the README)."""
+    control points): met without regeneration and by the redundant cell; the robot alone's missed by 0.01 % (xfail,
+    strict: a solver that reaches it makes this test fail, to be updated here and in the README)."""
     assert optima[name][1].energy_total_J <= TARGETS[name][1]
 
 
