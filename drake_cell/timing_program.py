@@ -353,6 +353,15 @@ class TimingProblem:
                 # evaluations and a higher energy (15.8205 against 15.8087 J at K = 60, T = 3 s, robot alone).
                 if not self.free_form and self._keep_tangencies(x):
                     steps.append("velocities kept off zero")
+                elif self.free_form and energy - self.energy(x + step) < FREE_FORM_GAIN * energy:
+                    # A restart from a point this little lower gains about as little (K = 60, T = 3 s, redundant:
+                    # 3e-6 J in 47 evaluations after a step of 5e-6 J): the free form ends there.
+                    x = x + step
+                    violation, binding = self.exact_violation(x)
+                    feasible = violation <= FEASIBILITY_TOLERANCE
+                    accepted = True
+                    steps.append(f"a lower point nearby, by < {FREE_FORM_GAIN:g} of E")
+                    break
                 else:
                     x = x + step
                     steps.append("from a lower point nearby")
