@@ -61,8 +61,9 @@ def reproduce(
 ) -> dict:
     """Runs the study into ``out`` (replaced as a whole, at the end); returns the summary (also summary.json).
 
-    The sweeps go to the pool longest first (non-regenerative, about three times the
-    regenerative ones); each case is finished as soon as all of its sweeps are in. Beyond the paper
+    The units go to the pool longest first: Beyond the 434's comparisons (unless ``paper_only``; the
+    non-regenerative first, about twice the regenerative ones), then the sweeps (non-regenerative, about three
+    times the regenerative ones); each case is finished as soon as all of its sweeps are in. Beyond the paper
     (unless ``paper_only``): the synchronized via timing's sweeps, the layout study on ``layout_grid``
     (None: none), one unit of work per column of placements, and the shared DC bus's optima, one unit per
     configuration as soon as both of its preset's cases are in (they start from their optima).
@@ -74,10 +75,14 @@ def reproduce(
     with replaced_folder(out, "summary.json") as new, _pool(workers) as pool:
         # the robot alone's table stands still: its sweep is the same with either via timing
         lines = [(g, "paper") for g in CONFIGS] + ([] if paper_only else [("redundant", "synchronized")])
-        pending = {
+        pending = {}
+        if not paper_only:  # Beyond the 434 (drake_cell.beyond434): its comparisons are the longest units of all
+            comparisons = sorted(beyond434.units(presets).items(), key=lambda u: CASES[u[0][1]])  # non-regen first
+            pending.update({pool.submit(beyond434.comparison_unit, *a): ("beyond", k) for k, a in comparisons})
+        pending.update({
             pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng, "snopt", v): ("sweep", p, c, g, v)
             for c in cases for p in presets for g, v in lines
-        }  # fmt: skip
+        })  # fmt: skip
         if "paper_literal" in presets:
             pending.update({pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng): ("printed", c)
                             for c in cases})  # fmt: skip
@@ -88,9 +93,6 @@ def reproduce(
             pending.update(
                 {pool.submit(solve_column, *unit, rng): ("layout", i) for i, unit in enumerate(plan.units())}
             )
-        if not paper_only:  # Beyond the 434 (drake_cell.beyond434)
-            pending.update({pool.submit(beyond434.comparison_unit, *args): ("beyond", key)
-                            for key, args in beyond434.units(presets).items()})  # fmt: skip
         steps = len(pending) + len(presets) * len(CASES) + (0 if paper_only else len(presets) * len(CONFIGS))
         sweeps, results, printed, layout_columns, bus, beyond = {}, {}, {}, {}, {}, {}
         with tqdm(total=steps, desc="reproduce", unit="step", disable=not progress, leave=False) as bar:

@@ -24,7 +24,7 @@ FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time
 # points perturbed at random (a fixed seed: the answer is reproducible) by PERTURBATION of their largest magnitude
 # (at K = 60, T = 3 s: robot alone 15.8037 -> 15.8018 J, redundant 16.6717 -> 16.6490 J). Without regeneration
 # it starts from the regenerative optimum instead (a solve costs it about five times as much), the one before
-# those restarts (from the later one the robot alone's ends at 20.5198 J, not 20.4599 J: the kinks' luck).
+# those restarts (from the later one the robot alone's ended 0.06 J higher, at 20.5198 J: the kinks' luck).
 PERTURBED_RESTARTS = 2
 PERTURBATION = 1e-3
 PERTURBATION_SEED = 0
