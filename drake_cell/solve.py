@@ -129,17 +129,18 @@ def optimize_model(
                     x = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
                     starts = {"regenerative optimum": x, **starts}
     problem = TimingProblem(model, cycle_time, cycle_time_range)
-    best = best_of_starts(problem, starts, solver)
-    if model.control_points and model.case.regenerative:
-        return perturbed_restarts(problem, best, solver, restarts)
-    return best
+    return perturbed_restarts(problem, best_of_starts(problem, starts, solver), solver, restarts)
 
 
-def perturbed_restarts(problem: TimingProblem, best: Solution, solver: str, restarts: int) -> Solution:
-    """The free form's optimum after ``restarts`` solves from the best one so far perturbed (freeform.perturbed):
-    the least energy of those that end optimal."""
+def perturbed_restarts(
+    problem: TimingProblem, best: Solution, solver: str, restarts: int = PERTURBED_RESTARTS
+) -> Solution:
+    """The regenerative free form's optimum after ``restarts`` solves from the best one so far perturbed
+    (freeform.perturbed): the least energy of those that end optimal. Any other optimum as it is."""
     model, rng = problem.model, np.random.default_rng(PERTURBATION_SEED)
-    for _ in range(restarts if best.success else 0):
+    if model.control_points is None or not model.case.regenerative or not best.success:
+        return best
+    for _ in range(restarts):
         x = freeform.perturbed(
             model, freeform.decision_vector(model, best.timing, best.robot_trajectory), PERTURBATION, rng
         )
