@@ -395,6 +395,7 @@ def test_paper_only_runs_the_paper_alone(tmp_path):
     )
     assert summary["paper_literal"]["paper_timing_via_miss_mm"]["regen"] is not None
     assert "(synchronized)" not in (tmp_path / "r" / "REPORT.md").read_text()
+    assert "beyond_434" not in summary and "## Beyond the 434" not in (tmp_path / "r" / "REPORT.md").read_text()
 
 
 def test_a_bad_layout_grid_is_one_line(tmp_path, capsys):
@@ -403,3 +404,23 @@ def test_a_bad_layout_grid_is_one_line(tmp_path, capsys):
         "drake-cell reproduce: error: layout grid '7x7': expected NXxNYxNH, e.g. 9x9x4"
     )
     assert not (tmp_path / "r").exists()
+
+
+# ---- beyond the paper: the free form against the 434 ------------------------------------------------------
+def test_beyond_the_434_section_reports_every_comparison(reproduced):
+    """Every preset, case and configuration: all four solves optimal, the free form below the 434 at T (it starts
+    from the 434's optimum refitted), its row in REPORT.md as in summary.json, and the three overlay figures;
+    --paper-only has none of it (test_paper_only_runs_the_paper_alone's run)."""
+    out, _ = reproduced
+    data = json.loads((out / "summary.json").read_text())["beyond_434"]
+    assert set(data) == {f"{p}/{c}/{g}" for p in PRESETS for c in CASES for g in CONFIGS}
+    section = (out / "REPORT.md").read_text().split("## Beyond the 434", 1)[1]
+    for key, v in data.items():
+        p, c, g = key.split("/")
+        assert set(v["status"].values()) == {"optimal"}, (key, v["status"])
+        at, free = v["at_cycle_time"], v["free_cycle_time"]
+        assert at["saving_J"] > 0 and free["saving_J"] > 0, key
+        assert f"| {p} | {c} | {g} | {at['energy_434_J']:.4f} | {at['energy_free_form_J']:.4f} |" in section
+        assert all(
+            (out / "beyond_434" / p / c / g / f).is_file() for f in ("joint_speed.png", "path.png", "motor_power.png")
+        )
