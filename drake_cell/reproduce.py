@@ -155,9 +155,11 @@ def _pool(workers: int) -> Iterator[ProcessPoolExecutor]:
                 pool.submit(int)
         yield pool
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        # Workers first, then the pool's manager thread joined: it closes its wake-up pipe as it sees them gone,
+        # and at exit concurrent.futures wakes every such thread (on a pipe closed meanwhile: "Exception ignored").
         for worker in set(multiprocessing.active_children()) - before:
             worker.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown()
 
