@@ -14,7 +14,7 @@ import numpy as np
 
 from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, absolute_times, samples_at
-from drake_cell.piecewise import PiecewiseSpline
+from drake_cell.piecewise import PiecewiseSpline, locate
 from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_change_roots, velocity_roots
 from drake_cell.samples import Samples, dense, weighted_sum
 from drake_cell.table_motion import table_energy, table_power_partials
@@ -84,10 +84,8 @@ def table_power_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndar
 
 def _table_phase_cuts(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """Where the table's acceleration phase ends and its deceleration begins, as points (segment, s)."""
-    table, breaks = motion.table, motion.spline.breaks
-    t = np.array([table.accel_time, table.duration - table.accel_time])
-    seg = np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, len(breaks) - 2)
-    return seg, (t - breaks[seg]) / (breaks[seg + 1] - breaks[seg])
+    table = motion.table
+    return locate(motion.spline.breaks, np.array([table.accel_time, table.duration - table.accel_time]))
 
 
 def table_energy_of(model: CaseModel, x: np.ndarray) -> np.ndarray:

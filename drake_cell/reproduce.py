@@ -6,8 +6,9 @@ free-cycle-time optima, files, figures and animations of each case; then
 results/summary.json, results/REPORT.md and results/index.html. Beyond the paper
 (unless ``paper_only``), in the same pool: the redundant cell's sweeps with the
 synchronized via timing, the layout study (drake_cell.layout) on the calibrated
-preset with regenerative drives, into results/layout/, and the free-cycle-time optima on a
-shared DC bus, into results/<preset>/shared_bus/.
+preset with regenerative drives, into results/layout/, the free-cycle-time optima on a
+shared DC bus, into results/<preset>/shared_bus/, and the free form against the 434
+(drake_cell.beyond434), into results/beyond_434/.
 
 The study is written into a new folder beside the results folder, which takes its place
 in one step at the end: an interrupted or failed run leaves the earlier results as they

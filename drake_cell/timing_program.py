@@ -175,7 +175,7 @@ class TimingProblem:
         energy = cell_energy(model, motion, read.points())
         peak, d_peak = read.peaks(energy.extra)
         g_peak = np.abs(peak) / self.peak_bounds[read.index]
-        dg_peak = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
+        dg_peak = dg_read = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
         if read is not where:
             rest = where.only(np.setdiff1d(np.arange(self.n_peaks), rows))
             g = np.empty(self.n_peaks)
@@ -183,7 +183,7 @@ class TimingProblem:
             g[rest.index] = np.abs(rest.peaks(samples_at(model, motion.without_gradient(), *rest.points()))[0])
             g[rest.index] /= self.peak_bounds[rest.index]
             g_peak, dg_peak = g, np.full((len(x), self.n_peaks), np.nan)
-            dg_peak[:, rows] = np.sign(peak)[None] * d_peak / self.peak_bounds[rows]
+            dg_peak[:, rows] = dg_read
         parts = [(g_peak, dg_peak)]
         nv = model.num_vars
         if self.reach_constrained:
@@ -344,8 +344,8 @@ class TimingProblem:
                     accepted = True
                     steps.append(f"a restart gains < {FREE_FORM_GAIN:g} of E")
                     break
-                step = self.lowering_step(x)
-                if step is None:
+                lower = self.lowering_step(x, energy)
+                if lower is None:
                     accepted = True
                     steps.append("no lower point nearby")
                     break
@@ -353,17 +353,17 @@ class TimingProblem:
                 # evaluations and a higher energy (15.8205 against 15.8087 J at K = 60, T = 3 s, robot alone).
                 if not self.free_form and self._keep_tangencies(x):
                     steps.append("velocities kept off zero")
-                elif self.free_form and energy - self.energy(x + step) < FREE_FORM_GAIN * energy:
+                elif self.free_form and energy - lower[1] < FREE_FORM_GAIN * energy:
                     # A restart from a point this little lower gains about as little (K = 60, T = 3 s, redundant:
                     # 3e-6 J in 47 evaluations after a step of 5e-6 J): the free form ends there.
-                    x = x + step
+                    x = x + lower[0]
                     violation, binding = self.exact_violation(x)
                     feasible = violation <= FEASIBILITY_TOLERANCE
                     accepted = True
                     steps.append(f"a lower point nearby, by < {FREE_FORM_GAIN:g} of E")
                     break
                 else:
-                    x = x + step
+                    x = x + lower[0]
                     steps.append("from a lower point nearby")
         finally:
             self._release()
@@ -483,12 +483,14 @@ class TimingProblem:
         """The exact energy of x (IK clamped, as in the solver)."""
         return cell_energy(self.model, fit_motion(self.model, x, clamp=True)).total
 
-    def lowering_step(self, x: np.ndarray, step: float = 1e-4, tol: float = 1e-8) -> np.ndarray | None:
+    def lowering_step(
+        self, x: np.ndarray, e0: float, step: float = 1e-4, tol: float = 1e-8
+    ) -> tuple[np.ndarray, float] | None:
         """A feasible step of +-``step`` s along each timing direction (keeping sum T_i) that lowers
-        the exact energy by more than ``tol`` relative, or None: a first-order check of a kink. A step
+        the exact energy ``e0`` of x by more than ``tol`` relative, and the energy there; or None: a
+        first-order check of a kink. A step
         feasible here keeps every kept tangency at least as far on its side as x does (E has an infinite
         slope beyond; nearer to it, the step would only spend the tangency's margin)."""
-        e0 = self.energy(x)
         kept = None if self._kept is None else self._kept_excess(fit_motion(self.model, x, clamp=True))[0]
         n = self.model.num_vars
         nseg = self.nseg
@@ -517,7 +519,7 @@ class TimingProblem:
                         if not (ez < e and self.exact_violation(z)[0] <= 0):
                             break
                         y, e, h = z, ez, 2 * h
-                    return y - x
+                    return y - x, e
         return None
 
     def _exact_peaks(self, x: np.ndarray) -> Peaks:

@@ -17,8 +17,9 @@ import drake_cell.cli as cli
 from drake_cell import Case, DrakeCellError, Solution, evaluate, optimize
 from drake_cell.beyond434 import compare_free_form
 from drake_cell.bspline import DEFAULT_CONTROL_POINTS, basis_matrix, interval_matrices, to_drake, to_piecewise
+from drake_cell.case import DRIVES
 from drake_cell.drives import motor_samples
-from drake_cell.evaluation import evaluate_vector
+from drake_cell.evaluation import evaluate_vector, profiles
 from drake_cell.export import trajectory_table
 from drake_cell.freeform import control_point_metric, decision_vector, fit, via_errors, whitening
 from drake_cell.model import CaseModel
@@ -80,7 +81,7 @@ def test_free_form_gradients_match_finite_differences(cell, rng, case):
     x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
     x[model.num_vars :] += 1e-3 * rng.normal(size=x.size - model.num_vars)  # off the 434's fit
     problem = TimingProblem(model, cycle_time=3.0)
-    cost, d_cost, g, d_g = problem._functions(x, gradient=True)
+    cost, d_cost, _, d_g = problem._functions(x, gradient=True)
     held = np.arange(model.num_vars, model.num_vars + 9)
     free = np.setdiff1d(np.arange(model.num_vars, x.size), held)
     for k in [*range(model.num_vars), *rng.choice(free, 8, replace=False)]:
@@ -91,7 +92,11 @@ def test_free_form_gradients_match_finite_differences(cell, rng, case):
         assert d_cost[k] == pytest.approx((cp - cm) / (2 * h), rel=1e-5, abs=1e-5), k
         np.testing.assert_allclose(d_g[:, k], (gp - gm) / (2 * h), rtol=1e-4, atol=1e-5, err_msg=str(k))
     _, d_err = via_errors(model, x, gradient=True)
-    assert d_err.shape == (x.size, model.num_via - 2, 3)
+    for k in [*range(model.num_vars), *rng.choice(free, 4, replace=False)]:
+        e = np.zeros_like(x)
+        e[k] = 1e-7
+        fd = (via_errors(model, x + e)[0] - via_errors(model, x - e)[0]) / 2e-7
+        np.testing.assert_allclose(d_err[k], fd, rtol=1e-5, atol=1e-8, err_msg=str(k))
 
 
 def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
@@ -218,16 +223,26 @@ def test_free_form_json_round_trip_and_reevaluation_are_exact(cell, optima):
 
 @pytest.mark.parametrize("drives", ["regenerative", "per-drive", "shared-bus"])
 def test_a_free_form_is_evaluated_under_every_drive_mode(cell, optima, drives):
-    """The redundant optimum's B-spline evaluated with each drive mode: the energy of its JSON round trip is the
-    same, and the drives order as they must (regenerative <= shared bus <= per-drive)."""
+    """The redundant optimum's B-spline evaluated with each drive mode: its evaluation survives a JSON round trip
+    whole, and evaluating the round trip's B-spline gives the same energy."""
     free = optima["redundant_regen"][1]
-    case = Case.of_drives(drives)
-    e = evaluate(cell, case, free.timing, free.evaluation.bspline)
+    e = evaluate(cell, Case.of_drives(drives), free.timing, free.evaluation.bspline)
     back = type(e).from_json(json.loads(json.dumps(e.to_json())))
-    assert back.energy_total_J == e.energy_total_J
-    energies = {d: evaluate(cell, Case.of_drives(d), free.timing, free.evaluation.bspline).energy_total_J
-                for d in ("regenerative", "per-drive", "shared-bus")}  # fmt: skip
-    assert energies["regenerative"] <= energies["shared-bus"] <= energies["per-drive"]
+    assert back.to_json() == e.to_json()
+    assert evaluate(cell, back.case, back.timing, back.bspline).energy_total_J == e.energy_total_J
+
+
+def test_a_free_form_orders_the_drive_modes(cell, optima):
+    """At one free-form motion the drives order as they must: regenerative <= shared bus <= per-drive + the table's
+    braking energy (per-drive credits it by the signed Eq. 21; tests/test_shared_bus.py)."""
+    free = optima["redundant_regen"][1]
+    evaluations = {d: evaluate(cell, Case.of_drives(d), free.timing, free.evaluation.bspline) for d in DRIVES}
+    energies = {d: ev.energy_total_J for d, ev in evaluations.items()}
+    t = np.linspace(0.0, free.timing.cycle_time_s, 100_001)
+    per_drive = evaluations["per-drive"]
+    model = CaseModel.build(cell, per_drive.case, control_points=DEFAULT_CONTROL_POINTS)
+    braking = float(np.trapezoid(np.maximum(-profiles(model, per_drive, t)["table_power"], 0.0), t))
+    assert energies["regenerative"] <= energies["shared-bus"] <= energies["per-drive"] + braking * (1 + 1e-4)
 
 
 @pytest.mark.parametrize("name", ["robot_regen", "robot_non_regen"])

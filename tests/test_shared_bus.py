@@ -58,6 +58,8 @@ def test_bus_energy_lies_between_regenerative_and_per_drive(cell, robot_only, ti
     print(totals, f"table braking {braking:.4f} J")
     assert (braking == 0.0) == robot_only
     assert totals["regenerative"] < totals["shared-bus"] <= totals["per-drive"] + braking * (1 + 1e-4)
+    if robot_only:  # no table braking: the bus strictly below per-drive (one axis's braking feeds another)
+        assert totals["shared-bus"] < totals["per-drive"]
 
 
 @pytest.mark.parametrize("timing", TIMINGS)
