@@ -11,6 +11,7 @@ linear in the control points alone, and T enters only through the intervals' dur
 
 from __future__ import annotations
 
+import dataclasses as dc
 from fractions import Fraction
 from functools import lru_cache
 
@@ -81,6 +82,26 @@ def interval_matrices(K: int) -> np.ndarray:
     return out
 
 
+@dc.dataclass(frozen=True)
+class BsplinePieces(PiecewiseSpline):
+    """A B-spline on its knot intervals: a PiecewiseSpline whose coefficients on interval i are M_i times the six
+    control points P_{i..i+5}, the same map for every joint (with gradients, the slots are the timing variables,
+    on which the coefficients do not depend, then the six control points' nj coordinates)."""
+
+    intervals: np.ndarray | None = None  # M (n, 6, 6), with the gradients
+
+    def coefficient_gradients(self, basis: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        """PiecewiseSpline.coefficient_gradients from the interval matrices: d q_j / d P[i + r, j'] = (basis @
+        M_i)[r] where j = j', zero in the timing variables."""
+        n, orders, _ = basis.shape
+        nj = self.coeffs.shape[2]
+        local = (basis @ self.intervals[seg]).transpose(1, 2, 0)  # (orders, 6, n)
+        out = np.zeros((orders, self.slots.var_index.shape[0], nj, n))
+        j = np.arange(nj)
+        out[:, -ORDER * nj :].reshape(orders, ORDER, nj, nj, n)[:, :, j, j, :] = local[:, :, None, :]
+        return out
+
+
 def to_piecewise(P: np.ndarray, T: float, d_T: np.ndarray | None = None) -> PiecewiseSpline:
     """The B-spline of control points P (K, nj) over [0, T] as a PiecewiseSpline on its knot intervals.
 
@@ -102,7 +123,7 @@ def to_piecewise(P: np.ndarray, T: float, d_T: np.ndarray | None = None) -> Piec
     point = np.arange(n)[None, :, None] + np.arange(ORDER)[:, None, None]  # (6, n, 1): control point i + r
     var = (nv + nj * point + np.arange(nj)[None, None, :]).transpose(0, 2, 1).reshape(ORDER * nj, n)
     var_index = np.concatenate([np.repeat(np.arange(nv)[:, None], n, axis=1), var])
-    return PiecewiseSpline(durations, coeffs, d_coeffs, d_durations, Slots(var_index, nv + K * nj))
+    return BsplinePieces(durations, coeffs, d_coeffs, d_durations, Slots(var_index, nv + K * nj), M)
 
 
 @lru_cache(maxsize=8)

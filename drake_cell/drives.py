@@ -91,8 +91,9 @@ def drive_samples(drive: DriveModel, dynamics: RobotDynamics, js: JointSamples) 
     nvar, nj = d_flat.shape[1], d_flat.shape[2]
     J = dynamics.jacobians(flat[0], flat[1], flat[2])  # (3 wrt q, v, a; nj tau; nj var; n)
     # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
-    d_tau = (
-        J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar)
-    ).transpose(2, 1, 0)
+    d_tau = np.ascontiguousarray(
+        (J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar))
+        .transpose(2, 1, 0)
+    )  # fmt: skip
     motor = motor_samples(drive, tau, flat[1], d_tau, d_flat[1])
     return Samples(js.seg, js.s, flat, motor, d_flat, js.slots)

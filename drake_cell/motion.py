@@ -80,21 +80,22 @@ def every_segment(nseg: int, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSamples:
     """Position, velocity, acceleration and jerk of every joint at the points (seg[n], s[n])."""
     sp = motion.spline
-    n, (nc, nj) = s.size, sp.coeffs.shape[1:]
+    nc = sp.coeffs.shape[1]
     T = sp.durations[seg]
     orders = np.arange(4.0)
     # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds; batched matmuls beat einsum here
-    basis = derivative_bases(s, nc).transpose(2, 0, 1) * (T[:, None] ** -orders)[:, :, None]
+    inverse = 1.0 / T
+    scale = np.stack([np.ones_like(T), inverse, inverse * inverse, inverse * inverse * inverse], axis=1)  # T^-d
+    basis = derivative_bases(s, nc).transpose(2, 0, 1) * scale[:, :, None]
     by_point = basis @ sp.coeffs[seg]  # (n, 4, nj)
     flat = np.ascontiguousarray(by_point.transpose(1, 2, 0))  # (4, nj, n)
     if not motion.has_gradient:
         return JointSamples(seg, s, flat, None)
-    nvar = sp.d_coeffs.shape[0]
-    d_by_point = (basis @ sp.d_coeffs_by_segment[seg]).reshape(n, 4, nvar, nj)
-    k, var, dT = sp.duration_terms(seg)  # T_seg^-d in d/dt^d, where T_seg depends on x_var
-    d_by_point[k, :, var, :] -= dT[:, None, None] * (orders[None, :, None] / T[k, None, None] * by_point[k])
+    d_q = sp.coefficient_gradients(basis, seg)  # (4, nvar, nj, n)
+    rows, d_T = sp.duration_gradients(seg)  # T_seg^-d in d/dt^d, where T_seg depends on x
+    d_q[:, rows] -= (orders[:, None, None] / T * flat)[:, None] * d_T[None, :, None, :]
     slots = None if sp.slots is None else sp.slots.at(seg)
-    return JointSamples(seg, s, flat, np.ascontiguousarray(d_by_point.transpose(1, 2, 3, 0)), slots)
+    return JointSamples(seg, s, flat, d_q, slots)
 
 
 def absolute_times(motion: Motion, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

@@ -28,9 +28,15 @@ def derivative_basis(s: np.ndarray, order: int, num_coeffs: int) -> np.ndarray:
 
 
 def derivative_bases(s: np.ndarray, num_coeffs: int, orders: int = 4) -> np.ndarray:
-    """derivative_basis for the orders 0 .. orders - 1 at once: (orders, num_coeffs, len(s))."""
+    """derivative_basis for the orders 0 .. orders - 1 at once: (orders, num_coeffs, len(s)) (the powers of s by
+    repeated products)."""
     coef, power = _all_falling_factorials(orders, num_coeffs)
-    return coef[:, :, None] * np.asarray(s, dtype=float)[None, None, :] ** power[:, :, None]
+    s = np.asarray(s, dtype=float)
+    powers = np.empty((num_coeffs, s.size))
+    powers[0] = 1.0
+    for k in range(1, num_coeffs):
+        np.multiply(powers[k - 1], s, out=powers[k])
+    return coef[:, :, None] * powers[power.astype(int)]
 
 
 @lru_cache(maxsize=16)
@@ -68,6 +74,20 @@ class PiecewiseSpline:
         """d_coeffs segment-major (nseg, num_coeffs, nvar * num_joints): a segment's gradients in one row to gather."""
         nvar, nseg, nc, nj = self.d_coeffs.shape
         return np.ascontiguousarray(self.d_coeffs.transpose(1, 2, 0, 3).reshape(nseg, nc, nvar * nj))
+
+    def coefficient_gradients(self, basis: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        """d (basis[n] @ coeffs[seg[n]]) / dx through the coefficients, (orders, nvar, nj, n), of bases (n, orders,
+        num_coeffs) at points of the segments ``seg``."""
+        nvar, nj = self.d_coeffs.shape[0], self.coeffs.shape[2]
+        d = (basis @ self.d_coeffs_by_segment[seg]).reshape(len(seg), basis.shape[1], nvar, nj)
+        return np.ascontiguousarray(d.transpose(1, 2, 3, 0))
+
+    def duration_gradients(self, seg: np.ndarray) -> tuple[slice, np.ndarray]:
+        """d T_seg[n] / dx on the variables (slots) of which any duration depends, a leading range: (that range,
+        (len(range), n))."""
+        used = np.flatnonzero(np.any(self.d_durations != 0, axis=1))
+        rows = slice(0, 0 if used.size == 0 else int(used[-1]) + 1)
+        return rows, self.d_durations[rows][:, seg]
 
     @property
     def breaks(self) -> np.ndarray:

@@ -175,15 +175,14 @@ class TimingProblem:
         energy = cell_energy(model, motion, read.points())
         peak, d_peak = read.peaks(energy.extra)
         g_peak = np.abs(peak) / self.peak_bounds[read.index]
-        dg_peak = dg_read = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
+        dg_peak = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
         if read is not where:
             rest = where.only(np.setdiff1d(np.arange(self.n_peaks), rows))
             g = np.empty(self.n_peaks)
             g[rows] = g_peak
             g[rest.index] = np.abs(rest.peaks(samples_at(model, motion.without_gradient(), *rest.points()))[0])
             g[rest.index] /= self.peak_bounds[rest.index]
-            g_peak, dg_peak = g, np.full((len(x), self.n_peaks), np.nan)
-            dg_peak[:, rows] = dg_read
+            g_peak = g
         parts = [(g_peak, dg_peak)]
         nv = model.num_vars
         if self.reach_constrained:
@@ -200,7 +199,17 @@ class TimingProblem:
         g = np.concatenate([v for v, _ in parts])
         if not gradient:
             return energy.total, None, g, None
-        return energy.total, energy.d_total, g, np.concatenate([d for _, d in parts], axis=1).T
+        # The Jacobian (rows of g, variables); a peak's row left out of the program (read holds the others) is NaN.
+        jac = np.empty((len(g), len(x)))
+        start = 0
+        for k, (v, d) in enumerate(parts):
+            if k == 0 and read is not where:
+                jac[: self.n_peaks] = np.nan
+                jac[rows] = d.T
+            else:
+                jac[start : start + len(v)] = d.T
+            start += len(v)
+        return energy.total, energy.d_total, g, jac
 
     def decision(self, y: np.ndarray) -> np.ndarray:
         """The decision vector x of the solver's variables y."""

@@ -25,7 +25,7 @@ from drake_cell.freeform import control_point_metric, decision_vector, fit, via_
 from drake_cell.model import CaseModel
 from drake_cell.motion import every_segment, fit_motion, samples_at
 from drake_cell.peaks import quantities
-from drake_cell.piecewise import evaluate_at
+from drake_cell.piecewise import PiecewiseSpline, evaluate_at
 from drake_cell.solve import optimize_model
 from drake_cell.table_motion import table_power
 from drake_cell.timing_program import TimingProblem
@@ -57,6 +57,21 @@ def test_piecewise_form_is_drakes_bspline(rng):
         if d in (1, 2):
             np.testing.assert_allclose(ref[[0, -1]], 0.0, atol=1e-12 * scale)
     np.testing.assert_allclose(interval_matrices(K).sum(axis=-1), np.eye(6)[0][None].repeat(K - 5, axis=0), atol=1e-15)
+
+
+def test_structured_point_gradients_are_the_dense_ones(rng):
+    """The B-spline's coefficient gradients at points, from its interval matrices, against the generic product with
+    its dense coefficient gradients (PiecewiseSpline's), every order, slot and joint; bitwise zero where they are."""
+    K, nv = 14, 4
+    P = rng.normal(size=(K, 3))
+    spline = to_piecewise(P, 2.5, np.array([1.0, 1.0, 1.0, 0.0]))
+    generic = PiecewiseSpline(spline.durations, spline.coeffs, spline.d_coeffs, spline.d_durations, spline.slots)
+    seg = rng.integers(0, K - 5, 40)
+    basis = rng.normal(size=(40, 4, 6))
+    structured, dense_product = spline.coefficient_gradients(basis, seg), generic.coefficient_gradients(basis, seg)
+    assert structured.shape == dense_product.shape == (4, nv + 18, 3, 40)
+    np.testing.assert_allclose(structured, dense_product, rtol=1e-14, atol=1e-14)
+    assert np.all(structured[:, :nv] == 0.0) and np.all((structured == 0) == (dense_product == 0))
 
 
 # ---- exact gradients ------------------------------------------------------------------------------------
