@@ -41,9 +41,10 @@ def weighted_sum(d: np.ndarray, w: np.ndarray, slots: Slots | None) -> np.ndarra
         return d @ w
     rest = d.shape[1:-1]
     flat = np.moveaxis(d * w, -1, 1).reshape(d.shape[0] * d.shape[-1], -1)  # (slots x points, prod(rest))
-    idx = slots.var_index.ravel()
-    out = [np.bincount(idx, weights=flat[:, c], minlength=slots.num_vars) for c in range(flat.shape[1])]
-    return np.stack(out, axis=-1).reshape(slots.num_vars, *rest)
+    cols = flat.shape[1]
+    idx = (slots.var_index.ravel()[:, None] * cols + np.arange(cols)[None, :]).ravel()  # (variable, column) bins
+    out = np.bincount(idx, weights=flat.ravel(), minlength=slots.num_vars * cols)
+    return out.reshape(slots.num_vars, *rest)
 
 
 @dc.dataclass(frozen=True)
