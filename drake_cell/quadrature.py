@@ -17,6 +17,9 @@ import numpy as np
 from drake_cell.piecewise import derivative_basis
 
 ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
+# per knot interval of the free form's B-spline (55 of them in a cycle at K = 60, against the 434's 5 segments): the
+# search finds every root on any grid, a finer one only needs the velocity's extremes on fewer rows
+KNOT_INTERVAL_ROOT_GRID = 8
 ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
 NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
 NEWTON_DONE = 1e-7  # a Newton step (in units of a segment) this short leaves the root to rounding
@@ -39,24 +42,27 @@ def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
     return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
 
 
-def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def velocity_roots(
+    coeffs: np.ndarray, rest: np.ndarray, grid_size: int = ROOT_GRID
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
     ``coeffs`` (nseg, nc, nj) are the normalised coefficients of a piecewise polynomial of any degree (the
     434's quartics and cubics, the free form's quintics); ``rest`` (nseg, nj) the velocity, in these units,
-    at or below which a joint counts as at rest. Sign changes are bracketed on a uniform grid. Between two
-    grid points the velocity can hold more roots than a sign change shows only where it can turn back
-    there: where it may come within reach of zero (it strays from its chord by at most max|v''| h^2 / 8)
+    at or below which a joint counts as at rest. Sign changes are bracketed on a uniform grid of ``grid_size``
+    intervals per segment. Between two grid points the velocity can hold more roots than a sign change shows
+    only where it can turn back there: where it may come within reach of zero (it strays from its chord by at
+    most max|v''| h^2 / 8)
     and its slope may vanish (the same bound on the acceleration). On those rows (rarely) the velocity's
     extremes, the roots of its acceleration, join the grid: between neighbouring samples the velocity is
     monotone, and every sign change is one root, however narrow its dip. Each is polished to rounding.
     """
     nseg, nc, nj = coeffs.shape
     c = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)  # a row per (segment, joint)
-    grid, bases, tails = _root_grid(nc)
+    grid, bases, tails = _root_grid(nc, grid_size)
     f = np.einsum("rk,dkg->drg", c, bases)  # (4, rows, grid): the velocity and its next three derivatives
     v = np.where(np.abs(f[0]) > rest.reshape(-1, 1), f[0], 0.0)
-    chord = 1 / (8 * ROOT_GRID**2)
+    chord = 1 / (8 * grid_size**2)
     # The largest |v''| and |v'''| on each interval: the larger end value, plus their own chord's error (with
     # the derivatives two orders up bounded on [0, 1] by the sum of their coefficients' magnitudes: exact, 0,
     # for the quartic's v'' and the quintic's v''').
@@ -69,7 +75,7 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     # monotone there: v turns at most once, and by at most |v'| h from either end's value. Where that keeps the
     # turn within the rest band (a rest-to-rest end: v = v' = 0 there), or v' keeps its sign, it holds no root
     # the samples miss.
-    h = 1 / ROOT_GRID
+    h = 1 / grid_size
     convex = np.abs(f[2, :, :-1]) > h * top[1]
     reach = np.minimum(np.abs(f[0, :, :-1]) + h * np.abs(f[1, :, :-1]), np.abs(f[0, :, 1:]) + h * np.abs(f[1, :, 1:]))
     monotone = convex & ((f[1, :, :-1] * f[1, :, 1:] >= 0) | (reach <= rest.reshape(-1, 1)))
@@ -136,10 +142,10 @@ def bracketed_roots(
 
 
 @lru_cache(maxsize=8)
-def _root_grid(nc: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _root_grid(nc: int, grid_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The grid; the bases of the velocity and its next three derivatives on it (4, nc, grid); and the factors
     (2, nc) whose products with |coefficients| bound the fourth and fifth derivatives of the velocity on [0, 1]."""
-    grid = np.linspace(0.0, 1.0, ROOT_GRID + 1)
+    grid = np.linspace(0.0, 1.0, grid_size + 1)
     bases = np.stack([derivative_basis(grid, d, nc) for d in range(1, 5)])
     tails = np.stack([derivative_basis(np.ones(1), d, nc)[:, 0] for d in (5, 6)])
     return grid, bases, tails

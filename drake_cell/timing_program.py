@@ -60,7 +60,10 @@ TANGENT_MARGIN = 1e-7
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
 IPOPT_ITERATIONS = 100  # IPOPT crawled for 27,000 evaluations (98 s) along a tangency before it failed
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
-FREE_FORM_MAJOR_ITERATIONS = 300  # the free form's hundreds of variables (SNOPT stops earlier, at a kink)
+# The free form's hundreds of variables need more major iterations than the 434's; without regeneration SNOPT then
+# crawls along kinks: from 300 to 200 iterations, reproduce's free-form optima moved by at most 0.0008 J (3e-5 of E)
+# and optimize's robot alone at T = 3 s from 20.4598 to 20.4629 J, for half the evaluations of those solves.
+FREE_FORM_MAJOR_ITERATIONS = 200
 FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
 # The free form's program holds the limit rows that matter near its start: peaks above this fraction of their
 # bound, every reach and position row (the rest are re-checked on the answer, and bring the solve back with them

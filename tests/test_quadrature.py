@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from drake_cell.quadrature import ROOT_GRID, sign_change_roots, unit_roots, velocity_roots
+from drake_cell.quadrature import KNOT_INTERVAL_ROOT_GRID, ROOT_GRID, sign_change_roots, unit_roots, velocity_roots
 
 
 class Counted:
@@ -101,6 +102,25 @@ def test_velocity_roots_of_the_free_forms_quintics_to_rounding():
         exact = np.sort([x for x in r if 0 < x < 1])
         np.testing.assert_allclose(np.sort(s[joint == j]), exact, rtol=0, atol=atol)
     assert np.all(seg == 0)
+
+
+@pytest.mark.parametrize("grid_size", [KNOT_INTERVAL_ROOT_GRID, 4])
+def test_velocity_roots_do_not_depend_on_the_grid(rng, grid_size):
+    """The roots on a coarse grid (the free form's knot intervals', and coarser) are the default grid's, root by
+    root to rounding, on random quintics with dips, touches and clusters: the grid sets only the cost."""
+    roots = rng.uniform(-0.2, 1.2, size=(400, 4))
+    roots[::4, 1] = roots[::4, 0] + 1e-4 * rng.uniform(size=100)  # narrow dips
+    roots[1::4, 1] = roots[1::4, 0]  # touches
+    coeffs = np.stack([_position(r, scale=rng.choice([-1.0, 1.0])) for r in roots], axis=-1)[None]  # (1, 6, 400)
+    rest = np.full((1, roots.shape[0]), 1e-12)
+    ref, got = velocity_roots(coeffs, rest), velocity_roots(coeffs, rest, grid_size)
+    assert got[1].size == ref[1].size > 400
+    order_ref, order_got = np.lexsort((ref[1], ref[2])), np.lexsort((got[1], got[2]))
+    np.testing.assert_array_equal(got[2][order_got], ref[2][order_ref])
+    # Each root to rounding: the noise of v (1e-13, 8 eps times its coefficients) over its slope there.
+    s, joint = ref[1][order_ref], ref[2][order_ref]
+    slope = np.array([np.polyval(np.polyder(np.polyder(coeffs[0, ::-1, j])), r) for j, r in zip(joint, s, strict=True)])
+    np.testing.assert_array_less(np.abs(got[1][order_got] - s), 1e-12 + 1e-13 / np.abs(slope))
 
 
 def test_unit_roots_of_cubics_and_quartics_against_numpy(rng):
