@@ -84,8 +84,11 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
     T = sp.durations[seg]
     orders = np.arange(4.0)
     # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds; batched matmuls beat einsum here
-    inverse = 1.0 / T
-    scale = np.stack([np.ones_like(T), inverse, inverse * inverse, inverse * inverse * inverse], axis=1)  # T^-d
+    scale = np.empty((T.size, 4))  # T^-d, by products
+    scale[:, 0] = 1.0
+    np.divide(1.0, T, out=scale[:, 1])
+    np.multiply(scale[:, 1], scale[:, 1], out=scale[:, 2])
+    np.multiply(scale[:, 2], scale[:, 1], out=scale[:, 3])
     basis = derivative_bases(s, nc).transpose(2, 0, 1) * scale[:, :, None]
     by_point = basis @ sp.coeffs[seg]  # (n, 4, nj)
     flat = np.ascontiguousarray(by_point.transpose(1, 2, 0))  # (4, nj, n)
