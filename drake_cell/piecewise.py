@@ -82,11 +82,16 @@ class PiecewiseSpline:
         d = (basis @ self.d_coeffs_by_segment[seg]).reshape(len(seg), basis.shape[1], nvar, nj)
         return np.ascontiguousarray(d.transpose(1, 2, 3, 0))
 
-    def duration_gradients(self, seg: np.ndarray) -> tuple[slice, np.ndarray]:
-        """d T_seg[n] / dx on the variables (slots) of which any duration depends, a leading range: (that range,
-        (len(range), n))."""
+    @cached_property
+    def _duration_rows(self) -> slice:
+        """The leading range of the variables (slots) that holds every one on which a duration depends."""
         used = np.flatnonzero(np.any(self.d_durations != 0, axis=1))
-        rows = slice(0, 0 if used.size == 0 else int(used[-1]) + 1)
+        return slice(0, 0 if used.size == 0 else int(used[-1]) + 1)
+
+    def duration_gradients(self, seg: np.ndarray) -> tuple[slice, np.ndarray]:
+        """d T_seg[n] / dx on the leading range of variables (slots) of which the durations depend: (that range,
+        (len(range), n))."""
+        rows = self._duration_rows
         return rows, self.d_durations[rows][:, seg]
 
     @property

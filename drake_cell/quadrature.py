@@ -52,10 +52,10 @@ def velocity_roots(
     at or below which a joint counts as at rest. Sign changes are bracketed on a uniform grid of ``grid_size``
     intervals per segment. Between two grid points the velocity can hold more roots than a sign change shows
     only where it can turn back there: where it may come within reach of zero (it strays from its chord by at
-    most max|v''| h^2 / 8)
-    and its slope may vanish (the same bound on the acceleration). On those rows (rarely) the velocity's
-    extremes, the roots of its acceleration, join the grid: between neighbouring samples the velocity is
-    monotone, and every sign change is one root, however narrow its dip. Each is polished to rounding.
+    most max|v''| h^2 / 8) and its slope may vanish (the same bound on the acceleration). On those rows
+    (rarely) the velocity's extremes, the roots of its acceleration, join the grid: between neighbouring
+    samples the velocity is monotone, and every sign change is one root, however narrow its dip. Each is
+    polished to rounding: the roots do not depend on the grid, its size sets only the cost.
     """
     nseg, nc, nj = coeffs.shape
     c = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)  # a row per (segment, joint)
