@@ -129,7 +129,8 @@ class Optimum:
 
 def least_energy(model: CaseModel, rng: SweepRange) -> Optimum:
     """The free-cycle-time optimum of a placed cell, from the chord and centripetal guesses at the first of
-    optimize's default start times (a quarter into the range): two starts instead of six."""
+    optimize's default start times (a quarter into the range): two starts instead of six (all six where
+    neither ends optimal: solve.fallback_starts)."""
     lo, hi = rng.t_to, rng.t_from
     s = optimize_model(model, cycle_time_range=(lo, hi), starts=initial_guesses(model, lo + (hi - lo) / 4))
     if not s.success:

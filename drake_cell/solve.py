@@ -77,11 +77,16 @@ def best_solution(solutions: list[Solution]) -> Solution:
 
 
 def fallback_starts(problem: TimingProblem, failed: list[Solution], solver: str) -> dict[str, np.ndarray]:
-    """Starts after no start ended optimal: where a solve stopped at a feasible point it could not confirm, and
-    at a fixed cycle time T the free-cycle-time optimum in [T / 2, T] scaled to T (a slower motion keeps within
+    """Starts after no start ended optimal: where a solve stopped at a feasible point it could not confirm; with
+    the cycle time free, optimize's default starts spread over the range that were not among those tried; at a
+    fixed cycle time T the free-cycle-time optimum in [T / 2, T] scaled to T (a slower motion keeps within
     limits that a faster one meets, with the same via-points reached at the same fractions of the cycle)."""
     model = problem.model
     starts = {f"{s.start}, again": model.vector(s.timing) for s in failed if s.max_violation <= FEASIBILITY_TOLERANCE}
+    if problem.cycle_time_range is not None:
+        tried = {s.start for s in failed}
+        spread = default_starts(model, None, problem.cycle_time_range)
+        starts.update({name: x for name, x in spread.items() if name not in tried})
     T = problem.cycle_time
     if T is not None and T / 2 >= model.num_segments * model.min_segment_time_s:
         free = best_of_starts(

@@ -16,8 +16,10 @@ import pytest
 from drake_cell import Case, Cell, Status, optimize, sweep
 from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.energy import cell_energy, velocity_pieces
+from drake_cell.layout import least_energy, placed_cell
 from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.motion import every_segment, fit_motion, samples_at
+from drake_cell.presets import MODELS_DIR
 from drake_cell.solve import scale_to
 from drake_cell.timing_program import TimingProblem
 
@@ -175,6 +177,20 @@ def random_task(seed: int, stroke: float) -> list[list[float]]:
         if ends.max() <= R_OUT and nearest >= R_IN:
             points.append([round(x, 3), round(y, 3), round(z, 3)])
     return points
+
+
+def test_layout_placement_whose_two_starts_fail_is_solved_from_the_spread_starts():
+    """The layout study's placement (-0.783, -0.176) m with a 1 m stroke (calibrated preset, synchronized via
+    timing, regenerative) came out "failed" from its two starts; with the cycle time free, the starts spread over
+    the range that were not tried follow before a solve says so: optimal, from one of those, and no higher than
+    optimize's own best of all six."""
+    cell = placed_cell(Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"), (-0.782654, -0.176055), 1.0)
+    model = CaseModel.build(cell, Case(via_timing="synchronized"))
+    rng = SweepRange()
+    got = least_energy(model, rng)
+    best = optimize(cell, Case(via_timing="synchronized"), cycle_time_range=(rng.t_to, rng.t_from))
+    assert got.status == "optimal" and best.success, best.detail
+    assert got.energy_J <= best.energy_total_J * (1 + 1e-9)
 
 
 @pytest.mark.parametrize("seed", range(RANDOM_TASKS))
