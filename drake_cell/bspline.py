@@ -106,8 +106,9 @@ def to_piecewise(P: np.ndarray, T: float, d_T: np.ndarray | None = None) -> Piec
     """The B-spline of control points P (K, nj) over [0, T] as a PiecewiseSpline on its knot intervals.
 
     With ``d_T`` (nv,), dT/dx of the first nv entries of a decision vector x whose next K * nj entries are
-    P.ravel(), the spline carries d coeffs / dx (constant in P, zero in T) and d durations / dx = d_T / n, in
-    slots (drake_cell.samples.Slots): an interval depends on the nv first variables and its six control points."""
+    P.ravel(), the spline carries d coeffs / dx (constant in P, zero in T: its interval matrices, BsplinePieces)
+    and d durations / dx = d_T / n, in slots (drake_cell.samples.Slots): an interval depends on the nv first
+    variables and its six control points."""
     K, nj = P.shape
     M = interval_matrices(K)
     n = len(M)
@@ -117,26 +118,12 @@ def to_piecewise(P: np.ndarray, T: float, d_T: np.ndarray | None = None) -> Piec
     if d_T is None:
         return PiecewiseSpline(durations, coeffs)
     nv = len(d_T)
-    d_coeffs = np.concatenate([np.zeros((nv, n, ORDER, nj)), control_point_slots(K, nj)])
-    d_durations = np.zeros((len(d_coeffs), n))
+    d_durations = np.zeros((nv + ORDER * nj, n))
     d_durations[:nv] = d_T[:, None] / n
     point = np.arange(n)[None, :, None] + np.arange(ORDER)[:, None, None]  # (6, n, 1): control point i + r
     var = (nv + nj * point + np.arange(nj)[None, None, :]).transpose(0, 2, 1).reshape(ORDER * nj, n)
     var_index = np.concatenate([np.repeat(np.arange(nv)[:, None], n, axis=1), var])
-    return BsplinePieces(durations, coeffs, d_coeffs, d_durations, Slots(var_index, nv + K * nj), M)
-
-
-@lru_cache(maxsize=8)
-def control_point_slots(K: int, nj: int) -> np.ndarray:
-    """d coeffs[i, k, j] / d P[i + r, j'] as (6 * nj, n, 6, nj), slot r * nj + j': M[i, k, r] where j = j'."""
-    M = interval_matrices(K)
-    n = len(M)
-    out = np.zeros((ORDER, nj, n, ORDER, nj))
-    for j in range(nj):
-        out[:, j, :, :, j] = M.transpose(2, 0, 1)
-    out = out.reshape(ORDER * nj, n, ORDER, nj)
-    out.flags.writeable = False
-    return out
+    return BsplinePieces(durations, coeffs, None, d_durations, Slots(var_index, nv + K * nj), M)
 
 
 def basis_matrix(K: int, u: np.ndarray, order: int = 0) -> np.ndarray:

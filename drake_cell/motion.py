@@ -32,7 +32,7 @@ class Motion:
 
     @property
     def has_gradient(self) -> bool:
-        return self.spline.d_coeffs is not None
+        return self.spline.d_durations is not None
 
     @property
     def num_segments(self) -> int:

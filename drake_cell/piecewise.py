@@ -60,14 +60,15 @@ class PiecewiseSpline:
 
     durations: np.ndarray  # (nseg,)
     coeffs: np.ndarray  # (nseg, num_coeffs, num_joints)
-    d_coeffs: np.ndarray | None = None  # (nvar, nseg, num_coeffs, num_joints), if asked for
-    d_durations: np.ndarray | None = None  # (nvar, nseg), with d_coeffs
+    # (nvar, nseg, num_coeffs, num_joints) with the gradients (a BsplinePieces holds its interval matrices instead)
+    d_coeffs: np.ndarray | None = None
+    d_durations: np.ndarray | None = None  # (nvar, nseg), if asked for: the spline has gradients
     slots: Slots | None = None  # per segment, when the gradients' first axis holds slots, not the variables
 
     @property
     def num_vars(self) -> int:
         """The length of the decision vector the gradients are taken with respect to."""
-        return self.d_coeffs.shape[0] if self.slots is None else self.slots.num_vars
+        return self.d_durations.shape[0] if self.slots is None else self.slots.num_vars
 
     @cached_property
     def d_coeffs_by_segment(self) -> np.ndarray:

@@ -62,10 +62,15 @@ def test_piecewise_form_is_drakes_bspline(rng):
 def test_structured_point_gradients_are_the_dense_ones(rng):
     """The B-spline's coefficient gradients at points, from its interval matrices, against the generic product with
     its dense coefficient gradients (PiecewiseSpline's), every order, slot and joint; bitwise zero where they are."""
-    K, nv = 14, 4
-    P = rng.normal(size=(K, 3))
+    K, nv, nj = 14, 4, 3
+    P = rng.normal(size=(K, nj))
     spline = to_piecewise(P, 2.5, np.array([1.0, 1.0, 1.0, 0.0]))
-    generic = PiecewiseSpline(spline.durations, spline.coeffs, spline.d_coeffs, spline.d_durations, spline.slots)
+    M = interval_matrices(K)
+    d_coeffs = np.zeros((nv + 6 * nj, K - 5, 6, nj))  # coeffs[i, k, j] = sum_r M[i, k, r] P[i + r, j], slot r nj + j
+    for r in range(6):
+        for j in range(nj):
+            d_coeffs[nv + r * nj + j, :, :, j] = M[:, :, r]
+    generic = PiecewiseSpline(spline.durations, spline.coeffs, d_coeffs, spline.d_durations, spline.slots)
     seg = rng.integers(0, K - 5, 40)
     basis = rng.normal(size=(40, 4, 6))
     structured, dense_product = spline.coefficient_gradients(basis, seg), generic.coefficient_gradients(basis, seg)
