@@ -16,8 +16,6 @@ from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, absolute_times, samples_at
 from drake_cell.piecewise import PiecewiseSpline, locate
 from drake_cell.quadrature import (
-    KNOT_INTERVAL_ROOT_GRID,
-    ROOT_GRID,
     nodes_on_pieces,
     piece_ends,
     pieces,
@@ -53,7 +51,7 @@ def velocity_pieces(model: CaseModel, sp: PiecewiseSpline):
     (segment, s, weight) of the pieces they cut the segments into."""
     nseg = len(sp.durations)
     rest = model.drive.rest_speed * np.broadcast_to(sp.durations[:, None], sp.coeffs.shape[::2])  # d q / ds = T qd
-    roots = velocity_roots(sp.coeffs, rest, ROOT_GRID if model.control_points is None else KNOT_INTERVAL_ROOT_GRID)
+    roots = velocity_roots(sp.coeffs, rest)
     return roots, nodes_on_pieces(*pieces(nseg, roots[0], roots[1]), model.piece_nodes, model.piece_weights)
 
 

@@ -10,16 +10,11 @@ rule, so that the quadrature converges spectrally on every piece.
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache
 
 import numpy as np
 
-from drake_cell.piecewise import derivative_basis
-
-ROOT_GRID = 64  # sign changes of a velocity polynomial are looked for on this many intervals per segment
-# per knot interval of the free form's B-spline (55 of them in a cycle at K = 60, against the 434's 5 segments): the
-# search finds every root on any grid, a finer one only needs the velocity's extremes on fewer rows
-KNOT_INTERVAL_ROOT_GRID = 8
+BRACKET_PARTS = 32  # a bracket is first narrowed to the one of this many equal parts that holds its root
+_PART_ENDS = np.linspace(0.0, 1.0, BRACKET_PARTS + 1)
 ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
 NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
 NEWTON_DONE = 1e-7  # a Newton step (in units of a segment) this short leaves the root to rounding
@@ -42,63 +37,32 @@ def parabola_vertex(s0, s1, s2, y0, y1, y2) -> np.ndarray:
     return np.clip(np.where(concave, vertex, s1), np.minimum(s0, s2), np.maximum(s0, s2))
 
 
-def velocity_roots(
-    coeffs: np.ndarray, rest: np.ndarray, grid_size: int = ROOT_GRID
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
     ``coeffs`` (nseg, nc, nj) are the normalised coefficients of a piecewise polynomial of any degree (the
     434's quartics and cubics, the free form's quintics); ``rest`` (nseg, nj) the velocity, in these units,
-    at or below which a joint counts as at rest. Sign changes are bracketed on a uniform grid of ``grid_size``
-    intervals per segment. Between two grid points the velocity can hold more roots than a sign change shows
-    only where it can turn back there: where it may come within reach of zero (it strays from its chord by at
-    most max|v''| h^2 / 8) and its slope may vanish (the same bound on the acceleration). On those rows
-    (rarely) the velocity's extremes, the roots of its acceleration, join the grid: between neighbouring
-    samples the velocity is monotone, and every sign change is one root, however narrow its dip. Each is
-    polished to rounding: the roots do not depend on the grid, its size sets only the cost.
+    at or below which a joint counts as at rest. Between the segment's ends and the velocity's extremes (the
+    real roots of its acceleration, unit_roots) the velocity is monotone: every sign change between them is
+    exactly one root, however narrow its dip, polished to rounding (bracketed_roots).
     """
     nseg, nc, nj = coeffs.shape
     c = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)  # a row per (segment, joint)
-    grid, bases, tails = _root_grid(nc, grid_size)
-    f = np.einsum("rk,dkg->drg", c, bases)  # (4, rows, grid): the velocity and its next three derivatives
-    v = np.where(np.abs(f[0]) > rest.reshape(-1, 1), f[0], 0.0)
-    chord = 1 / (8 * grid_size**2)
-    # The largest |v''| and |v'''| on each interval: the larger end value, plus their own chord's error (with
-    # the derivatives two orders up bounded on [0, 1] by the sum of their coefficients' magnitudes: exact, 0,
-    # for the quartic's v'' and the quintic's v''').
-    top = np.maximum(np.abs(f[2:, :, :-1]), np.abs(f[2:, :, 1:])) + chord * (np.abs(c) @ tails.T).T[:, :, None]
-    near = [
-        (g[:, :-1] * g[:, 1:] <= 0) | (np.minimum(np.abs(g[:, :-1]), np.abs(g[:, 1:])) <= chord * bound)
-        for g, bound in ((v, top[0]), (f[1], top[1]))
-    ]
-    # Where v'' keeps its sign on an interval (its value at the start beats the bound on v''' times h), v' is
-    # monotone there: v turns at most once, and by at most |v'| h from either end's value. Where that keeps the
-    # turn within the rest band (a rest-to-rest end: v = v' = 0 there), or v' keeps its sign, it holds no root
-    # the samples miss.
-    h = 1 / grid_size
-    convex = np.abs(f[2, :, :-1]) > h * top[1]
-    reach = np.minimum(np.abs(f[0, :, :-1]) + h * np.abs(f[1, :, :-1]), np.abs(f[0, :, 1:]) + h * np.abs(f[1, :, 1:]))
-    monotone = convex & ((f[1, :, :-1] * f[1, :, 1:] >= 0) | (reach <= rest.reshape(-1, 1)))
-    turn = np.flatnonzero(np.any(near[0] & near[1] & ~monotone, axis=1))
-    pts = np.broadcast_to(grid, v.shape)
-    if turn.size:  # the extremes join the grid (1.0 where there are fewer: repeats of the end)
-        ext = unit_roots(c[turn, 2:] * (np.arange(2, nc) * np.arange(1, nc - 1)))
-        pts = np.concatenate([pts, np.ones((len(v), ext.shape[1]))], axis=1)
-        v = np.concatenate([v, np.repeat(v[:, -1:], ext.shape[1], axis=1)], axis=1)
-        pts[turn] = np.sort(np.concatenate([pts[turn, : len(grid)], ext], axis=1), axis=1)
-        d1 = np.repeat(c[turn, 1:] * np.arange(1, nc), pts.shape[1], axis=0)
-        vt = _value_and_slope(d1, pts[turn].ravel())[0].reshape(turn.size, -1)
-        v[turn] = np.where(np.abs(vt) > rest.reshape(-1, 1)[turn], vt, 0.0)
-    # A sign change between samples, or through a zero on one (the roots of a symmetric timing often
-    # fall on the grid): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
+    d1 = c[:, 1:] * np.arange(1, nc)  # the velocity's coefficients
+    rows = len(c)
+    pts = np.concatenate([np.zeros((rows, 1)), unit_roots(d1[:, 1:] * np.arange(1, nc - 1)), np.ones((rows, 1))], 1)
+    v = _value_and_slope(np.repeat(d1, pts.shape[1], axis=0), pts.ravel())[0].reshape(pts.shape)
+    v = np.where(np.abs(v) > rest.reshape(-1, 1), v, 0.0)
+    # A sign change between points, or through a zero on one (the roots of a symmetric timing often fall on an
+    # extreme within the rest band): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
     row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
     brackets = [(row, pts[row, k], pts[row, k + 1], v[row, k], v[row, k + 1], np.full(row.size, np.nan))]
     zero = v[:, 1:-1] == 0
-    if zero.any():  # from the sample itself: the root is within the rest band's width of it
+    if zero.any():  # from the point itself: the root is within the rest band's width of it
         zr, zk = np.nonzero(zero & (v[:, :-2] * v[:, 2:] < 0))
         brackets.append((zr, pts[zr, zk], pts[zr, zk + 2], v[zr, zk], v[zr, zk + 2], pts[zr, zk + 1]))
     row, lo, hi, v_lo, v_hi, start = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
-    s = bracketed_roots(c[row, 1:] * np.arange(1, nc), lo, hi, v_lo, v_hi, start)
+    s = bracketed_roots(d1[row], lo, hi, v_lo, v_hi, start)
     seg, joint = np.divmod(row, nj)
     return seg, s, joint
 
@@ -107,16 +71,22 @@ def bracketed_roots(
     c: np.ndarray, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray, start: np.ndarray | None = None
 ) -> np.ndarray:
     """The root of each row's polynomial sum_k c[:, k] s^k in its bracket [lo, hi], where it changes sign (f_lo,
-    f_hi at the ends), to rounding; from ``start`` where it is given (not NaN), else from the secant.
+    f_hi at the ends), to rounding; from ``start`` where it is given (not NaN) and in the part below, else from
+    the secant.
 
-    From the secant, two Newton steps kept in the bracket reach rounding at a simple root: Newton converges
-    quadratically, after a step below NEWTON_DONE the root is within ~NEWTON_DONE^2. Near a tangency (two
-    roots of a shallow dip) it is slow: on, bisecting where it leaves the bracket, until |f| is rounding (its
-    sign then says nothing) or s moves less than ROOT_TOLERANCE."""
-    lo, hi = lo.copy(), hi.copy()
+    The bracket is first narrowed to the first of BRACKET_PARTS equal parts where the sign changes (the
+    polynomial on all of them in one product). From the secant there, two Newton steps kept in the bracket
+    reach rounding at a simple root: Newton converges quadratically, after a step below NEWTON_DONE the root
+    is within ~NEWTON_DONE^2. Near a tangency (two roots of a shallow dip) it is slow: on, bisecting where it
+    leaves the bracket, until |f| is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE."""
+    points = lo[:, None] + (hi - lo)[:, None] * _PART_ENDS
+    values = np.einsum("mpk,mk->mp", points[:, :, None] ** np.arange(c.shape[1]), c)
+    values[:, 0], values[:, -1] = f_lo, f_hi
+    m, k = np.arange(len(c)), np.argmax(values[:, 1:] * f_lo[:, None] <= 0, axis=1)  # the first point past it
+    lo, hi, f_lo, f_hi = points[m, k], points[m, k + 1], values[m, k], values[m, k + 1]
     s = lo - f_lo * (hi - lo) / (f_hi - f_lo)
     if start is not None:
-        s = np.where(np.isnan(start), s, start)
+        s = np.where(~np.isnan(start) & (start > lo) & (start < hi), start, s)
     noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the polynomial on [0, 1]
     f, step = np.zeros_like(s), np.zeros_like(s)
     for _ in range(2):
@@ -139,16 +109,6 @@ def bracketed_roots(
         s[todo] = np.where((newton > lo[todo]) & (newton < hi[todo]), newton, 0.5 * (lo[todo] + hi[todo]))
         todo = todo[np.abs(s[todo] - x) > ROOT_TOLERANCE]
     return s
-
-
-@lru_cache(maxsize=8)
-def _root_grid(nc: int, grid_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The grid; the bases of the velocity and its next three derivatives on it (4, nc, grid); and the factors
-    (2, nc) whose products with |coefficients| bound the fourth and fifth derivatives of the velocity on [0, 1]."""
-    grid = np.linspace(0.0, 1.0, grid_size + 1)
-    bases = np.stack([derivative_basis(grid, d, nc) for d in range(1, 5)])
-    tails = np.stack([derivative_basis(np.ones(1), d, nc)[:, 0] for d in (5, 6)])
-    return grid, bases, tails
 
 
 def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:

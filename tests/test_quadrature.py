@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from drake_cell.quadrature import KNOT_INTERVAL_ROOT_GRID, ROOT_GRID, sign_change_roots, unit_roots, velocity_roots
+from drake_cell.quadrature import sign_change_roots, unit_roots, velocity_roots
 
 
 class Counted:
@@ -62,11 +61,11 @@ def _position(roots_of_velocity, scale=1.0):
     return np.polynomial.polynomial.polyint(v)
 
 
-def test_velocity_roots_of_a_dip_narrower_than_the_grid_to_rounding():
-    """A velocity that dips through zero over 1/20 of a grid interval (the j3 dip of the small SCARA's
-    case spans 0.0035 of a segment), one whose minimum is 1e-12 below zero, a simple root, and one
-    that only touches zero (no sign change, no cut): every sign change, each root to rounding."""
-    w = 0.05 / ROOT_GRID
+def test_velocity_roots_of_a_narrow_dip_to_rounding():
+    """A velocity that dips through zero over 8e-4 of a segment (the j3 dip of the small SCARA's case spans
+    0.0035 of a segment), one whose minimum is 1e-12 below zero, a simple root, and one that only touches
+    zero (no sign change, no cut): every sign change, each root to rounding."""
+    w = 0.05 / 64
     cases = {
         "narrow dip": ([0.3 - w / 2, 0.3 + w / 2, 5.0], [0.3 - w / 2, 0.3 + w / 2]),
         "simple root": ([0.7, -3.0, 4.0], [0.7]),
@@ -86,10 +85,10 @@ def test_velocity_roots_of_a_dip_narrower_than_the_grid_to_rounding():
 
 
 def test_velocity_roots_of_the_free_forms_quintics_to_rounding():
-    """Quintic positions (the free form's B-spline pieces, a velocity of degree 4): three sign changes within one
-    grid interval (the grid sees one), a narrow dip beside a simple root, and four spread roots; every root to
-    rounding, against numpy's roots of the velocity."""
-    h = 1 / ROOT_GRID
+    """Quintic positions (the free form's B-spline pieces, a velocity of degree 4): three sign changes within
+    0.012 of the segment, a narrow dip beside a simple root, and four spread roots; every root to rounding,
+    against numpy's roots of the velocity."""
+    h = 1 / 64
     cases = {  # the roots, and the accuracy rounding allows (its noise in v over v's slope at the roots)
         "three in one interval": ([0.5 + 0.1 * h, 0.5 + 0.4 * h, 0.5 + 0.8 * h, 2.0], 1e-9),  # slope 8e-5
         "narrow dip and a root": ([0.2 - 0.02 * h, 0.2 + 0.02 * h, 0.75, -1.0], 1e-12),
@@ -104,23 +103,30 @@ def test_velocity_roots_of_the_free_forms_quintics_to_rounding():
     assert np.all(seg == 0)
 
 
-@pytest.mark.parametrize("grid_size", [KNOT_INTERVAL_ROOT_GRID, 4])
-def test_velocity_roots_do_not_depend_on_the_grid(rng, grid_size):
-    """The roots on a coarse grid (the free form's knot intervals', and coarser) are the default grid's, root by
-    root to rounding, on random quintics with dips, touches and clusters: the grid sets only the cost."""
+def test_velocity_roots_of_random_quintics_are_their_sign_changes(rng):
+    """On random quintics with dips, touches and clusters, the roots are the velocity's known roots in (0, 1) of
+    odd multiplicity (a touch is none), a narrow dip's pair only where it reaches past the rest band; each to
+    rounding: the noise of v (1e-13, 8 eps times its coefficients) over its slope there."""
     roots = rng.uniform(-0.2, 1.2, size=(400, 4))
     roots[::4, 1] = roots[::4, 0] + 1e-4 * rng.uniform(size=100)  # narrow dips
     roots[1::4, 1] = roots[1::4, 0]  # touches
-    coeffs = np.stack([_position(r, scale=rng.choice([-1.0, 1.0])) for r in roots], axis=-1)[None]  # (1, 6, 400)
-    rest = np.full((1, roots.shape[0]), 1e-12)
-    ref, got = velocity_roots(coeffs, rest), velocity_roots(coeffs, rest, grid_size)
-    assert got[1].size == ref[1].size > 400
-    order_ref, order_got = np.lexsort((ref[1], ref[2])), np.lexsort((got[1], got[2]))
-    np.testing.assert_array_equal(got[2][order_got], ref[2][order_ref])
-    # Each root to rounding: the noise of v (1e-13, 8 eps times its coefficients) over its slope there.
-    s, joint = ref[1][order_ref], ref[2][order_ref]
-    slope = np.array([np.polyval(np.polyder(np.polyder(coeffs[0, ::-1, j])), r) for j, r in zip(joint, s, strict=True)])
-    np.testing.assert_array_less(np.abs(got[1][order_got] - s), 1e-12 + 1e-13 / np.abs(slope))
+    scale = rng.choice([-1.0, 1.0], size=400)
+    coeffs = np.stack([_position(r, sc) for r, sc in zip(roots, scale, strict=True)], axis=-1)[None]  # (1, 6, 400)
+    rest = 1e-12
+    seg, s, joint = velocity_roots(coeffs, np.full((1, roots.shape[0]), rest))
+    assert np.all(seg == 0)
+    for j, r in enumerate(roots):
+        v = np.polynomial.polynomial.polyder(coeffs[0, :, j])
+        want = [x for x in r if 0 < x < 1]
+        if j % 4 == 1:  # a touch: no sign change
+            want = [x for x in want if x != r[0]]
+        elif j % 4 == 0 and 0 < r[0] < 1 and 0 < r[1] < 1:  # a dip: a pair where it leaves the rest band
+            if abs(np.polynomial.polynomial.polyval(0.5 * (r[0] + r[1]), v)) <= rest:
+                want = [x for x in want if x not in (r[0], r[1])]
+        got = np.sort(s[joint == j])
+        assert got.size == len(want), (j, got, want)
+        slope = np.abs(np.polynomial.polynomial.polyval(np.sort(want), np.polynomial.polynomial.polyder(v)))
+        np.testing.assert_array_less(np.abs(got - np.sort(want)), 1e-12 + 1e-13 / slope)
 
 
 def test_unit_roots_of_cubics_and_quartics_against_numpy(rng):
