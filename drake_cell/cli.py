@@ -27,7 +27,7 @@ from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import Evaluation, evaluate
 from drake_cell.io import check_writable
 from drake_cell.layout import DEFAULT_GRID, LayoutGrid
-from drake_cell.presets import MODELS_DIR, preset_path
+from drake_cell.presets import MODELS_DIR, PACKAGED_PRESETS, preset_path
 from drake_cell.solution import Solution
 from drake_cell.solve import optimize
 from drake_cell.timing import Timing
@@ -53,14 +53,18 @@ def print_json(data: dict) -> None:
 # ---- the case --------------------------------------------------------------------------
 def add_case_arguments(p: argparse.ArgumentParser) -> None:
     """The flags that choose the study case, shared by every command that evaluates a timing."""
-    p.add_argument("config", help="preset YAML, or a packaged preset's name: paper_literal, paper_calibrated")
-    p.add_argument("--robot-only", action="store_true", help="the SCARA alone; the table stays at q4 = 0")
+    p.add_argument("config", help=f"preset YAML, or a packaged preset's name: {', '.join(PACKAGED_PRESETS)}")
+    p.add_argument("--robot-only", action="store_true", help="the robot alone; the table stays at its zero position")
     p.add_argument("--no-regen", action="store_true", help="non-regenerative drives with braking resistors (per-drive)")
     p.add_argument(
         "--drives", choices=DRIVES, default=None,
         help="regenerative (default), per-drive braking resistors (as --no-regen) or a shared DC bus",
     )  # fmt: skip
-    p.add_argument("--via-timing", choices=VIA_TIMINGS, default="paper")
+    p.add_argument(
+        "--via-timing", choices=VIA_TIMINGS, default="paper",
+        help="the redundant cell's via-points: the first with the table at its start, the rest at its end (paper, "
+        "default), or each where the table is at its pass time: the task done in the workpiece frame (synchronized)",
+    )  # fmt: skip
     p.add_argument(
         "--table-formula", choices=TABLE_FORMULAS, default="corrected",
         help="the table's energy by the corrected or the printed Eq. 21",
@@ -292,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def solve_options(p: argparse.ArgumentParser) -> None:
         add_case_arguments(p)
-        p.add_argument("--solver", choices=sorted(SOLVERS), default="snopt")
+        p.add_argument("--solver", choices=sorted(SOLVERS), default="snopt", help="SNOPT (default) or IPOPT")
         p.add_argument(
             "--position-limits", action="store_true",
             help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",
