@@ -121,13 +121,11 @@ def fit_434(
     b = np.zeros((n, nj))
     has_rhs = p.rhs_via >= 0
     b[has_rhs] = via_q[p.rhs_via[has_rhs]]
-    lu = np.linalg.solve if not with_gradient else None
-    if not with_gradient:
-        a = lu(A, b)
-        return PiecewiseSpline(T, a.reshape(num_via - 1, p.num_coeffs, nj))
-    # One factorisation for the coefficients and all their derivatives.
-    nvar = (num_via - 1) if d_via_q is None else d_via_q.shape[0]
     a = np.linalg.solve(A, b)
+    if not with_gradient:
+        return PiecewiseSpline(T, a.reshape(num_via - 1, p.num_coeffs, nj))
+    # The derivatives of A a = b: A da/dx = db/dx - dA/dx a, all of x's variables in one solve.
+    nvar = (num_via - 1) if d_via_q is None else d_via_q.shape[0]
     rhs = np.zeros((nvar, n, nj))
     # -dA/dT_i a: entries of segment i scale as T_i^-d, so dA/dT_i = -d / T_i * A.
     contrib = (p.order / T[p.seg] * values)[:, None] * a[p.cols]
