@@ -361,8 +361,9 @@ class TimingProblem:
                     accepted = True
                     steps.append("no lower point nearby")
                     break
-                # The free form moves a dip's control points itself: kept tangencies cost it ten times the
-                # evaluations and a higher energy (15.8205 against 15.8087 J at K = 60, T = 3 s, robot alone).
+                # The free form moves a dip's control points itself: kept tangencies (a one-off experiment, K = 60,
+                # T = 3 s) took the robot alone to 15.7999 J in 10 s against 15.8018 J in 3 s, and left the
+                # redundant cell's solve failed after five rounds of them.
                 if not self.free_form and self._keep_tangencies(x):
                     steps.append("velocities kept off zero")
                 elif self.free_form and energy - lower[1] < FREE_FORM_GAIN * energy:
