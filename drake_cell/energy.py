@@ -50,7 +50,7 @@ def velocity_pieces(model: CaseModel, sp: PiecewiseSpline):
     """The instants (segment, s, joint) where a velocity changes sign, and the quadrature points
     (segment, s, weight) of the pieces they cut the segments into."""
     nseg = len(sp.durations)
-    rest = model.drive.rest_speed * np.broadcast_to(sp.durations[:, None], sp.coeffs.shape[::2])  # d q / ds = T qd
+    rest = model.drive.rest_speed * sp.durations[:, None]  # d q / ds = T qd
     roots = velocity_roots(sp.coeffs, rest)
     return roots, nodes_on_pieces(*pieces(nseg, roots[0], roots[1]), model.piece_nodes, model.piece_weights)
 
@@ -98,7 +98,7 @@ def table_energy_of(model: CaseModel, x: np.ndarray) -> np.ndarray:
     """[E, dE/dT, dE/dt_a] of the table by the corrected (or printed) Eq. 21; zeros when it stands still."""
     if not model.plan.table_moves:
         return np.zeros(3)
-    T = float(np.sum(x[: model.num_segments]))
+    T = float(x[: model.num_segments].sum())
     printed = model.case.table_formula == "printed"
     return table_energy(model.linear_unit, model.plan.stroke_m, T, float(x[model.num_segments]), printed)
 

@@ -36,13 +36,13 @@ def derivative_bases(s: np.ndarray, num_coeffs: int, orders: int = 4) -> np.ndar
     powers[0] = 1.0
     for k in range(1, num_coeffs):
         np.multiply(powers[k - 1], s, out=powers[k])
-    return coef[:, :, None] * powers[power.astype(int)]
+    return coef[:, :, None] * powers[power]
 
 
 @lru_cache(maxsize=16)
 def _all_falling_factorials(orders: int, num_coeffs: int) -> tuple[np.ndarray, np.ndarray]:
     tables = [_falling_factorials(d, num_coeffs) for d in range(orders)]
-    return np.stack([c for c, _ in tables]), np.stack([p for _, p in tables])
+    return np.stack([c for c, _ in tables]), np.stack([p for _, p in tables]).astype(int)
 
 
 @lru_cache(maxsize=64)

@@ -15,6 +15,7 @@ import numpy as np
 
 BRACKET_PARTS = 32  # a bracket is first narrowed to the one of this many equal parts that holds its root
 _PART_ENDS = np.linspace(0.0, 1.0, BRACKET_PARTS + 1)
+_ORDERS = np.arange(16.0)  # k, the factor of d/ds s^k (polynomials of up to 16 coefficients)
 ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
 NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
 NEWTON_DONE = 1e-7  # a Newton step (in units of a segment) this short leaves the root to rounding
@@ -41,28 +42,31 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     """Instants (segment, s in (0, 1), joint) where a joint's velocity changes sign.
 
     ``coeffs`` (nseg, nc, nj) are the normalised coefficients of a piecewise polynomial of any degree (the
-    434's quartics and cubics, the free form's quintics); ``rest`` (nseg, nj) the velocity, in these units,
-    at or below which a joint counts as at rest. Between the segment's ends and the velocity's extremes (the
-    real roots of its acceleration, unit_roots) the velocity is monotone: every sign change between them is
-    exactly one root, however narrow its dip, polished to rounding (bracketed_roots).
+    434's quartics and cubics, the free form's quintics); ``rest`` (nseg, nj), or (nseg, 1) for all joints, the
+    velocity, in these units, at or below which a joint counts as at rest. Between the segment's ends and the
+    velocity's extremes (the real roots of its acceleration, unit_roots) the velocity is monotone: every sign
+    change between them is exactly one root, however narrow its dip, polished to rounding (bracketed_roots).
     """
     nseg, nc, nj = coeffs.shape
     c = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)  # a row per (segment, joint)
-    d1 = c[:, 1:] * np.arange(1, nc)  # the velocity's coefficients
+    d1 = c[:, 1:] * _ORDERS[1:nc]  # the velocity's coefficients
     rows = len(c)
-    pts = np.concatenate([np.zeros((rows, 1)), unit_roots(d1[:, 1:] * np.arange(1, nc - 1)), np.ones((rows, 1))], 1)
-    v = _value_and_slope(np.repeat(d1, pts.shape[1], axis=0), pts.ravel())[0].reshape(pts.shape)
-    v = np.where(np.abs(v) > rest.reshape(-1, 1), v, 0.0)
+    pts = np.ones((rows, nc - 1))  # 0, the extremes in (0, 1) (1.0 where there are fewer), 1
+    pts[:, 0] = 0.0
+    pts[:, 1:-1] = unit_roots(d1[:, 1:] * _ORDERS[1 : nc - 1])
+    v = _value_and_slope(d1[:, None, :], pts)[0]
+    v[(np.abs(v).reshape(nseg, nj, -1) <= rest[:, :, None]).reshape(v.shape)] = 0.0
     # A sign change between points, or through a zero on one (the roots of a symmetric timing often fall on an
     # extreme within the rest band): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
     row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
-    brackets = [(row, pts[row, k], pts[row, k + 1], v[row, k], v[row, k + 1], np.full(row.size, np.nan))]
-    zero = v[:, 1:-1] == 0
-    if zero.any():  # from the point itself: the root is within the rest band's width of it
-        zr, zk = np.nonzero(zero & (v[:, :-2] * v[:, 2:] < 0))
-        brackets.append((zr, pts[zr, zk], pts[zr, zk + 2], v[zr, zk], v[zr, zk + 2], pts[zr, zk + 1]))
-    row, lo, hi, v_lo, v_hi, start = (np.concatenate(parts) for parts in zip(*brackets, strict=True))
-    s = bracketed_roots(d1[row], lo, hi, v_lo, v_hi, start)
+    start = None
+    zr, zk = np.nonzero((v[:, 1:-1] == 0) & (v[:, :-2] * v[:, 2:] < 0))
+    if zr.size:  # from the point itself: the root is within the rest band's width of it
+        start = np.concatenate([np.full(row.size, np.nan), pts[zr, zk + 1]])
+        row, k, step = np.concatenate([row, zr]), np.concatenate([k, zk]), np.repeat([1, 2], [row.size, zr.size])
+    else:
+        step = 1
+    s = bracketed_roots(d1[row], pts[row, k], pts[row, k + step], v[row, k], v[row, k + step], start)
     seg, joint = np.divmod(row, nj)
     return seg, s, joint
 
@@ -80,21 +84,23 @@ def bracketed_roots(
     is within ~NEWTON_DONE^2. Near a tangency (two roots of a shallow dip) it is slow: on, bisecting where it
     leaves the bracket, until |f| is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE."""
     points = lo[:, None] + (hi - lo)[:, None] * _PART_ENDS
-    values = np.einsum("mpk,mk->mp", points[:, :, None] ** np.arange(c.shape[1]), c)
+    values = _value_and_slope(c[:, None, :], points)[0]
     values[:, 0], values[:, -1] = f_lo, f_hi
     m, k = np.arange(len(c)), np.argmax(values[:, 1:] * f_lo[:, None] <= 0, axis=1)  # the first point past it
     lo, hi, f_lo, f_hi = points[m, k], points[m, k + 1], values[m, k], values[m, k + 1]
     s = lo - f_lo * (hi - lo) / (f_hi - f_lo)
     if start is not None:
-        s = np.where(~np.isnan(start) & (start > lo) & (start < hi), start, s)
+        s = np.where((start > lo) & (start < hi), start, s)  # (NaN compares false)
     noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the polynomial on [0, 1]
-    f, step = np.zeros_like(s), np.zeros_like(s)
-    for _ in range(2):
-        f, slope = _value_and_slope(c, s)
-        step = np.clip(s - f / np.where(slope == 0, np.inf, slope), lo, hi) - s
-        s = s + step
-    # Where |f| was rounding before the last step, its sign said nothing: the root is found.
-    todo = np.nonzero(((np.abs(step) > NEWTON_DONE) & (np.abs(f) > noise)) | (s == lo) | (s == hi))[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(2):  # a zero slope steps to the bracket's end (fmin / fmax drop a 0 / 0)
+            f, slope = _value_and_slope(c, s)
+            step = np.fmin(np.fmax(s - f / slope, lo), hi) - s
+            s = s + step
+    # Where |f| was rounding before the last step, its sign said nothing: the root is found; so is one that
+    # stopped on an end of its part where f is rounding (a symmetric timing's roots fall on them).
+    at_end = ((s == lo) & (np.abs(f_lo) > noise)) | ((s == hi) & (np.abs(f_hi) > noise))
+    todo = np.nonzero(((np.abs(step) > NEWTON_DONE) & (np.abs(f) > noise)) | at_end)[0]
     for _ in range(NEWTON_ITERATIONS):
         if todo.size == 0:
             break
@@ -130,11 +136,21 @@ def unit_roots(c: np.ndarray) -> np.ndarray:
         a0, a1, a2 = (c[:, k] if k < nc else np.zeros(rows) for k in range(3))
         disc = a1 * a1 - 4 * a2 * a0
         q = -0.5 * (a1 + np.copysign(np.sqrt(np.maximum(disc, 0.0)), a1))  # the roots q / a2, a0 / q
-        r = np.stack([q / np.where(a2 == 0, np.inf, a2), a0 / np.where(q == 0, np.inf, q)], axis=-1)
-        return np.sort(np.where((disc >= 0)[:, None] & (r > 0) & (r < 1), r, 1.0), axis=1)[:, : nc - 1]
-    inner = unit_roots(c[:, 1:] * np.arange(1, nc))
-    ends = np.concatenate([np.zeros((rows, 1)), inner, np.ones((rows, 1))], axis=1)
-    f = _value_and_slope(np.repeat(c, ends.shape[1], axis=0), ends.ravel())[0].reshape(ends.shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r1, r2 = q / a2, a0 / q  # NaN and inf are no root in (0, 1)
+        real = disc >= 0
+        r1[~(real & (r1 > 0) & (r1 < 1))] = 1.0
+        r2[~(real & (r2 > 0) & (r2 < 1))] = 1.0
+        if nc == 2:
+            return r2[:, None]
+        out = np.empty((rows, 2))
+        np.minimum(r1, r2, out=out[:, 0])
+        np.maximum(r1, r2, out=out[:, 1])
+        return out
+    ends = np.ones((rows, nc))
+    ends[:, 0] = 0.0
+    ends[:, 1:-1] = unit_roots(c[:, 1:] * _ORDERS[1:nc])
+    f = _value_and_slope(c[:, None, :], ends)[0]
     row, k = np.nonzero(f[:, :-1] * f[:, 1:] < 0)
     out = np.ones((rows, nc - 1))
     out[row, k] = bracketed_roots(c[row], ends[row, k], ends[row, k + 1], f[row, k], f[row, k + 1])
@@ -142,11 +158,12 @@ def unit_roots(c: np.ndarray) -> np.ndarray:
 
 
 def _value_and_slope(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """sum_k c[m, k] s[m]^k and its derivative in s, row by row (Horner's rule)."""
-    f, slope = c[:, -1], np.zeros(len(c))
-    for k in range(c.shape[1] - 2, -1, -1):
+    """sum_k c[..., k] s^k and its derivative in s (Horner's rule), broadcast: c (m, nc) with s (m,), or c
+    (m, 1, nc) with s (m, p)."""
+    f, slope = c[..., -1], 0.0
+    for k in range(c.shape[-1] - 2, -1, -1):
         slope = slope * s + f
-        f = f * s + c[:, k]
+        f = f * s + c[..., k]
     return f, slope
 
 

@@ -216,13 +216,12 @@ def _freeing(body: list[str], returns: str) -> list[str]:
 
 
 def _function(num_args: int, body: list[str], returns: str) -> tuple[Callable[..., np.ndarray], str]:
-    """Compiles ``def f(a0, a1, ...)``: the samples' shape S and zeros z, the body, the return."""
+    """Compiles ``def f(a0, a1, ...)``: the samples' shape S, the body, the return."""
     args = [f"a{g}" for g in range(num_args)]
     src = "\n".join(
         [
             f"def f({', '.join(args)}):",
             f"    S = np.broadcast({', '.join(f'{a}[0]' for a in args)}).shape",
-            "    z = np.zeros(S)",
             *_freeing(body, returns),
             f"    return {returns}",
         ]
@@ -232,8 +231,11 @@ def _function(num_args: int, body: list[str], returns: str) -> tuple[Callable[..
     return scope["f"], src
 
 
-def _stacked(outputs: list[str], shape: tuple[int, ...]) -> str:
-    return f"np.stack([z + o for o in [{', '.join(outputs)}]]).reshape({shape} + S)"
+def _stacked(outputs: list[str], shape: tuple[int, ...]) -> tuple[list[str], str]:
+    """The lines that write the outputs (arrays or constants, broadcast over the samples) into one array, and
+    its return expression."""
+    lines = [f"    out = np.empty(({len(outputs)},) + S)"] + [f"    out[{i}] = {o}" for i, o in enumerate(outputs)]
+    return lines, f"out.reshape({shape} + S)"
 
 
 def compile_expressions(
@@ -248,8 +250,8 @@ def compile_expressions(
     """
     exprs = np.asarray(exprs, dtype=object)
     writer = _Writer(_argument_names(arguments))
-    outputs = _emit_all(writer, exprs)
-    return _function(len(arguments), writer.lines, _stacked(outputs, exprs.shape))
+    stack, returns = _stacked(_emit_all(writer, exprs), exprs.shape)
+    return _function(len(arguments), writer.lines + stack, returns)
 
 
 def compile_with_derivatives(
@@ -270,9 +272,10 @@ def compile_with_derivatives(
     index = {var.get_id(): g * m + i for g, group in enumerate(arguments) for i, var in enumerate(group)}
     writer = _DerivativeWriter(_argument_names(arguments), index)
     outputs = _emit_all(writer, exprs)
-    body = writer.lines + writer.jacobian_lines(outputs, len(arguments), m)
+    stack, returns = _stacked(outputs, exprs.shape)
+    body = writer.lines + writer.jacobian_lines(outputs, len(arguments), m) + stack
     jac_shape = (len(arguments), *exprs.shape, m)
-    return _function(len(arguments), body, f"{_stacked(outputs, exprs.shape)}, J.reshape({jac_shape} + S)")
+    return _function(len(arguments), body, f"{returns}, J.reshape({jac_shape} + S)")
 
 
 def symbolic_inverse_dynamics(
