@@ -48,11 +48,15 @@ class RobotDynamics:
     """Vectorised inverse dynamics of the robot's joints, from the plant.
 
     ``tau(q, v, a)``: joint torques/forces (nj, n) for states (nj, n) each.
-    ``jacobians(q, v, a)``: d tau/dq, d tau/dv, d tau/da, stacked (3, nj, nj, n).
+    ``tau_and_jacobians(q, v, a)``: tau and d tau/dq, d tau/dv, d tau/da stacked (3, nj, nj, n), in one pass.
     """
 
     tau: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-    jacobians: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    tau_and_jacobians: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+    def jacobians(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """d tau/dq, d tau/dv, d tau/da, stacked (3, nj, nj, n)."""
+        return self.tau_and_jacobians(q, v, a)[1]
 
 
 def check_urdf(urdf: Path) -> None:
@@ -434,9 +438,16 @@ class Cell:
         # j1 about gravity: the dynamics do not depend on its angle, set to 0 (about half the operations)
         tau, qva = symbolic_inverse_dynamics(self.plant, self.context, self.robot_joints, self.base_turns_about_gravity)
         tau_f, _ = compile_expressions(tau, qva)
-        if len(self.robot_joints) <= 3:
-            jac_f, _ = compile_expressions(np.stack([Jacobian(tau, x) for x in qva]), qva)  # (3 wrt, nj tau, nj var)
-            return RobotDynamics(tau_f, jac_f)
+        if len(self.robot_joints) > 3:
+            return RobotDynamics(tau_f, compile_with_derivatives(tau, qva)[0])
+        nj, jac = len(tau), np.stack([Jacobian(tau, x) for x in qva])  # (3 wrt, nj tau, nj var)
+        both_f, _ = compile_expressions(np.concatenate([tau, jac.ravel()]), qva)  # sharing their subexpressions
+
+        def tau_and_jac(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            both = both_f(q, v, a)
+            return both[:nj], both[nj:].reshape(jac.shape + both.shape[1:])
+
+        return RobotDynamics(tau_f, tau_and_jac)
         tau_and_jac, _ = compile_with_derivatives(tau, qva)
 
         def jac_f(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -84,12 +84,11 @@ def drive_samples(drive: DriveModel, dynamics: RobotDynamics, js: JointSamples) 
     """Link torques from the plant's compiled inverse dynamics (Eq. 1), then Eqs. 1-4 per motor, at the joint
     samples; with their gradients when the samples have them (chain rule through the dynamics' Jacobians)."""
     flat, n = js.q, js.s.size
-    tau = dynamics.tau(flat[0], flat[1], flat[2])
     if js.d_q is None:
-        return Samples(js.seg, js.s, flat, motor_samples(drive, tau, flat[1]))
+        return Samples(js.seg, js.s, flat, motor_samples(drive, dynamics.tau(flat[0], flat[1], flat[2]), flat[1]))
     d_flat = js.d_q
     nvar, nj = d_flat.shape[1], d_flat.shape[2]
-    J = dynamics.jacobians(flat[0], flat[1], flat[2])  # (3 wrt q, v, a; nj tau; nj var; n)
+    tau, J = dynamics.tau_and_jacobians(flat[0], flat[1], flat[2])  # J: (3 wrt q, v, a; nj tau; nj var; n)
     # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
     d_tau = np.ascontiguousarray(
         (J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar))
