@@ -16,6 +16,7 @@ import numpy as np
 BRACKET_PARTS = 32  # a bracket is first narrowed to the one of this many equal parts that holds its root
 _PART_ENDS = np.linspace(0.0, 1.0, BRACKET_PARTS + 1)
 _ORDERS = np.arange(16.0)  # k, the factor of d/ds s^k (polynomials of up to 16 coefficients)
+_ROUNDING = 8 * np.finfo(float).eps  # of a polynomial's value on [0, 1], relative to the sum of |coefficients|
 ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
 NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
 NEWTON_DONE = 1e-7  # a Newton step (in units of a segment) this short leaves the root to rounding
@@ -54,7 +55,7 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     pts = np.ones((rows, nc - 1))  # 0, the extremes in (0, 1) (1.0 where there are fewer), 1
     pts[:, 0] = 0.0
     pts[:, 1:-1] = unit_roots(d1[:, 1:] * _ORDERS[1 : nc - 1])
-    v = _value_and_slope(d1[:, None, :], pts)[0]
+    v = _value(d1[:, None, :], pts)
     v[(np.abs(v).reshape(nseg, nj, -1) <= rest[:, :, None]).reshape(v.shape)] = 0.0
     # A sign change between points, or through a zero on one (the roots of a symmetric timing often fall on an
     # extreme within the rest band): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
@@ -84,14 +85,14 @@ def bracketed_roots(
     is within ~NEWTON_DONE^2. Near a tangency (two roots of a shallow dip) it is slow: on, bisecting where it
     leaves the bracket, until |f| is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE."""
     points = lo[:, None] + (hi - lo)[:, None] * _PART_ENDS
-    values = _value_and_slope(c[:, None, :], points)[0]
+    values = _value(c[:, None, :], points)
     values[:, 0], values[:, -1] = f_lo, f_hi
     m, k = np.arange(len(c)), np.argmax(values[:, 1:] * f_lo[:, None] <= 0, axis=1)  # the first point past it
     lo, hi, f_lo, f_hi = points[m, k], points[m, k + 1], values[m, k], values[m, k + 1]
     s = lo - f_lo * (hi - lo) / (f_hi - f_lo)
     if start is not None:
         s = np.where((start > lo) & (start < hi), start, s)  # (NaN compares false)
-    noise = 8 * np.finfo(float).eps * np.abs(c).sum(axis=1)  # rounding of the polynomial on [0, 1]
+    noise = _ROUNDING * np.abs(c).sum(axis=1)  # rounding of the polynomial on [0, 1]
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(2):  # a zero slope steps to the bracket's end (fmin / fmax drop a 0 / 0)
             f, slope = _value_and_slope(c, s)
@@ -136,25 +137,29 @@ def unit_roots(c: np.ndarray) -> np.ndarray:
         a0, a1, a2 = (c[:, k] if k < nc else np.zeros(rows) for k in range(3))
         disc = a1 * a1 - 4 * a2 * a0
         q = -0.5 * (a1 + np.copysign(np.sqrt(np.maximum(disc, 0.0)), a1))  # the roots q / a2, a0 / q
+        r = np.empty((rows, 2))
         with np.errstate(divide="ignore", invalid="ignore"):
-            r1, r2 = q / a2, a0 / q  # NaN and inf are no root in (0, 1)
-        real = disc >= 0
-        r1[~(real & (r1 > 0) & (r1 < 1))] = 1.0
-        r2[~(real & (r2 > 0) & (r2 < 1))] = 1.0
-        if nc == 2:
-            return r2[:, None]
-        out = np.empty((rows, 2))
-        np.minimum(r1, r2, out=out[:, 0])
-        np.maximum(r1, r2, out=out[:, 1])
-        return out
+            np.divide(q, a2, out=r[:, 0])
+            np.divide(a0, q, out=r[:, 1])  # NaN and inf are no root in (0, 1)
+        r[~((disc >= 0)[:, None] & (r > 0) & (r < 1))] = 1.0
+        r.sort(axis=1)
+        return r[:, : max(nc - 1, 0)]
     ends = np.ones((rows, nc))
     ends[:, 0] = 0.0
     ends[:, 1:-1] = unit_roots(c[:, 1:] * _ORDERS[1:nc])
-    f = _value_and_slope(c[:, None, :], ends)[0]
+    f = _value(c[:, None, :], ends)
     row, k = np.nonzero(f[:, :-1] * f[:, 1:] < 0)
     out = np.ones((rows, nc - 1))
     out[row, k] = bracketed_roots(c[row], ends[row, k], ends[row, k + 1], f[row, k], f[row, k + 1])
     return np.sort(out, axis=1)
+
+
+def _value(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """sum_k c[..., k] s^k (Horner's rule), broadcast as in _value_and_slope."""
+    f = c[..., -1]
+    for k in range(c.shape[-1] - 2, -1, -1):
+        f = f * s + c[..., k]
+    return f
 
 
 def _value_and_slope(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
