@@ -14,6 +14,7 @@ import csv
 import dataclasses as dc
 import io
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,8 @@ from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.errors import DrakeCellError
 from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
-from drake_cell.solve import initial_guesses, optimize_model
+from drake_cell.solve import best_of_starts, best_solution, initial_guesses
+from drake_cell.timing_program import TimingProblem
 from drake_cell.via_plan import ViaPlan
 
 UNREACHABLE = "unreachable"  # no solve: a via-point out of the robot's reach whatever the timing
@@ -127,32 +129,50 @@ class Optimum:
     cycle_time_s: float = np.nan
 
 
-def least_energy(model: CaseModel, rng: SweepRange) -> Optimum:
-    """The free-cycle-time optimum of a placed cell, from the chord and centripetal guesses at the first of
-    optimize's default start times (a quarter into the range): two starts instead of six (all six where
-    neither ends optimal: solve.fallback_starts)."""
+def least_energy(
+    model: CaseModel, rng: SweepRange, neighbours: Sequence[np.ndarray] = ()
+) -> tuple[Optimum, np.ndarray | None]:
+    """The free-cycle-time optimum of a placed cell and its decision vector (None unless optimal), from the chord
+    and centripetal guesses at the first of optimize's default start times (a quarter into the range): two starts
+    instead of six. Where one of them fails, the placement is one where the start matters (near the edge of the
+    reach, where the guesses' via-points leave it): there the optima of its ``neighbours`` (decision vectors of
+    the neighbouring placements) are starts too; where none ends optimal, solve.fallback_starts."""
     lo, hi = rng.t_to, rng.t_from
-    s = optimize_model(model, cycle_time_range=(lo, hi), starts=initial_guesses(model, lo + (hi - lo) / 4))
+    problem = TimingProblem(model, cycle_time_range=(lo, hi))
+    solutions = [problem.solve(x0, "snopt", name) for name, x0 in initial_guesses(model, lo + (hi - lo) / 4).items()]
+    if all(s.success for s in solutions):
+        s = best_solution(solutions)
+    else:
+        s = best_of_starts(problem, {f"neighbour {k + 1}": x for k, x in enumerate(neighbours)}, solved=solutions)
     if not s.success:
-        return Optimum(s.status.value)
-    return Optimum(s.status.value, s.evaluation.energy_total_J, s.evaluation.cycle_time_s)
+        return Optimum(s.status.value), None
+    return Optimum(s.status.value, s.evaluation.energy_total_J, s.evaluation.cycle_time_s), model.vector(s.timing)
 
 
 def solve_column(
     preset: str, regenerative: bool, x: float, ys: np.ndarray, strokes: np.ndarray, rng: SweepRange
 ) -> tuple[list[list[Optimum]], list[Optimum]]:
     """The redundant cell's optima at the placements (x, y) for each y and stroke, (ny, nh), and the robot
-    alone's, (ny,) (a unit of work for a process pool)."""
+    alone's, (ny,) (a unit of work for a process pool). A placement's neighbours (least_energy) are the last
+    optima at the previous y with the same stroke and at the previous stroke with the same y."""
     cell = Cell.from_yaml(preset)
     redundant, robot = [], []
+    below: dict[int, np.ndarray] = {}  # per stroke, the last optimum along y
+    robot_below: list[np.ndarray] = []
     for y in ys:
-        row = []
-        for H in strokes:
+        row, left = [], None
+        for h, H in enumerate(strokes):
             model = CaseModel.build(
                 placed_cell(cell, (x, y), H), Case(regenerative=regenerative, via_timing="synchronized")
             )
-            reach = might_reach(model.plan, np.zeros((1, 3)), H)[0]
-            row.append(least_energy(model, rng) if reach else Optimum(UNREACHABLE))
+            if not might_reach(model.plan, np.zeros((1, 3)), H)[0]:
+                row.append(Optimum(UNREACHABLE))
+                continue
+            near = [v for v in (below.get(h), left) if v is not None]
+            optimum, x_opt = least_energy(model, rng, near)
+            row.append(optimum)
+            if x_opt is not None:
+                below[h] = left = x_opt
         redundant.append(row)
         try:  # the robot alone's via-points are fixed: out of reach is found by building its model
             alone = CaseModel.build(
@@ -162,7 +182,10 @@ def solve_column(
         except DrakeCellError:
             robot.append(Optimum(UNREACHABLE))
             continue
-        robot.append(least_energy(alone, rng))
+        optimum, x_opt = least_energy(alone, rng, robot_below[-1:])
+        robot.append(optimum)
+        if x_opt is not None:
+            robot_below.append(x_opt)
     return redundant, robot
 
 

@@ -391,7 +391,8 @@ def layout_section(layout: dict) -> list[str]:
         f"{x[-1]:.3f} m by {y[0]:.3f} .. {y[-1]:.3f} m (spacing {spacing} m: the box of the offsets at which the "
         f"robot may reach the task), and each stroke H in {', '.join(f'{h:.3g}' for h in H)} m; beside it the robot "
         f"alone at each placement. Each point is one free-cycle-time solve (the chord and centripetal starts at "
-        f"one cycle time) after a reach check; of the redundant cell's {sum(layout['status_counts'].values())} "
+        f"one cycle time; where one of them fails, from its neighbours' optima in the grid too) after a reach "
+        f"check; of the redundant cell's {sum(layout['status_counts'].values())} "
         f"points: {counts}. Every point is in [layout/layout.csv](layout/layout.csv); `drake-cell reproduce "
         "--layout-grid NXxNYxNH` runs a denser grid.",
         "",

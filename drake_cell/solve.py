@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -57,11 +57,13 @@ def scale_to(model: CaseModel, x: np.ndarray, cycle_time: float) -> np.ndarray:
     return np.concatenate([x[:nv] * (cycle_time / np.sum(x[: model.num_segments])), x[nv:]])
 
 
-def best_of_starts(problem: TimingProblem, starts: Mapping[str, np.ndarray], solver: str = "snopt") -> Solution:
-    """Solves from every start; the optimal solution of least energy, or, when none is optimal, the one
-    nearest to feasibility. Before it says so, what a careful user would try next (fallback_starts; the free
-    form's starts come from the 434's optima, which had theirs)."""
-    solutions = [problem.solve(x0, solver, name) for name, x0 in starts.items()]
+def best_of_starts(
+    problem: TimingProblem, starts: Mapping[str, np.ndarray], solver: str = "snopt", solved: Sequence[Solution] = ()
+) -> Solution:
+    """Solves from every start; the optimal solution of least energy (among those and the ``solved`` ones of the
+    same problem), or, when none is optimal, the one nearest to feasibility. Before it says so, what a careful
+    user would try next (fallback_starts; the free form's starts come from the 434's optima, which had theirs)."""
+    solutions = [*solved, *(problem.solve(x0, solver, name) for name, x0 in starts.items())]
     if not any(s.success for s in solutions) and problem.model.control_points is None:
         more = fallback_starts(problem, solutions, solver)
         solutions += [problem.solve(x0, solver, name) for name, x0 in more.items()]

@@ -187,10 +187,27 @@ def test_layout_placement_whose_two_starts_fail_is_solved_from_the_spread_starts
     cell = placed_cell(Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"), (-0.782654, -0.176055), 1.0)
     model = CaseModel.build(cell, Case(via_timing="synchronized"))
     rng = SweepRange()
-    got = least_energy(model, rng)
+    got, _ = least_energy(model, rng)
     best = optimize(cell, Case(via_timing="synchronized"), cycle_time_range=(rng.t_to, rng.t_from))
     assert got.status == "optimal" and best.success, best.detail
     assert got.energy_J <= best.energy_total_J * (1 + 1e-9)
+
+
+def test_layout_placement_at_the_edge_of_the_reach_is_solved_from_its_neighbours_optimum():
+    """The same placement: one of its two starts fails, the other ends in a poor local optimum, and optimize's six
+    starts end in one too (29.3 and 24.6 J, where the placements around it need 14.5 to 15.9 J). From the optimum
+    of its neighbour in the layout grid (the same place with a 0.8 m stroke) it ends far nearer that energy."""
+    base, case, rng = (
+        Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"),
+        Case(via_timing="synchronized"),
+        SweepRange(),
+    )
+    neighbour, x_neighbour = least_energy(CaseModel.build(placed_cell(base, (-0.782654, -0.176055), 0.8), case), rng)
+    cell = placed_cell(base, (-0.782654, -0.176055), 1.0)
+    got, _ = least_energy(CaseModel.build(cell, case), rng, [x_neighbour])
+    six = optimize(cell, case, cycle_time_range=(rng.t_to, rng.t_from))
+    assert got.status == "optimal" and neighbour.status == "optimal" and six.success, six.detail
+    assert abs(got.energy_J - neighbour.energy_J) < 0.5 * abs(six.energy_total_J - neighbour.energy_J)
 
 
 @pytest.mark.parametrize("seed", range(RANDOM_TASKS))
