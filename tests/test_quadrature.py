@@ -84,6 +84,21 @@ def test_velocity_roots_of_a_narrow_dip_to_rounding():
     np.testing.assert_allclose(np.sort(s[joint == 1]), 0.4 + np.array([-1, 1]) * np.sqrt(1e-12 / 2.6), atol=1e-13)
 
 
+def test_velocity_roots_on_the_ends_of_the_brackets_parts_exactly():
+    """A root that falls on an end of its bracket's parts (a symmetric timing's do: 1/4 of a segment is one of
+    [0, 1]'s, where the search stops without another Newton step), one at 3/4 (inside a part), and one 1e-9
+    beside a part's end: each to rounding."""
+    cases = {
+        "quarter": ([0.25, 1.7, -0.6], [0.25]),
+        "three quarters": ([0.75, -0.4, 2.2], [0.75]),
+        "beside a part's end": ([0.25 + 1e-9, 1.7, -0.6], [0.25 + 1e-9]),
+    }
+    coeffs = np.stack([_position(r) for r, _ in cases.values()], axis=-1)[None]
+    seg, s, joint = velocity_roots(coeffs, np.full((1, len(cases)), 1e-15))
+    for j, (_, exact) in enumerate(cases.values()):
+        np.testing.assert_allclose(np.sort(s[joint == j]), exact, rtol=0, atol=1e-15)
+
+
 def test_velocity_roots_of_the_free_forms_quintics_to_rounding():
     """Quintic positions (the free form's B-spline pieces, a velocity of degree 4): three sign changes within
     0.012 of the segment, a narrow dip beside a simple root, and four spread roots; every root to rounding,
