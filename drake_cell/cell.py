@@ -215,7 +215,13 @@ def check_mechanics(plant: MultibodyPlant, roles: Roles, cfg: CellConfig) -> Non
             continue
         if not body.default_mass() >= 0:
             raise DrakeCellError(f"link {body.name()!r}: expected a mass >= 0, got {body.default_mass():g} kg")
-        if not body.default_spatial_inertia().IsPhysicallyValid():
+        inertia = body.default_spatial_inertia()
+        if not np.all(np.isfinite(inertia.CopyToFullMatrix6())):  # a centre of mass far enough out overflows
+            com = ", ".join(f"{v:g}" for v in inertia.get_com())
+            raise DrakeCellError(
+                f"link {body.name()!r}: its inertia about its frame is not finite (centre of mass at ({com}) m)"
+            )
+        if not inertia.IsPhysicallyValid():
             raise DrakeCellError(f"link {body.name()!r}: its inertia is not physically valid (triangle inequality)")
         group = plant.GetBodiesWeldedTo(body)  # a massless link (a flange, a frame) welded to a massive one is fine
         if not sum(b.default_mass() for b in group) > 0:

@@ -251,6 +251,11 @@ def _preset(path: tuple, value):
         (_set(("link", "link1", "inertia"), "ixx", "5"), None, "link 'link1': its inertia (ixx, iyy, izz, ixy, ixz"),
         (_set(("link", "link2", "inertial/mass"), "value", "nan"), None, "expected finite numbers"),
         (
+            _set(("link", "link2", "inertial/origin"), "xyz", "0.175 1e300 0"),  # found by `make fuzz`: a traceback
+            None,
+            "link 'link2': its inertia about its frame is not finite (centre of mass at (0.175, 1e+300, 0) m)",
+        ),
+        (
             _set(("link", "link2", "inertial/mass"), "value", "-3"),
             None,
             "link 'link2': expected a mass >= 0, got -3 kg",
