@@ -294,7 +294,17 @@ class Cell:
     """
 
     def __init__(self, config: CellConfig):
-        cfg = validated(config)
+        self._build(validated(config))
+
+    @classmethod
+    def _of_validated(cls, cfg: CellConfig) -> Cell:
+        """The cell of a preset that load_config, config_from_dict or with_changes has just validated (a second
+        validation, a YAML round trip, would cost about half of building the cell)."""
+        cell = cls.__new__(cls)
+        cell._build(cfg)
+        return cell
+
+    def _build(self, cfg: CellConfig) -> None:
         self._config = cfg
         self.plant, self.context = build_plant(cfg)
         plant = self.plant
@@ -331,18 +341,18 @@ class Cell:
     def from_yaml(cls, path: str | Path) -> Cell:
         """The cell of a preset YAML file (its URDF is found relative to the file), or of a packaged preset
         by name: ``Cell.from_yaml("paper_literal")``."""
-        return cls(load_config(preset_path(path)))
+        return cls._of_validated(load_config(preset_path(path)))
 
     @classmethod
     def from_dict(cls, data: dict, base_dir: str | Path = ".") -> Cell:
         """The cell of a preset given as plain data (the YAML file's content); a relative URDF is found
         from ``base_dir``."""
-        return cls(config_from_dict(data, base_dir))
+        return cls._of_validated(config_from_dict(data, base_dir))
 
     def with_changes(self, changes: Mapping[str, Any] | None = None, **fields: Any) -> Cell:
         """A new cell with preset values replaced, by dotted path or keyword: ``cell.with_changes(payload_kg=1.0)``,
         ``cell.with_changes({"linear_unit.resistance_ohm": 0.78, "motors[2].peak_torque_Nm": 2.0})``."""
-        return Cell(with_changes(self._config, {**(changes or {}), **fields}))
+        return Cell._of_validated(with_changes(self._config, {**(changes or {}), **fields}))
 
     @property
     def config(self) -> CellConfig:
