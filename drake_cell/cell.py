@@ -464,9 +464,3 @@ class Cell:
             return both[:nj], both[nj:].reshape(jac.shape + both.shape[1:])
 
         return RobotDynamics(tau_f, tau_and_jac)
-        tau_and_jac, _ = compile_with_derivatives(tau, qva)
-
-        def jac_f(q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-            return tau_and_jac(q, v, a)[1]
-
-        return RobotDynamics(tau_f, jac_f)
