@@ -64,10 +64,28 @@ def _group(pgid: int) -> list[str]:
     return [f"{pid} {cmd[:120]}" for pid, _, group, cmd in _processes() if group == pgid]
 
 
-def after(seconds: float):
-    """When to interrupt: that long after the start."""
-    t0 = time.monotonic()
-    return lambda pid: time.monotonic() - t0 >= seconds
+def catches_sigint(pid: int) -> bool:
+    """Whether the process has its own SIGINT handler installed (Linux: SigCgt in /proc/PID/status): its imports
+    are done and its command runs. (A fixed delay is not enough: under a loaded machine's imports, a process
+    started ignoring SIGINT lost the signal and ran to the end.)"""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught, 16) & (1 << (signal.SIGINT - 1)))
+
+
+def handler_installed(then_s: float):
+    """When to interrupt: ``then_s`` after the process installed its SIGINT handler."""
+    since = []
+
+    def ready(pid: int) -> bool:
+        if not since and catches_sigint(pid):
+            since.append(time.monotonic())
+        return bool(since) and time.monotonic() - since[0] >= then_s
+
+    return ready
 
 
 def workers_started(then_s: float = 0.0):
@@ -180,7 +198,7 @@ def test_ctrl_c_stops_a_sweep_inside_the_solver_with_one_line(tmp_path, ignored)
     """SNOPT turns the KeyboardInterrupt raised in its callback into its own RuntimeError: still one line, 130."""
     csv = tmp_path / "sweep.csv"
     code, elapsed, stdout, err, left = _interrupt(
-        ["sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(csv)], after(3.0), ignored=ignored
+        ["sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(csv)], handler_installed(1.5), ignored=ignored
     )
     print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
     assert code == 130 and err == "drake-cell sweep: interrupted\n" and stdout == ""
@@ -197,7 +215,9 @@ def test_ctrl_c_clears_the_progress_bar_before_its_line(tmp_path):
         cwd=REPO, env=_env(), stdout=subprocess.DEVNULL, stderr=follower, start_new_session=True,
     )  # fmt: skip
     os.close(follower)
-    time.sleep(3.0)
+    ready, deadline = handler_installed(1.5), time.monotonic() + 60
+    while not ready(p.pid) and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
     os.killpg(p.pid, signal.SIGINT)
     assert p.wait(timeout=30) == 130
     screen = b""
