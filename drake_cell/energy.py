@@ -15,13 +15,7 @@ import numpy as np
 from drake_cell.model import CaseModel
 from drake_cell.motion import Motion, absolute_times, samples_at
 from drake_cell.piecewise import PiecewiseSpline, locate
-from drake_cell.quadrature import (
-    nodes_on_pieces,
-    piece_ends,
-    pieces,
-    sign_change_roots,
-    velocity_roots,
-)
+from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_change_roots, velocity_roots
 from drake_cell.samples import Samples, dense, weighted_sum
 from drake_cell.table_motion import table_energy, table_power_partials
 

@@ -25,7 +25,7 @@ from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.errors import DrakeCellError
 from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
-from drake_cell.solve import best_of_starts, best_solution, initial_guesses
+from drake_cell.solve import best_of_starts, best_solution, default_starts
 from drake_cell.timing_program import TimingProblem
 from drake_cell.via_plan import ViaPlan
 
@@ -139,7 +139,9 @@ def least_energy(
     the neighbouring placements) are starts too; where none ends optimal, solve.fallback_starts."""
     lo, hi = rng.t_to, rng.t_from
     problem = TimingProblem(model, cycle_time_range=(lo, hi))
-    solutions = [problem.solve(x0, "snopt", name) for name, x0 in initial_guesses(model, lo + (hi - lo) / 4).items()]
+    # The first two of optimize's starts, by their names: the fallback's spread of starts then skips them.
+    first = dict(list(default_starts(model, None, (lo, hi)).items())[:2])
+    solutions = [problem.solve(x0, "snopt", name) for name, x0 in first.items()]
     if all(s.success for s in solutions):
         s = best_solution(solutions)
     else:

@@ -80,7 +80,7 @@ def bracketed_roots(
     the secant.
 
     The bracket is first narrowed to the first of BRACKET_PARTS equal parts where the sign changes (the
-    polynomial on all of them in one product). From the secant there, two Newton steps kept in the bracket
+    polynomial on all of them at once, by Horner's rule). From the secant there, two Newton steps kept in the bracket
     reach rounding at a simple root: Newton converges quadratically, after a step below NEWTON_DONE the root
     is within ~NEWTON_DONE^2. Near a tangency (two roots of a shallow dip) it is slow: on, bisecting where it
     leaves the bracket, until |f| is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE."""

@@ -194,9 +194,9 @@ def test_layout_placement_whose_two_starts_fail_is_solved_from_the_spread_starts
 
 
 def test_layout_placement_at_the_edge_of_the_reach_is_solved_from_its_neighbours_optimum():
-    """The same placement: one of its two starts fails, the other ends in a poor local optimum, and optimize's six
-    starts end in one too (29.3 and 24.6 J, where the placements around it need 14.5 to 15.9 J). From the optimum
-    of its neighbour in the layout grid (the same place with a 0.8 m stroke) it ends far nearer that energy."""
+    """The same placement: its own starts end in a poor local optimum (optimize's six: 24.5 J, where the same place
+    with a 0.8 m stroke needs 14.5 J). From the optimum of that neighbour in the layout grid it ends far nearer
+    the neighbour's energy (16.6 J; `pytest -s` prints the three)."""
     base, case, rng = (
         Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"),
         Case(via_timing="synchronized"),
@@ -207,6 +207,8 @@ def test_layout_placement_at_the_edge_of_the_reach_is_solved_from_its_neighbours
     got, _ = least_energy(CaseModel.build(cell, case), rng, [x_neighbour])
     six = optimize(cell, case, cycle_time_range=(rng.t_to, rng.t_from))
     assert got.status == "optimal" and neighbour.status == "optimal" and six.success, six.detail
+    print(f"from the neighbour {got.energy_J:.4f} J, optimize {six.energy_total_J:.4f} J, ", end="")
+    print(f"the neighbour itself {neighbour.energy_J:.4f} J")
     assert abs(got.energy_J - neighbour.energy_J) < 0.5 * abs(six.energy_total_J - neighbour.energy_J)
 
 
