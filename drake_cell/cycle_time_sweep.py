@@ -22,7 +22,7 @@ from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
 from drake_cell.paper import PAPER_SWEEP_S
 from drake_cell.solution import Solution
-from drake_cell.solve import best_of_starts, free_form_starts, initial_guesses, perturbed_restarts, scale_to
+from drake_cell.solve import best_of_starts, free_form_starts, initial_guesses, scale_to
 from drake_cell.timing import MAX_DURATION_S
 from drake_cell.timing_program import TimingProblem
 
@@ -101,8 +101,7 @@ def sweep_model(
     model: CaseModel, rng: SweepRange = SweepRange(), solver: str = "snopt", progress: bool = True, label: str = "sweep"
 ) -> SweepResult:
     """Optimum at each T from rng.t_from down to rng.t_to; halts at the first T with no feasible solution.
-    The free form starts from the 434's optimum at T (fitted) and from its previous optimum, and with regeneration
-    restarts from its optimum perturbed (solve.perturbed_restarts)."""
+    The free form starts from the 434's optimum at T (fitted) and from its previous optimum."""
     solutions, times = [], []
     previous: np.ndarray | None = None
     bar = tqdm(rng.cycle_times(), desc=label, unit="T", disable=not progress, leave=False)
@@ -113,7 +112,7 @@ def sweep_model(
         if previous is not None:
             starts = {"previous": scale_to(model, previous, float(T)), **starts}
         problem = TimingProblem(model, cycle_time=float(T))
-        rec = perturbed_restarts(problem, best_of_starts(problem, starts, solver), solver)
+        rec = best_of_starts(problem, starts, solver)
         solutions.append(rec)
         times.append(float(T))
         if not rec.success:

@@ -115,16 +115,6 @@ def via_point_misses(model: CaseModel, x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(model.cell.tool_positions(q) - p_W, axis=1)
 
 
-def perturbed(model: CaseModel, x: np.ndarray, scale: float, rng: np.random.Generator) -> np.ndarray:
-    """x with its free control points moved by normal noise of ``scale`` times their largest magnitude, projected
-    onto the via-points again (a restart off the kink where a solve stalled)."""
-    index, _ = held_entries(model)
-    free = np.setdiff1d(np.arange(model.num_vars, len(x)), index)
-    y = x.copy()
-    y[free] += scale * np.max(np.abs(x[free])) * rng.normal(size=free.size)
-    return project(model, y)
-
-
 def control_point_metric(model: CaseModel, x: np.ndarray) -> np.ndarray:
     """The Gauss-Newton Hessian (nvar, nvar) at x of the drives' copper losses, sum_j R_j / k_t,j^2 times the
     integral of tau_m,j^2 (Eq. 5's dominant term) on the energy's quadrature nodes: the solver measures the

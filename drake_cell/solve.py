@@ -19,15 +19,6 @@ from drake_cell.timing import MAX_DURATION_S, Timing
 from drake_cell.timing_program import SOLVERS, TimingProblem
 
 FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time solve starts
-# The free form stalls on a Coulomb kink (a velocity touching zero) that its optimum's neighbours pass: with
-# regeneration, after its best start, it restarts this many times from the best optimum so far with its control
-# points perturbed at random (a fixed seed: the answer is reproducible) by PERTURBATION of their largest magnitude
-# (at K = 60, T = 3 s: robot alone 15.8037 -> 15.8018 J, redundant 16.6717 -> 16.6490 J). Without regeneration
-# it starts from the regenerative optimum instead (a solve costs it about five times as much), the one before
-# those restarts (from the later one the robot alone's ended 0.06 J higher, at 20.5198 J: the kinks' luck).
-PERTURBED_RESTARTS = 2
-PERTURBATION = 1e-3
-PERTURBATION_SEED = 0
 
 
 def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray]:
@@ -118,43 +109,28 @@ def optimize_model(
     cycle_time_range: tuple[float, float] | None = None,
     solver: str = "snopt",
     starts: Mapping[str, np.ndarray] | None = None,
-    restarts: int = PERTURBED_RESTARTS,
+    keep_tangencies: bool = True,
 ) -> Solution:
     """optimize() on a built case model, from decision vectors (default: the chord and centripetal guesses;
     for the free form, the B-spline fitted to each distinct 434 optimum from them, and without regeneration
-    the regenerative free form's optimum from there too, before any perturbed restart: from the 434's shape the
-    non-regenerative free form finds poorer local optima). The regenerative free form then restarts ``restarts``
-    times from its optimum perturbed (perturbed_restarts)."""
+    the regenerative free form's optimum from there too: from the 434's shape the non-regenerative free form
+    finds poorer local optima). ``keep_tangencies`` as in TimingProblem.
+
+    The non-regenerative free form's regenerative start is that optimum without its kept tangencies: from the
+    one with them (K = 60, T = 3 s, the robot alone: 15.7958 against 15.8037 J) it ends at 20.5201 J, from the
+    one without at 20.4632 J (the kinks' luck: each start's own local optimum)."""
     if starts is None:
         starts = default_starts(model, cycle_time, cycle_time_range)
         if model.control_points is not None:
             starts = free_form_starts(model, cycle_time, cycle_time_range, solver, starts)
             if not model.case.regenerative:
                 regen = dc.replace(model, case=dc.replace(model.case, regenerative=True, shared_bus=False))
-                rec = optimize_model(regen, cycle_time, cycle_time_range, solver, restarts=0)
+                rec = optimize_model(regen, cycle_time, cycle_time_range, solver, keep_tangencies=False)
                 if rec.success:
                     x = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
                     starts = {"regenerative optimum": x, **starts}
-    problem = TimingProblem(model, cycle_time, cycle_time_range)
-    return perturbed_restarts(problem, best_of_starts(problem, starts, solver), solver, restarts)
-
-
-def perturbed_restarts(
-    problem: TimingProblem, best: Solution, solver: str, restarts: int = PERTURBED_RESTARTS
-) -> Solution:
-    """The regenerative free form's optimum after ``restarts`` solves from the best one so far perturbed
-    (freeform.perturbed): the least energy of those that end optimal. Any other optimum as it is."""
-    model, rng = problem.model, np.random.default_rng(PERTURBATION_SEED)
-    if model.control_points is None or not model.case.regenerative or not best.success:
-        return best
-    for _ in range(restarts):
-        x = freeform.perturbed(
-            model, freeform.decision_vector(model, best.timing, best.robot_trajectory), PERTURBATION, rng
-        )
-        rec = problem.solve(x, solver, f"{best.start}, perturbed")
-        if rec.success and rec.energy_total_J < best.energy_total_J:
-            best = rec
-    return best
+    problem = TimingProblem(model, cycle_time, cycle_time_range, keep_tangencies)
+    return best_of_starts(problem, starts, solver)
 
 
 def free_form_starts(

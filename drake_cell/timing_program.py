@@ -112,7 +112,10 @@ class TimingProblem:
         model: CaseModel,
         cycle_time: float | None = None,
         cycle_time_range: tuple[float, float] | None = None,
+        keep_tangencies: bool = True,
     ):
+        """``keep_tangencies=False``: where the solver stalls on a velocity touching zero, it does not restart with
+        the velocity kept on its side (the non-regenerative free form's start, solve.optimize_model)."""
         if (cycle_time is None) == (cycle_time_range is None):
             raise DrakeCellError("give either a cycle time or a cycle-time range")
         self.model = model
@@ -134,6 +137,7 @@ class TimingProblem:
         self.peak_bounds = np.repeat(self.bounds.ravel(), self.npieces)  # of each peak (quantity, joint, segment)
         self.refine_floor = REFINED_FROM * self.bounds
         self.reach_constrained = model.plan.targets_move
+        self.keep_tangencies = keep_tangencies
         self._cache_key: bytes | None = None
         self._cache = None
         self._exact: tuple[bytes, Peaks] | None = None
@@ -361,10 +365,7 @@ class TimingProblem:
                     accepted = True
                     steps.append("no lower point nearby")
                     break
-                # The free form moves a dip's control points itself: kept tangencies (a one-off experiment, K = 60,
-                # T = 3 s) took the robot alone to 15.7999 J in 10 s against 15.8018 J in 3 s, and left the
-                # redundant cell's solve failed after five rounds of them.
-                if not self.free_form and self._keep_tangencies(x):
+                if self.keep_tangencies and self._keep_tangencies(x):
                     steps.append("velocities kept off zero")
                 elif self.free_form and energy - lower[1] < FREE_FORM_GAIN * energy:
                     # A restart from a point this little lower gains about as little (K = 60, T = 3 s, redundant:
@@ -447,9 +448,15 @@ class TimingProblem:
         side = np.sign(jerk)  # +1: a minimum of qd, kept >= 0
         near = TANGENT_BELOW * self._exact_peaks(x).speed[joint]
         ends = joint_samples(motion, np.concatenate([seg, seg]), np.concatenate([a, b])).q[1]
-        away = np.all(side * ends[np.tile(joint, 2), np.arange(2 * k.size)].reshape(2, -1) > near, axis=0)
+        ends = side * ends[np.tile(joint, 2), np.arange(2 * k.size)].reshape(2, -1)
         # A tangency: the extremum touches zero, the window's ends are clearly on its side (not the start of
-        # the cycle, at rest, where a velocity leaves zero one way or the other).
+        # the cycle, at rest, where a velocity leaves zero one way or the other). The free form's knot intervals
+        # are short: where its velocity hugs zero, their ends are near zero too; on its side is enough, away
+        # from the cycle's ends.
+        if self.free_form:
+            away = np.all(ends > -near, axis=0) & (seg > 0) & (seg < len(ext) - 1)
+        else:
+            away = np.all(ends > near, axis=0)
         touch = (np.abs(qd) <= near) & (side != 0) & away
         if self._kept is not None:  # not kept already
             for k_seg, k_joint, k_a, k_b, _ in zip(*self._kept, strict=True):
@@ -457,6 +464,8 @@ class TimingProblem:
         if not np.any(touch):
             return False
         new = tuple(v[touch] for v in (seg, joint, a, b, side))
+        if self.free_form:
+            new = self._stretches(motion, ext, new, TANGENT_BELOW * self._exact_peaks(x).speed)
         self._kept = new if self._kept is None else tuple(np.concatenate(p) for p in zip(self._kept, new, strict=True))
         if self._kept_binding is not None:
             self.prog.RemoveConstraint(self._kept_binding)
@@ -470,6 +479,32 @@ class TimingProblem:
         )
         self._cache_key = None
         return True
+
+    @staticmethod
+    def _stretches(motion: Motion, ext: np.ndarray, new: tuple[np.ndarray, ...], near: np.ndarray):
+        """The free form's new tangencies (segment, joint, window start, end, side), each with every knot interval
+        around it on which its joint's velocity stays on its side (within ``near``, per joint) kept whole, up to
+        the intervals at the cycle's ends (at rest there).
+
+        Where the velocity hugs zero over a stretch (the quill descending as slowly as the cycle allows, its
+        Coulomb friction carrying part of its weight), a tangency kept in one interval moves on to the next one,
+        a round each (K = 60, T = 3 s, the robot alone: four rounds, 577 evaluations, 15.7999 J); with the
+        stretch kept, one round (335 evaluations, 15.7958 J)."""
+        nseg, nj = ext.shape[:2]
+        points = np.concatenate([np.zeros((nseg, nj, 1)), ext, np.ones((nseg, nj, 1))], axis=-1)  # ends, extremes
+        n = points.shape[-1]
+        qd = joint_samples(motion.without_gradient(), np.repeat(np.arange(nseg), nj * n), points.ravel()).q[1]
+        qd = qd[np.tile(np.repeat(np.arange(nj), n), nseg), np.arange(nseg * nj * n)].reshape(nseg, nj, n)
+        kept = []
+        for seg, joint, a, b, side in zip(*new, strict=True):
+            kept.append((seg, joint, a, b, side))
+            on_side = np.all(side * qd[:, joint] > -near[joint], axis=1)
+            for step in (-1, 1):
+                k = seg + step
+                while 0 < k < nseg - 1 and on_side[k]:
+                    kept.append((k, joint, 0.0, 1.0, side))
+                    k += step
+        return tuple(np.array(c) for c in zip(*kept, strict=True))
 
     def _kept_excess(self, motion: Motion) -> tuple[np.ndarray, np.ndarray | None]:
         """-side qd / speed bound at the lowest point of side qd in each kept tangency's window (<= 0: on its

@@ -178,19 +178,10 @@ def test_free_form_needs_less_energy_than_the_434(optima, name):
     assert free.energy_total_J < s434.energy_total_J - 0.1
 
 
-MISSED = {  # the issue's targets this model does not reach (measured, README): expected failures, strictly
-    "robot_regen": "15.8018 J against 15.80 J",
-}
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=pytest.mark.xfail(n in MISSED, reason=MISSED.get(n, ""), strict=True)) for n in TARGETS],
-)
+@pytest.mark.parametrize("name", TARGETS)
 def test_free_form_reaches_the_independent_studys_energy(optima, name):
     """The issue's targets at T = 3 s, from an independent SLSQP study of the same model (a quintic B-spline of 60
-    control points): met without regeneration and by the redundant cell; the robot alone's missed by 0.01 % (xfail,
-    strict: a solver that reaches it makes this test fail, to be updated here and in the README)."""
+    control points)."""
     assert optima[name][1].energy_total_J <= TARGETS[name][1]
 
 
