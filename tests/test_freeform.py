@@ -21,7 +21,15 @@ from drake_cell.case import DRIVES
 from drake_cell.drives import motor_samples
 from drake_cell.evaluation import evaluate_vector, profiles
 from drake_cell.export import trajectory_table
-from drake_cell.freeform import control_point_metric, decision_vector, fit, via_errors, whitening
+from drake_cell.freeform import (
+    control_point_metric,
+    decision_vector,
+    fit,
+    held_entries,
+    project,
+    via_errors,
+    whitening,
+)
 from drake_cell.model import CaseModel
 from drake_cell.motion import every_segment, fit_motion, samples_at
 from drake_cell.peaks import quantities
@@ -183,6 +191,32 @@ def test_free_form_reaches_the_independent_studys_energy(optima, name):
     """The issue's targets at T = 3 s, from an independent SLSQP study of the same model (a quintic B-spline of 60
     control points)."""
     assert optima[name][1].energy_total_J <= TARGETS[name][1]
+
+
+@pytest.mark.parametrize("name", ["robot_regen", "redundant_regen"])
+def test_no_small_step_from_the_free_forms_optimum_lowers_its_energy(cell, optima, name, rng):
+    """Eighty steps of 1e-4 of the control points' largest magnitude along random directions of the free control
+    points (projected onto the via-points again) from the regenerative optimum: none lowers the exact energy by
+    more than 1e-7 relative. (The solve stalled on the quill's Coulomb kink, 15.8037 J before its kept stretch,
+    has steps that lower it by 2.8e-6.)"""
+    free = optima[name][1]
+    model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
+    x = decision_vector(model, free.timing, free.robot_trajectory)
+    problem = TimingProblem(model, cycle_time=3.0)
+    energy = problem.energy(x)
+    index, _ = held_entries(model)
+    moved = np.setdiff1d(np.arange(model.num_vars, len(x)), index)
+    h = 1e-4 * np.max(np.abs(x[moved]))
+    changes = []
+    for _ in range(40):
+        d = np.zeros_like(x)
+        d[moved] = rng.normal(size=moved.size)
+        for y in (x + h * d / np.linalg.norm(d), x - h * d / np.linalg.norm(d)):
+            y = project(model, y)
+            assert problem.exact_violation(y)[0] <= 0
+            changes.append((problem.energy(y) - energy) / energy)
+    print(f"{name}: {energy:.5f} J, the lowest step changes E by {min(changes):.2e} (relative)")
+    assert min(changes) > -1e-7
 
 
 @pytest.mark.parametrize("name", CASES)
