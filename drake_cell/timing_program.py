@@ -465,7 +465,8 @@ class TimingProblem:
             return False
         new = tuple(v[touch] for v in (seg, joint, a, b, side))
         if self.free_form:
-            new = self._stretches(motion, ext, new, TANGENT_BELOW * self._exact_peaks(x).speed)
+            before = () if self._kept is None else zip(self._kept[0], self._kept[1], strict=True)
+            new = self._stretches(motion, ext, new, TANGENT_BELOW * self._exact_peaks(x).speed, set(before))
         self._kept = new if self._kept is None else tuple(np.concatenate(p) for p in zip(self._kept, new, strict=True))
         if self._kept_binding is not None:
             self.prog.RemoveConstraint(self._kept_binding)
@@ -481,15 +482,17 @@ class TimingProblem:
         return True
 
     @staticmethod
-    def _stretches(motion: Motion, ext: np.ndarray, new: tuple[np.ndarray, ...], near: np.ndarray):
+    def _stretches(
+        motion: Motion, ext: np.ndarray, new: tuple[np.ndarray, ...], near: np.ndarray, taken: set[tuple[int, int]]
+    ) -> tuple[np.ndarray, ...]:
         """The free form's new tangencies (segment, joint, window start, end, side), each with every knot interval
         around it on which its joint's velocity stays on its side (within ``near``, per joint) kept whole, up to
-        the intervals at the cycle's ends (at rest there).
+        the intervals at the cycle's ends (at rest there) and to those (segment, joint) ``taken`` already.
 
         Where the velocity hugs zero over a stretch (the quill descending as slowly as the cycle allows, its
         Coulomb friction carrying part of its weight), a tangency kept in one interval moves on to the next one,
         a round each (K = 60, T = 3 s, the robot alone: four rounds, 577 evaluations, 15.7999 J); with the
-        stretch kept, one round (335 evaluations, 15.7958 J)."""
+        stretch kept, one round (326 evaluations, 15.7958 J)."""
         nseg, nj = ext.shape[:2]
         points = np.concatenate([np.zeros((nseg, nj, 1)), ext, np.ones((nseg, nj, 1))], axis=-1)  # ends, extremes
         n = points.shape[-1]
@@ -499,10 +502,12 @@ class TimingProblem:
         for seg, joint, a, b, side in zip(*new, strict=True):
             kept.append((seg, joint, a, b, side))
             on_side = np.all(side * qd[:, joint] > -near[joint], axis=1)
+            taken.add((seg, joint))
             for step in (-1, 1):
                 k = seg + step
-                while 0 < k < nseg - 1 and on_side[k]:
+                while 0 < k < nseg - 1 and on_side[k] and (k, joint) not in taken:
                     kept.append((k, joint, 0.0, 1.0, side))
+                    taken.add((k, joint))
                     k += step
         return tuple(np.array(c) for c in zip(*kept, strict=True))
 
