@@ -55,6 +55,12 @@ class SweepResult:
 
 
 MAX_SWEEP_POINTS = 10_000  # a sweep longer than this is a mistake in its range or step
+# After its first point, a sweep of the 434 starts from its previous optimum and from these of the paper's guesses
+# (solve.initial_guesses): on the study's twelve sweeps of 51 points (2026-12-15), the optima from all three starts
+# agreed to 3e-10 relative at every point of the paper's eight and at all but two of the synchronized ones' 204,
+# where the centripetal start ended 3e-3 higher (the previous and chord starts found the optimum) and the previous
+# 1.6e-6 higher (the chord and centripetal starts 1e-7 apart). A third start costs a third of the sweep.
+CONTINUED_WITH = ("chord",)
 
 
 @dc.dataclass(frozen=True)
@@ -101,7 +107,8 @@ def sweep_model(
     model: CaseModel, rng: SweepRange = SweepRange(), solver: str = "snopt", progress: bool = True, label: str = "sweep"
 ) -> SweepResult:
     """Optimum at each T from rng.t_from down to rng.t_to; halts at the first T with no feasible solution.
-    The free form starts from the 434's optimum at T (fitted) and from its previous optimum."""
+    The 434 starts from the paper's guesses at the first T, then from its previous optimum and CONTINUED_WITH;
+    the free form from the 434's optimum at T (fitted) and from its previous optimum."""
     solutions, times = [], []
     previous: np.ndarray | None = None
     bar = tqdm(rng.cycle_times(), desc=label, unit="T", disable=not progress, leave=False)
@@ -109,6 +116,8 @@ def sweep_model(
         starts = initial_guesses(model, float(T))
         if model.control_points is not None:
             starts = free_form_starts(model, float(T), None, solver, starts)
+        elif previous is not None:
+            starts = {k: starts[k] for k in CONTINUED_WITH}
         if previous is not None:
             starts = {"previous": scale_to(model, previous, float(T)), **starts}
         problem = TimingProblem(model, cycle_time=float(T))
