@@ -31,12 +31,12 @@ from drake_cell.freeform import (
     whitening,
 )
 from drake_cell.model import CaseModel
-from drake_cell.motion import every_segment, fit_motion, samples_at
+from drake_cell.motion import every_segment, fit_motion, joint_samples, samples_at
 from drake_cell.peaks import quantities
 from drake_cell.piecewise import PiecewiseSpline, evaluate_at
 from drake_cell.solve import optimize_model
 from drake_cell.table_motion import table_power
-from drake_cell.timing_program import TimingProblem
+from drake_cell.timing_program import TANGENT_BELOW, TimingProblem
 
 # The targets of issue 12 (an independent SLSQP study, K = 60) at T = 3 s; the README gives the exact figures.
 TARGETS = {
@@ -217,6 +217,36 @@ def test_no_small_step_from_the_free_forms_optimum_lowers_its_energy(cell, optim
             changes.append((problem.energy(y) - energy) / energy)
     print(f"{name}: {energy:.5f} J, the lowest step changes E by {min(changes):.2e} (relative)")
     assert min(changes) > -1e-7
+
+
+def test_a_kept_tangency_holds_its_whole_stretch(cell, optima):
+    """At the robot alone's regenerative optimum a velocity touches zero again: it is kept with every knot interval
+    around it on which that joint's velocity stays on its side (a fine grid of each: nowhere past -near), each
+    interval once, and no further (the intervals beyond each end cross to the other side, or end the cycle)."""
+    free = optima["robot_regen"][1]
+    model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
+    x = decision_vector(model, free.timing, free.robot_trajectory)
+    problem = TimingProblem(model, cycle_time=3.0)
+    assert problem._keep_tangencies(x)
+    seg, joint, _, _, side = problem._kept
+    assert len(set(zip(seg.tolist(), joint.tolist(), strict=True))) == seg.size
+    motion = fit_motion(model, x, clamp=True)
+    nseg = motion.num_segments
+    near = TANGENT_BELOW * problem._exact_peaks(x).speed
+    s = np.linspace(0.0, 1.0, 201)
+
+    def lowest(k: int, j: int, sign: float) -> float:
+        return float(np.min(sign * joint_samples(motion, np.full(s.size, k), s).q[1][j]))
+
+    stretches = []
+    for j, sign in set(zip(joint.tolist(), side.tolist(), strict=True)):
+        kept = np.sort(seg[(joint == j) & (side == sign)])
+        for run in np.split(kept, np.nonzero(np.diff(kept) > 1)[0] + 1):  # the contiguous stretches
+            assert all(lowest(k, j, sign) > -near[j] for k in run)
+            for beyond in (run[0] - 1, run[-1] + 1):
+                assert beyond in (0, nseg - 1) or lowest(beyond, j, sign) <= -near[j]
+            stretches.append(f"j{j + 1} {'+' if sign > 0 else '-'} intervals {run[0]}-{run[-1]}")
+    print(f"kept of {nseg} knot intervals: {', '.join(sorted(stretches))}")
 
 
 @pytest.mark.parametrize("name", CASES)
