@@ -57,9 +57,10 @@ class SweepResult:
 MAX_SWEEP_POINTS = 10_000  # a sweep longer than this is a mistake in its range or step
 # After its first point, a sweep of the 434 starts from its previous optimum and from these of the paper's guesses
 # (solve.initial_guesses): on the study's twelve sweeps of 51 points (2026-12-15), the optima from all three starts
-# agreed to 3e-10 relative at every point of the paper's eight and at all but two of the synchronized ones' 204,
-# where the centripetal start ended 3e-3 higher (the previous and chord starts found the optimum) and the previous
-# 1.6e-6 higher (the chord and centripetal starts 1e-7 apart). A third start costs a third of the sweep.
+# agreed to 3e-10 relative at every point of the paper's eight, and to 1e-6 at all but three of the synchronized
+# ones' 204: at two the centripetal start ended 3e-3 higher (the previous and chord starts found the optimum), at
+# one the previous 1.6e-6 higher (the chord and centripetal starts 1e-7 apart). A third start cost 40 % of a
+# sweep's CPU.
 CONTINUED_WITH = ("chord",)
 
 
