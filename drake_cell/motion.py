@@ -70,11 +70,13 @@ def fit_motion(model: CaseModel, x: np.ndarray, gradient: bool = False, clamp: b
     return Motion(x, spline, model.plan.table_motion(x))
 
 
-def every_segment(nseg: int, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points (segment, s) of normalised times s ((K,) shared, or (nseg, K)), segment by segment."""
+def every_segment(segments: int | np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (segment, s) of normalised times s ((K,) shared, or (nseg, K)), segment by segment, on every one of
+    ``segments`` segments, or on the segments ``segments`` (an index array)."""
+    seg = np.arange(segments) if isinstance(segments, int) else np.asarray(segments)
     s = np.asarray(s, dtype=float)
     per = s.shape[-1]
-    return np.repeat(np.arange(nseg), per), np.broadcast_to(s, (nseg, per)).ravel()
+    return np.repeat(seg, per), np.broadcast_to(s, (seg.size, per)).ravel()
 
 
 def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSamples:

@@ -109,20 +109,27 @@ def _abs_at(model: CaseModel, motion: Motion, which: tuple[np.ndarray, ...], s: 
 
 
 def peak_nodes(
-    model: CaseModel, motion: Motion, grid: np.ndarray, grid_samples: Samples, floor: np.ndarray | None = None
+    model: CaseModel,
+    motion: Motion,
+    grid: np.ndarray,
+    floor: np.ndarray | None = None,
+    segments: np.ndarray | None = None,
 ) -> PeakNodes:
-    """The nodes of the peaks from samples on a grid of every segment: refined twice between grid nodes, then the
-    three points STEP apart about the vertex. With ``floor`` (5, nj), only the peaks whose grid value reaches it are
-    refined (the others are read at their grid node)."""
+    """The nodes of the peaks from samples on a grid of every segment (or of the segments ``segments``, ascending:
+    their peaks alone): refined twice between grid nodes, then the three points STEP apart about the vertex. With
+    ``floor`` (5, nj), only the peaks whose grid value reaches it are refined (the others are read at their grid
+    node)."""
     nseg = motion.num_segments
-    g_grid, _ = quantities(grid_samples)
-    a_grid = np.abs(g_grid).reshape(NQ, g_grid.shape[1], nseg, len(grid))
+    segments = np.arange(nseg) if segments is None else segments
+    g_grid, _ = quantities(samples_at(model, motion.without_gradient(), *every_segment(segments, grid)))
+    a_grid = np.abs(g_grid).reshape(NQ, g_grid.shape[1], len(segments), len(grid))
     k_max = np.argmax(a_grid, axis=-1)
     top = np.take_along_axis(a_grid, k_max[..., None], -1)[..., 0]
-    shape = top.shape
-    every = np.arange(top.size)
+    shape = (*top.shape[:2], nseg)
+    q, j, sel = np.indices(top.shape).reshape(3, -1)
+    every = np.ravel_multi_index((q, j, segments[sel]), shape)
     which = np.nonzero(top >= (0.0 if floor is None else floor[:, :, None]))
-    refined = np.ravel_multi_index(which, shape)
+    refined = np.ravel_multi_index(which, top.shape)  # positions in every
     if refined.size == 0:
         return PeakNodes(shape, every, grid[k_max].ravel(), refined, np.zeros((0, 3)))
     k = np.clip(k_max[which], 1, len(grid) - 2)
@@ -135,7 +142,7 @@ def peak_nodes(
     # it -+ STEP is within 1e-11 of a smooth peak, and smooth in x.
     delta = 0.25 * np.diff(grid)[k - 1]
     s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (m, 3)
-    s2 = parabola_vertex(*s3.T, *_abs_at(model, motion, which, s3).T)
+    s2 = parabola_vertex(*s3.T, *_abs_at(model, motion, (which[0], which[1], segments[which[2]]), s3).T)
     # Snapped to a fixed lattice, the points are piecewise constant in x: the gradient of the top is the
     # exact gradient of the function the solver sees.
     centre = np.clip(np.round(s2 * LATTICE) / LATTICE, STEP, 1 - STEP)
@@ -145,7 +152,6 @@ def peak_nodes(
 def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """Signed value at the peak of |f| of each quantity, joint and segment (5, nj, nseg), and its gradient
     if the motion has them."""
-    nseg = motion.num_segments
-    where = peak_nodes(model, motion, grid, samples_at(model, motion.without_gradient(), *every_segment(nseg, grid)))
+    where = peak_nodes(model, motion, grid)
     peak, d_peak = where.peaks(samples_at(model, motion, *where.points()))
     return peak.reshape(where.shape), None if d_peak is None else d_peak.reshape(-1, *where.shape)

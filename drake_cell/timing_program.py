@@ -37,7 +37,7 @@ from drake_cell.energy import cell_energy
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import evaluate_vector, exact_peaks
 from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel, Peaks
-from drake_cell.motion import Motion, every_segment, fit_motion, joint_samples, samples_at
+from drake_cell.motion import Motion, fit_motion, joint_samples
 from drake_cell.peaks import QUANTITIES, peak_nodes
 from drake_cell.quadrature import velocity_extremes
 from drake_cell.ranges import position_excess
@@ -143,6 +143,8 @@ class TimingProblem:
         self._exact: tuple[bytes, Peaks] | None = None
         self._kept: tuple[np.ndarray, ...] | None = None  # kept tangencies (segment, joint, window start, end, side)
         self._kept_binding = None
+        self._z_scale: np.ndarray | None = None  # in a solve: the variable scaling, the diagonal of z's gradient
+        self._z_checked = False  # whether z's own was found to be it
         self.num_evaluations = 0
         self._preset = model.cell.to_dict()
         # The solver's variables y: the timing vector, then (free form) the free control points in units that
@@ -173,23 +175,21 @@ class TimingProblem:
     def _functions(self, x: np.ndarray, gradient: bool):
         model = self.model
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
-        grid_samples = samples_at(model, motion.without_gradient(), *every_segment(self.npieces, self.grid))
-        where = peak_nodes(model, motion, self.grid, grid_samples, self.refine_floor)
-        # The peaks of the program's rows are sampled with the energy (with its gradients); with gradients and rows
-        # left out (the free form's screening), the others are sampled without, and their Jacobian rows are NaN.
+        # The peaks of the program's rows are sampled with the energy (with its gradients). With gradients and rows
+        # left out (the free form's screening), only the program's segments are sampled for their peaks: the rows
+        # left out are NaN, values and Jacobian (the solver never reads them; values() computes every row).
         rows = self.rows[self.rows < self.n_peaks]
-        read = where if not gradient or rows.size == self.n_peaks else where.only(rows)
+        screened = gradient and rows.size < self.n_peaks
+        segments = np.unique(rows % self.npieces) if screened else None
+        where = peak_nodes(model, motion, self.grid, self.refine_floor, segments)
+        read = where.only(rows) if screened else where
         energy = cell_energy(model, motion, read.points())
         peak, d_peak = read.peaks(energy.extra)
         g_peak = np.abs(peak) / self.peak_bounds[read.index]
         dg_peak = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
-        if read is not where:
-            rest = where.only(np.setdiff1d(np.arange(self.n_peaks), rows))
-            g = np.empty(self.n_peaks)
-            g[rows] = g_peak
-            g[rest.index] = np.abs(rest.peaks(samples_at(model, motion.without_gradient(), *rest.points()))[0])
-            g[rest.index] /= self.peak_bounds[rest.index]
-            g_peak = g
+        if screened:
+            g_peak = np.full(self.n_peaks, np.nan)
+            g_peak[read.index] = np.abs(peak) / self.peak_bounds[read.index]
         parts = [(g_peak, dg_peak)]
         nv = model.num_vars
         if self.reach_constrained:
@@ -210,7 +210,7 @@ class TimingProblem:
         jac = np.empty((len(g), len(x)))
         start = 0
         for k, (v, d) in enumerate(parts):
-            if k == 0 and read is not where:
+            if k == 0 and screened:
                 jac[: self.n_peaks] = np.nan
                 jac[rows] = d.T
             else:
@@ -244,14 +244,23 @@ class TimingProblem:
             grad = out[1] if which == 0 else out[3][rows]
             if self._basis is not None:
                 grad = grad @ self._basis
-            dz = ExtractGradient(z)  # the solver's variable scaling, a diagonal: a product with it scales columns
-            d = np.diag(dz)
-            grad = grad * d if np.count_nonzero(dz) == np.count_nonzero(d) else grad @ dz
+            grad = self._chain(grad, z)
             if which == 0:
                 return AutoDiffXd(out[0], grad)
             return InitializeAutoDiff(out[2][rows], grad)
 
         return f
+
+    def _chain(self, grad: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """A gradient with respect to the solver's variables y as the solver takes it: times the gradient that z (y as
+        autodiff) carries, the program's variable scaling. In a solve, that diagonal is checked once against z's,
+        then used as it is (extracting z's took a tenth of the free form's evaluation)."""
+        if self._z_scale is None or not self._z_checked:
+            dz = ExtractGradient(z)
+            if self._z_scale is None or not np.array_equal(dz, np.diag(self._z_scale)):
+                return grad @ dz
+            self._z_checked = True
+        return grad * self._z_scale
 
     def _build(self) -> MathematicalProgram:
         prog = MathematicalProgram()
@@ -324,6 +333,9 @@ class TimingProblem:
                     nv = self.model.num_vars
                     for v, scale in zip(self.vars[:nv], np.maximum(x[:nv], self.t_min), strict=True):
                         self.prog.SetVariableScaling(v, float(scale))
+                self._z_scale, self._z_checked = np.ones(len(self.vars)), False
+                for i, scale in self.prog.GetVariableScaling().items():
+                    self._z_scale[i] = scale
                 result = s.Solve(self.prog, y, options)
                 x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
                 if self.free_form:  # the via-points exactly (the solver meets its equalities to its tolerance)
@@ -529,7 +541,7 @@ class TimingProblem:
         """Drops the kept tangencies and restores the bounds of a solve."""
         if self._kept_binding is not None:
             self.prog.RemoveConstraint(self._kept_binding)
-        self._kept = self._kept_binding = self._cache_key = None
+        self._kept = self._kept_binding = self._cache_key = self._z_scale = None
         self.limits.evaluator().UpdateUpperBound(self.limits_ub[self.rows])
 
     def energy(self, x: np.ndarray) -> float:
