@@ -159,7 +159,8 @@ class TimingProblem:
 
     # ---- the functions, with gradients, computed once per x ---------------------
     def functions(self, x: np.ndarray):
-        """Cost E and its gradient; constraint values g (peaks / bounds, reach) and their Jacobian."""
+        """Cost E and its gradient; constraint values g (peaks / bounds, reach, via-points, tangencies) and the
+        Jacobian of the program's rows of g (the limit rows in the program, then every row from n_g on)."""
         key = x.tobytes()
         if key == self._cache_key:
             return self._cache
@@ -177,7 +178,7 @@ class TimingProblem:
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
         # The peaks of the program's rows are sampled with the energy (with its gradients). With gradients and rows
         # left out (the free form's screening), only the program's segments are sampled for their peaks: the rows
-        # left out are NaN, values and Jacobian (the solver never reads them; values() computes every row).
+        # left out are NaN, and have no Jacobian rows (the solver never reads them; values() computes every row).
         rows = self.rows[self.rows < self.n_peaks]
         screened = gradient and rows.size < self.n_peaks
         segments = np.unique(rows % self.npieces) if screened else None
@@ -206,17 +207,8 @@ class TimingProblem:
         g = np.concatenate([v for v, _ in parts])
         if not gradient:
             return energy.total, None, g, None
-        # The Jacobian (rows of g, variables); a peak's row left out of the program (read holds the others) is NaN.
-        jac = np.empty((len(g), len(x)))
-        start = 0
-        for k, (v, d) in enumerate(parts):
-            if k == 0 and screened:
-                jac[: self.n_peaks] = np.nan
-                jac[rows] = d.T
-            else:
-                jac[start : start + len(v)] = d.T
-            start += len(v)
-        return energy.total, energy.d_total, g, jac
+        # The Jacobian (the program's rows: the limit rows in it, self.rows, then every row of g from n_g on; variables)
+        return energy.total, energy.d_total, g, np.concatenate([d.T for _, d in parts])
 
     def decision(self, y: np.ndarray) -> np.ndarray:
         """The decision vector x of the solver's variables y."""
@@ -233,23 +225,34 @@ class TimingProblem:
         self._basis[self._free, nv:] = inverse
         return np.concatenate([x[:nv], U @ x[self._free]])
 
-    def _wrap(self, which: int, rows: slice = slice(None)):
-        """The cost (which = 0) or the constraints ``rows`` of g (which = 2) as a function for the program."""
+    def _wrap(self, which: str):
+        """The cost (which = "cost") or a binding's constraints ("limits", "via-points", "tangencies") as a function
+        for the program."""
 
         def f(z):
             if z.dtype != object:
                 out = self.functions(self.decision(np.asarray(z, dtype=float)))
-                return np.atleast_1d(out[0] if which == 0 else out[2][rows])
+                return np.atleast_1d(out[0] if which == "cost" else out[2][self._rows(which)[0]])
             out = self.functions(self.decision(ExtractValue(z).ravel()))
-            grad = out[1] if which == 0 else out[3][rows]
+            rows, jac_rows = (None, None) if which == "cost" else self._rows(which)
+            grad = out[1] if which == "cost" else out[3][jac_rows]
             if self._basis is not None:
                 grad = grad @ self._basis
             grad = self._chain(grad, z)
-            if which == 0:
+            if which == "cost":
                 return AutoDiffXd(out[0], grad)
             return InitializeAutoDiff(out[2][rows], grad)
 
         return f
+
+    def _rows(self, which: str) -> tuple[np.ndarray | slice, slice]:
+        """The rows of g and of the functions' Jacobian of a binding's constraints (the limits' as now screened)."""
+        n = len(self.rows)
+        if which == "limits":
+            return self.rows, slice(0, n)
+        if which == "via-points":
+            return slice(self.n_g, self.n_g + self.n_eq), slice(n, n + self.n_eq)
+        return slice(self.n_g + self.n_eq, None), slice(n + self.n_eq, None)
 
     def _chain(self, grad: np.ndarray, z: np.ndarray) -> np.ndarray:
         """A gradient with respect to the solver's variables y as the solver takes it: times the gradient that z (y as
@@ -281,7 +284,7 @@ class TimingProblem:
             prog.AddLinearConstraint(
                 np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x[: self.nseg + 1]
             )
-        prog.AddCost(self._wrap(0), vars=x)
+        prog.AddCost(self._wrap("cost"), vars=x)
         nj, npieces = model.num_joints, self.npieces
         n_g = 5 * nj * npieces + (model.num_via if self.reach_constrained else 0)
         n_g += 2 * nj * npieces if model.case.position_limits else 0
@@ -289,14 +292,11 @@ class TimingProblem:
         ub[5 * nj * npieces :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         self.n_g, self.n_peaks, self.limits_ub = n_g, 5 * nj * npieces, ub
         self.rows = np.arange(n_g)  # the limit rows in the program (the free form's: screened at each start)
-        self.limits = prog.AddConstraint(
-            self._wrap(2, self.rows), np.full(n_g, -np.inf), ub, vars=x, description="limits"
-        )
+        self.limits = prog.AddConstraint(self._wrap("limits"), np.full(n_g, -np.inf), ub, vars=x, description="limits")
         self.n_eq = nj * (model.num_via - 2) if self.free_form else 0  # the free form's interior via-points
         if self.n_eq:
-            rows = slice(n_g, n_g + self.n_eq)
             zero = np.zeros(self.n_eq)
-            prog.AddConstraint(self._wrap(2, rows), zero, zero, vars=x, description="via-points")
+            prog.AddConstraint(self._wrap("via-points"), zero, zero, vars=x, description="via-points")
         # The unit of each g in the relative violations of exact_violation (the reach in m, of the arm's length).
         self.g_unit = np.ones(n_g)
         if self.reach_constrained:
@@ -433,7 +433,7 @@ class TimingProblem:
         self.prog.RemoveConstraint(self.limits)
         self.rows, self._cache_key = rows, None  # the Jacobian's new rows were not computed
         self.limits = self.prog.AddConstraint(
-            self._wrap(2, rows), np.full(len(rows), -np.inf), ub, vars=self.vars, description="limits"
+            self._wrap("limits"), np.full(len(rows), -np.inf), ub, vars=self.vars, description="limits"
         )
         return True
 
@@ -484,7 +484,7 @@ class TimingProblem:
             self.prog.RemoveConstraint(self._kept_binding)
         n = len(self._kept[0])
         self._kept_binding = self.prog.AddConstraint(
-            self._wrap(2, slice(self.n_g + self.n_eq, None)),
+            self._wrap("tangencies"),
             np.full(n, -np.inf),
             np.full(n, -TANGENT_MARGIN),
             vars=self.vars,

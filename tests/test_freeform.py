@@ -129,7 +129,8 @@ def test_free_form_gradients_match_finite_differences(cell, rng, case):
 
 def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
     """With the limit rows screened (only those near their bound in the program), the cost, its gradient and the
-    program's rows (values and Jacobian) are the full program's; the rows left out are not computed (NaN)."""
+    program's rows (values and Jacobian) are the full program's; the rows left out are not computed (NaN, and no
+    Jacobian row)."""
     case = Case(robot_only=True)
     model_434 = CaseModel.build(cell, case)
     model = CaseModel.build(cell, case, control_points=20)
@@ -144,8 +145,8 @@ def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
     np.testing.assert_array_equal(s_d_cost, d_cost)
     program = np.concatenate([screened.rows, np.arange(full.n_g, len(g))])
     np.testing.assert_array_equal(s_g[program], g[program])
-    np.testing.assert_array_equal(s_d_g[program], d_g[program])
-    assert np.isnan(np.delete(s_g, program)).all() and np.isnan(np.delete(s_d_g, program, axis=0)).all()
+    np.testing.assert_array_equal(s_d_g, d_g[program])
+    assert np.isnan(np.delete(s_g, program)).all()
 
 
 def test_whitening_is_the_metrics_cholesky_factor(cell):
