@@ -60,7 +60,7 @@ def end_points(model: CaseModel) -> np.ndarray:
     """The first and last via-points in joint space (2, nj): the spline's held end control points. They do not
     depend on the timing (the table is at its start at t = 0 and at its end at t = T, by either via timing;
     the interior ones, which do, are clamped to the reach here)."""
-    q, _ = model.plan.joint_targets(np.full(model.num_vars, 1.0), clamp=True)
+    q, _ = model.joint_targets(np.full(model.num_vars, 1.0), clamp=True)
     return q[[0, -1]]
 
 
@@ -90,7 +90,7 @@ def via_errors(
     K, nseg = model.control_points, model.num_segments
     u = pass_fractions(model, x)[1:-1]
     B = basis_matrix(K, u)
-    target, d_target = model.plan.joint_targets(timing, gradient, clamp)
+    target, d_target = model.joint_targets(timing, gradient, clamp)
     err = B @ P - target[1:-1]
     if not gradient:
         return err, None
@@ -178,7 +178,7 @@ def _constrained_fit(model: CaseModel, timing: np.ndarray, A: np.ndarray, b: np.
     x[index] = value
     P = x[model.num_vars :].reshape(K, nj)
     C = basis_matrix(K, pass_fractions(model, x)[1:-1])
-    target = model.plan.joint_targets(timing, clamp=True)[0][1:-1]
+    target = model.joint_targets(timing, clamp=True)[0][1:-1]
     Af, Cf = A[:, ~held], C[:, ~held]
     rhs_b = b - A[:, held] @ P[held]
     rhs_d = target - C[:, held] @ P[held]

@@ -150,6 +150,15 @@ class CaseModel:
         """The decision vector's length: the timing vector, then the B-spline's control points (K x nj, by row)."""
         return self.num_vars + (0 if self.control_points is None else self.num_joints * self.control_points)
 
+    def joint_targets(
+        self, x: np.ndarray, gradient: bool = False, clamp: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The via-points in joint space (N, nj) of the timing vector x, and d q / dx (nvar, N, nj) if asked: the via
+        plan's (ViaPlan.joint_targets), or the fixed targets where they do not depend on the timing."""
+        if self.fixed_targets is None:
+            return self.plan.joint_targets(x, gradient, clamp)
+        return self.fixed_targets, np.zeros((self.num_vars, *self.fixed_targets.shape)) if gradient else None
+
     def vector(self, timing: Timing) -> np.ndarray:
         """The timing vector x = (T_1..T_{N-1}[, t_a]) of a checked timing (t_a = T/3 unless given)."""
         t = timing.check(self.num_via, self.case.robot_only)

@@ -61,11 +61,7 @@ def fit_motion(model: CaseModel, x: np.ndarray, gradient: bool = False, clamp: b
         d_T = np.concatenate([np.ones(nseg), np.zeros(nv - nseg)]) if gradient else None  # T = sum T_i
         spline = bspline.to_piecewise(x[nv:].reshape(-1, nj), float(np.sum(x[:nseg])), d_T)
         return Motion(x, spline, model.plan.table_motion(x[:nv]))
-    if model.fixed_targets is not None:
-        q_via = model.fixed_targets
-        d_q_via = np.zeros((model.num_vars, *q_via.shape)) if gradient else None
-    else:
-        q_via, d_q_via = model.plan.joint_targets(x, gradient, clamp)
+    q_via, d_q_via = model.joint_targets(x, gradient, clamp)
     spline = fit_434(q_via, x[: model.num_segments], d_q_via, with_gradient=gradient)
     return Motion(x, spline, model.plan.table_motion(x))
 

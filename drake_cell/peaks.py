@@ -39,22 +39,13 @@ def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
 class PeakNodes:
     """Where each peak (quantity, joint, segment) is read: its largest grid node, and for each refined peak three
     points STEP apart about its refined vertex (the peak is then the top of the parabola through them). All the
-    peaks, or those that only() chose."""
+    peaks, or some of them (peak_nodes)."""
 
     shape: tuple[int, int, int]  # (5, nj, nseg): every peak
     index: np.ndarray  # (p,) the peaks read, flat indices into shape, ascending
     on_grid: np.ndarray  # (p,) normalised time of each one's largest grid value
     refined: np.ndarray  # (m,) positions in index of the refined peaks
     near: np.ndarray  # (m, 3) normalised times STEP apart, on the lattice
-
-    def only(self, rows: np.ndarray) -> PeakNodes:
-        """The nodes of the peaks ``rows`` (flat indices into shape, ascending) alone."""
-        keep = np.isin(self.index, rows)
-        kept = keep[self.refined]
-        position = np.cumsum(keep) - 1
-        return PeakNodes(
-            self.shape, self.index[keep], self.on_grid[keep], position[self.refined[kept]], self.near[kept]
-        )
 
     def points(self) -> tuple[np.ndarray, np.ndarray]:
         """The points (segment, s) to sample: every peak's grid node, then the three of each refined peak."""
@@ -113,28 +104,25 @@ def peak_nodes(
     motion: Motion,
     grid: np.ndarray,
     floor: np.ndarray | None = None,
-    segments: np.ndarray | None = None,
+    peaks: np.ndarray | None = None,
 ) -> PeakNodes:
-    """The nodes of the peaks from samples on a grid of every segment (or of the segments ``segments``, ascending:
-    their peaks alone): refined twice between grid nodes, then the three points STEP apart about the vertex. With
-    ``floor`` (5, nj), only the peaks whose grid value reaches it are refined (the others are read at their grid
+    """The nodes of every peak, or of the peaks ``peaks`` (flat indices into (5, nj, nseg), ascending), from samples on
+    a grid of their segments: refined twice between grid nodes, then the three points STEP apart about the vertex.
+    With ``floor`` (5, nj), only the peaks whose grid value reaches it are refined (the others are read at their grid
     node)."""
-    nseg = motion.num_segments
-    segments = np.arange(nseg) if segments is None else segments
+    shape = (NQ, model.num_joints, motion.num_segments)
+    index = np.arange(np.prod(shape)) if peaks is None else peaks
+    q, j, seg = np.unravel_index(index, shape)
+    segments = np.unique(seg)
     g_grid, _ = quantities(samples_at(model, motion.without_gradient(), *every_segment(segments, grid)))
-    a_grid = np.abs(g_grid).reshape(NQ, g_grid.shape[1], len(segments), len(grid))
-    k_max = np.argmax(a_grid, axis=-1)
-    top = np.take_along_axis(a_grid, k_max[..., None], -1)[..., 0]
-    shape = (*top.shape[:2], nseg)
-    q, j, sel = np.indices(top.shape).reshape(3, -1)
-    every = np.ravel_multi_index((q, j, segments[sel]), shape)
-    which = np.nonzero(top >= (0.0 if floor is None else floor[:, :, None]))
-    refined = np.ravel_multi_index(which, top.shape)  # positions in every
+    a = np.abs(g_grid).reshape(NQ, shape[1], len(segments), len(grid))[q, j, np.searchsorted(segments, seg)]
+    k_max = np.argmax(a, axis=1)  # (p,) each peak's largest grid node
+    top = a[np.arange(index.size), k_max]
+    refined = np.flatnonzero(top >= (0.0 if floor is None else floor[q, j]))  # positions in index
     if refined.size == 0:
-        return PeakNodes(shape, every, grid[k_max].ravel(), refined, np.zeros((0, 3)))
-    k = np.clip(k_max[which], 1, len(grid) - 2)
-    a = a_grid[which]  # (m, grid)
-    y = [np.take_along_axis(a, (k + o)[:, None], -1)[:, 0] for o in (-1, 0, 1)]
+        return PeakNodes(shape, index, grid[k_max], refined, np.zeros((0, 3)))
+    k = np.clip(k_max[refined], 1, len(grid) - 2)
+    y = [a[refined, k + o] for o in (-1, 0, 1)]
     s1 = parabola_vertex(grid[k - 1], grid[k], grid[k + 1], *y)
     # Second pass: the parabola through s1 -+ a quarter of the local grid spacing. Its vertex is within a
     # STEP or so of the peak (rounded to a lattice of STEP, one step off a quarter of the time: the peak then
@@ -142,11 +130,11 @@ def peak_nodes(
     # it -+ STEP is within 1e-11 of a smooth peak, and smooth in x.
     delta = 0.25 * np.diff(grid)[k - 1]
     s3 = np.stack([np.clip(s1 - delta, 0, 1), s1, np.clip(s1 + delta, 0, 1)], -1)  # (m, 3)
-    s2 = parabola_vertex(*s3.T, *_abs_at(model, motion, (which[0], which[1], segments[which[2]]), s3).T)
+    s2 = parabola_vertex(*s3.T, *_abs_at(model, motion, (q[refined], j[refined], seg[refined]), s3).T)
     # Snapped to a fixed lattice, the points are piecewise constant in x: the gradient of the top is the
     # exact gradient of the function the solver sees.
     centre = np.clip(np.round(s2 * LATTICE) / LATTICE, STEP, 1 - STEP)
-    return PeakNodes(shape, every, grid[k_max].ravel(), refined, centre[:, None] + np.array([-STEP, 0.0, STEP]))
+    return PeakNodes(shape, index, grid[k_max], refined, centre[:, None] + np.array([-STEP, 0.0, STEP]))
 
 
 def segment_peaks(model: CaseModel, motion: Motion, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

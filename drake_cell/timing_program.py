@@ -181,9 +181,7 @@ class TimingProblem:
         # left out are NaN, and have no Jacobian rows (the solver never reads them; values() computes every row).
         rows = self.rows[self.rows < self.n_peaks]
         screened = gradient and rows.size < self.n_peaks
-        segments = np.unique(rows % self.npieces) if screened else None
-        where = peak_nodes(model, motion, self.grid, self.refine_floor, segments)
-        read = where.only(rows) if screened else where
+        read = peak_nodes(model, motion, self.grid, self.refine_floor, rows if screened else None)
         energy = cell_energy(model, motion, read.points())
         peak, d_peak = read.peaks(energy.extra)
         g_peak = np.abs(peak) / self.peak_bounds[read.index]
