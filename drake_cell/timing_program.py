@@ -65,6 +65,17 @@ REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's gr
 # and optimize's robot alone at T = 3 s from 20.4598 to 20.4629 J, for half the evaluations of those solves.
 FREE_FORM_MAJOR_ITERATIONS = 200
 FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
+# SNOPT crawls along a kink of the free form's E, each major iteration a line search of a dozen evaluations down to
+# steps of 1e-10 (K = 60, T = 3 s, redundant: 105 of a run's 142 evaluations gained 2e-7 J). A run whose lowest
+# energy at points that meet the program's constraints gains less than FREE_FORM_GAIN over this many such points
+# (three of those line searches) is stopped, and goes on from its lowest one as from a stall: at T = 3 s, K = 60,
+# 34 %, 30 % and 26 % fewer evaluations (redundant, robot alone, synchronized) for optima within 1.1e-5 of E of
+# SNOPT's own ends (after 30 points: half the evaluations, within 1.5e-5 of E either way). The points meet the
+# constraints to CRAWL_FEASIBILITY of 1 + max |y| (SNOPT's measure: its iterates along a kink reach 2.7e-6 and
+# 1.9e-7, a line search's trial steps 1e-5 to 1e-3); their via-points are then projected exactly.
+CRAWL_WINDOW = 45
+CRAWL_FEASIBILITY = 1e-5
+SNOPT_FEASIBILITY = 1e-8  # SNOPT's major feasibility tolerance (of the constraints g, in their units)
 # The free form's program holds the limit rows that matter near its start: peaks above this fraction of their
 # bound, every reach and position row (the rest are re-checked on the answer, and bring the solve back with them
 # if one comes near).
@@ -78,7 +89,7 @@ def _solver(solver: str, free_form: bool = False):
     options = SolverOptions()
     s = SOLVERS[solver]()
     if solver == "snopt":
-        options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
+        options.SetOption(s.solver_id(), "Major feasibility tolerance", SNOPT_FEASIBILITY)
         options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
         options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
         options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
@@ -102,6 +113,33 @@ def _stop(solver: str, result) -> tuple[bool, bool, str]:
         info = result.get_solver_details().info
         return info in SNOPT_STALLED, info == 32, name + (f" ({SNOPT_STALLED[info]})" if info in SNOPT_STALLED else "")
     return name in IPOPT_STALLED, name == "kIterationLimit", name
+
+
+class _CrawlingError(Exception):
+    """Raised from the functions to stop a solver run that crawls (CRAWL_WINDOW)."""
+
+
+class _Progress:
+    """A free-form SNOPT run's lowest energy at a point that meets the program's constraints, evaluation by
+    evaluation; raises _CrawlingError where it gained less than FREE_FORM_GAIN over CRAWL_WINDOW such points."""
+
+    def __init__(self):
+        self.best, self.x = np.inf, None
+        self.history: list[float] = []  # the lowest energy after each point that meets the constraints
+        self.crawled = False
+
+    def see(self, x: np.ndarray, energy: float, feasible: bool) -> None:
+        if not feasible:
+            return
+        if energy < self.best:
+            self.best, self.x = energy, x.copy()
+        self.history.append(self.best)
+        if (
+            len(self.history) > CRAWL_WINDOW
+            and self.history[-1 - CRAWL_WINDOW] - self.best < FREE_FORM_GAIN * self.best
+        ):
+            self.crawled = True
+            raise _CrawlingError
 
 
 class TimingProblem:
@@ -145,6 +183,8 @@ class TimingProblem:
         self._kept_binding = None
         self._z_scale: np.ndarray | None = None  # in a solve: the variable scaling, the diagonal of z's gradient
         self._z_checked = False  # whether z's own was found to be it
+        self._progress: _Progress | None = None  # in a free-form SNOPT run
+        self._y = np.zeros(0)  # the solver's variables at its last call
         self.num_evaluations = 0
         self._preset = model.cell.to_dict()
         # The solver's variables y: the timing vector, then (free form) the free control points in units that
@@ -166,7 +206,22 @@ class TimingProblem:
             return self._cache
         self.num_evaluations += 1
         self._cache_key, self._cache = key, self._functions(x, gradient=True)
+        if self._progress is not None:
+            self._progress.see(x, self._cache[0], self._program_violation(self._cache[2]) <= CRAWL_FEASIBILITY)
         return self._cache
+
+    def _program_violation(self, g: np.ndarray) -> float:
+        """How far the constraint values g are from the program's constraints (the limits with their current bounds,
+        the via-points, the kept tangencies), relative to 1 + max |y| as SNOPT measures it."""
+        excess = np.concatenate(
+            [
+                g[self.rows] - self.limits.evaluator().upper_bound(),
+                np.abs(g[self.n_g : self.n_g + self.n_eq]),
+                g[self.n_g + self.n_eq :] + TANGENT_MARGIN,
+                [0.0],
+            ]
+        )
+        return float(excess.max()) / (1.0 + float(np.abs(self._y).max()))
 
     def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """Cost E and constraint values g, as functions() but without any gradient (for finite differences)."""
@@ -231,7 +286,8 @@ class TimingProblem:
             if z.dtype != object:
                 out = self.functions(self.decision(np.asarray(z, dtype=float)))
                 return np.atleast_1d(out[0] if which == "cost" else out[2][self._rows(which)[0]])
-            out = self.functions(self.decision(ExtractValue(z).ravel()))
+            self._y = ExtractValue(z).ravel()
+            out = self.functions(self.decision(self._y))
             rows, jac_rows = (None, None) if which == "cost" else self._rows(which)
             grad = out[1] if which == "cost" else out[3][jac_rows]
             if self._basis is not None:
@@ -334,22 +390,20 @@ class TimingProblem:
                 self._z_scale, self._z_checked = np.ones(len(self.vars)), False
                 for i, scale in self.prog.GetVariableScaling().items():
                     self._z_scale[i] = scale
-                result = s.Solve(self.prog, y, options)
-                x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
+                x, stalled, at_limit, outcome, name, success = self._run(s, solver, y, options)
                 if self.free_form:  # the via-points exactly (the solver meets its equalities to its tolerance)
                     x = freeform.project(self.model, x)
                 violation, binding = self.exact_violation(x)
                 feasible = violation <= FEASIBILITY_TOLERANCE
-                stalled, at_limit, outcome = _stop(solver, result)
                 if self.free_form and not feasible and self._screen(x, fresh=False):
                     steps.append("again with the limits that came near")
                     continue
                 if feasible and not stalled and self._kept is None:
-                    accepted = result.is_success()
+                    accepted = success
                     break
                 if not feasible:
                     before = self.exact_violation(x_start)[0] if last_violation is None else last_violation
-                    if violation <= POLISHED_UP_TO and result.get_solution_result().name not in INFEASIBLE_OUTCOMES:
+                    if violation <= POLISHED_UP_TO and name not in INFEASIBLE_OUTCOMES:
                         self.limits.evaluator().UpdateUpperBound(
                             self.limits.evaluator().upper_bound() - 2 * violation * self.g_unit[self.rows]
                         )
@@ -394,7 +448,7 @@ class TimingProblem:
         elapsed = time.perf_counter() - t0
         if accepted and feasible:
             status = Status.OPTIMAL
-        elif result.get_solution_result().name in INFEASIBLE_OUTCOMES and not feasible:
+        elif name in INFEASIBLE_OUTCOMES and not feasible:
             status = Status.INFEASIBLE
         else:  # the solver stopped short, or claimed success on a point the exact model rejects
             status = Status.FAILED
@@ -415,6 +469,31 @@ class TimingProblem:
             preset=self._preset,
             trajectory="434" if not self.free_form else "bspline",
         )
+
+    def _run(self, s, solver: str, y: np.ndarray, options: SolverOptions) -> tuple:
+        """One solver run from y: the decision vector where it ended, whether it stopped short and whether at its
+        iteration limit, its exit in words, the name of Drake's solution result, and whether Drake calls it a
+        success. A free-form SNOPT run that crawls ends at its lowest point that meets the program's constraints,
+        as stalled (CRAWL_WINDOW)."""
+        progress = _Progress() if self.free_form and solver == "snopt" else None
+        self._progress = progress
+        try:
+            result = s.Solve(self.prog, y, options)
+        except RuntimeError:  # Drake's, about the exception raised in the functions
+            if progress is None or not progress.crawled:
+                raise
+            return (
+                progress.x,
+                True,
+                False,
+                f"crawling (< {FREE_FORM_GAIN:g} of E in {CRAWL_WINDOW} evaluations)",
+                "",
+                False,
+            )
+        finally:
+            self._progress = None
+        x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
+        return x, *_stop(solver, result), result.get_solution_result().name, result.is_success()
 
     def _screen(self, x: np.ndarray, fresh: bool) -> bool:
         """Puts the limit rows that matter at x into the program (peaks above SCREEN of their bound, every other
@@ -497,7 +576,8 @@ class TimingProblem:
     ) -> tuple[np.ndarray, ...]:
         """The free form's new tangencies (segment, joint, window start, end, side), each with every knot interval
         around it on which its joint's velocity stays on its side (within ``near``, per joint) kept whole, up to
-        the intervals at the cycle's ends (at rest there) and to those (segment, joint) ``taken`` already.
+        the intervals at the cycle's ends (at rest there) and to those (segment, joint) ``taken`` already (a new
+        tangency in the stretch of another is kept by it).
 
         Where the velocity hugs zero over a stretch (the quill descending as slowly as the cycle allows, its
         Coulomb friction carrying part of its weight), a tangency kept in one interval moves on to the next one,
@@ -508,8 +588,10 @@ class TimingProblem:
         n = points.shape[-1]
         qd = joint_samples(motion.without_gradient(), np.repeat(np.arange(nseg), nj * n), points.ravel()).q[1]
         qd = qd[np.tile(np.repeat(np.arange(nj), n), nseg), np.arange(nseg * nj * n)].reshape(nseg, nj, n)
-        kept = []
+        kept, whole = [], set()
         for seg, joint, a, b, side in zip(*new, strict=True):
+            if (seg, joint) in whole:  # in the stretch of another of the new tangencies
+                continue
             kept.append((seg, joint, a, b, side))
             on_side = np.all(side * qd[:, joint] > -near[joint], axis=1)
             taken.add((seg, joint))
@@ -518,6 +600,7 @@ class TimingProblem:
                 while 0 < k < nseg - 1 and on_side[k] and (k, joint) not in taken:
                     kept.append((k, joint, 0.0, 1.0, side))
                     taken.add((k, joint))
+                    whole.add((k, joint))
                     k += step
         return tuple(np.array(c) for c in zip(*kept, strict=True))
 
