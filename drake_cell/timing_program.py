@@ -67,13 +67,14 @@ FREE_FORM_MAJOR_ITERATIONS = 200
 FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
 # SNOPT crawls along a kink of the free form's E, each major iteration a line search of a dozen evaluations down to
 # steps of 1e-10 (K = 60, T = 3 s, redundant: 105 of a run's 142 evaluations gained 2e-7 J). A run whose lowest
-# energy at points that meet the program's constraints gains less than FREE_FORM_GAIN over this many such points
+# energy at points that meet the program's constraints gains less than CRAWL_GAIN of E over CRAWL_WINDOW such points
 # (three of those line searches) is stopped, and goes on from its lowest one as from a stall: at T = 3 s, K = 60,
-# 34 %, 30 % and 26 % fewer evaluations (redundant, robot alone, synchronized) for optima within 1.1e-5 of E of
-# SNOPT's own ends (after 30 points: half the evaluations, within 1.5e-5 of E either way). The points meet the
+# 33 % and 25 % fewer evaluations (redundant, robot alone) for optima within 7e-6 of E of SNOPT's own ends (with
+# 1e-6 of E instead, the redundant cell at K = 50 stopped 0.0025 J higher, out of order of K). The points meet the
 # constraints to CRAWL_FEASIBILITY of 1 + max |y| (SNOPT's measure: its iterates along a kink reach 2.7e-6 and
 # 1.9e-7, a line search's trial steps 1e-5 to 1e-3); their via-points are then projected exactly.
 CRAWL_WINDOW = 45
+CRAWL_GAIN = 1e-7
 CRAWL_FEASIBILITY = 1e-5
 SNOPT_FEASIBILITY = 1e-8  # SNOPT's major feasibility tolerance (of the constraints g, in their units)
 # The free form's program holds the limit rows that matter near its start: peaks above this fraction of their
@@ -121,7 +122,7 @@ class _CrawlingError(Exception):
 
 class _Progress:
     """A free-form SNOPT run's lowest energy at a point that meets the program's constraints, evaluation by
-    evaluation; raises _CrawlingError where it gained less than FREE_FORM_GAIN over CRAWL_WINDOW such points."""
+    evaluation; raises _CrawlingError where it gained less than CRAWL_GAIN of E over CRAWL_WINDOW such points."""
 
     def __init__(self):
         self.best, self.x = np.inf, None
@@ -134,10 +135,7 @@ class _Progress:
         if energy < self.best:
             self.best, self.x = energy, x.copy()
         self.history.append(self.best)
-        if (
-            len(self.history) > CRAWL_WINDOW
-            and self.history[-1 - CRAWL_WINDOW] - self.best < FREE_FORM_GAIN * self.best
-        ):
+        if len(self.history) > CRAWL_WINDOW and self.history[-1 - CRAWL_WINDOW] - self.best < CRAWL_GAIN * self.best:
             self.crawled = True
             raise _CrawlingError
 
@@ -486,7 +484,7 @@ class TimingProblem:
                 progress.x,
                 True,
                 False,
-                f"crawling (< {FREE_FORM_GAIN:g} of E in {CRAWL_WINDOW} evaluations)",
+                f"crawling (< {CRAWL_GAIN:g} of E in {CRAWL_WINDOW} evaluations)",
                 "",
                 False,
             )
