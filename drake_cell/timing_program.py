@@ -178,7 +178,6 @@ class TimingProblem:
         self._cache = None
         self._exact: tuple[bytes, Peaks] | None = None
         self._kept: tuple[np.ndarray, ...] | None = None  # kept tangencies (segment, joint, window start, end, side)
-        self._kept_binding = None
         self._z_scale: np.ndarray | None = None  # in a solve: the variable scaling, the diagonal of z's gradient
         self._z_checked = False  # whether z's own was found to be it
         self._progress: _Progress | None = None  # in a free-form SNOPT run
@@ -208,18 +207,17 @@ class TimingProblem:
             self._progress.see(x, self._cache[0], self._program_violation(self._cache[2]) <= CRAWL_FEASIBILITY)
         return self._cache
 
+    def _program_rows(self, g: np.ndarray) -> np.ndarray:
+        """The program's rows of the constraint values g: the limit rows in it (self.rows), then every row from n_g on
+        (the free form's via-points and kept tangencies); those of the functions' Jacobian."""
+        return np.concatenate([g[self.rows], g[self.n_g :]])
+
     def _program_violation(self, g: np.ndarray) -> float:
-        """How far the constraint values g are from the program's constraints (the limits with their current bounds,
-        the via-points, the kept tangencies), relative to 1 + max |y| as SNOPT measures it."""
-        excess = np.concatenate(
-            [
-                g[self.rows] - self.limits.evaluator().upper_bound(),
-                np.abs(g[self.n_g : self.n_g + self.n_eq]),
-                g[self.n_g + self.n_eq :] + TANGENT_MARGIN,
-                [0.0],
-            ]
-        )
-        return float(excess.max()) / (1.0 + float(np.abs(self._y).max()))
+        """How far the constraint values g are from the program's bounds (the limits' as now polished), relative to
+        1 + max |y| as SNOPT measures it."""
+        program, c = self._program_rows(g), self.constraints.evaluator()
+        excess = np.maximum(program - c.upper_bound(), c.lower_bound() - program)
+        return max(float(excess.max(initial=0.0)), 0.0) / (1.0 + float(np.abs(self._y).max()))
 
     def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """Cost E and constraint values g, as functions() but without any gradient (for finite differences)."""
@@ -276,35 +274,37 @@ class TimingProblem:
         self._basis[self._free, nv:] = inverse
         return np.concatenate([x[:nv], U @ x[self._free]])
 
-    def _wrap(self, which: str):
-        """The cost (which = "cost") or a binding's constraints ("limits", "via-points", "tangencies") as a function
-        for the program."""
+    def _wrap(self, cost: bool):
+        """The cost, or the program's constraints (_program_rows), as a function for the program."""
 
         def f(z):
             if z.dtype != object:
                 out = self.functions(self.decision(np.asarray(z, dtype=float)))
-                return np.atleast_1d(out[0] if which == "cost" else out[2][self._rows(which)[0]])
+                return np.atleast_1d(out[0] if cost else self._program_rows(out[2]))
             self._y = ExtractValue(z).ravel()
             out = self.functions(self.decision(self._y))
-            rows, jac_rows = (None, None) if which == "cost" else self._rows(which)
-            grad = out[1] if which == "cost" else out[3][jac_rows]
+            grad = out[1] if cost else out[3]
             if self._basis is not None:
                 grad = grad @ self._basis
             grad = self._chain(grad, z)
-            if which == "cost":
+            if cost:
                 return AutoDiffXd(out[0], grad)
-            return InitializeAutoDiff(out[2][rows], grad)
+            return InitializeAutoDiff(self._program_rows(out[2]), grad)
 
         return f
 
-    def _rows(self, which: str) -> tuple[np.ndarray | slice, slice]:
-        """The rows of g and of the functions' Jacobian of a binding's constraints (the limits' as now screened)."""
-        n = len(self.rows)
-        if which == "limits":
-            return self.rows, slice(0, n)
-        if which == "via-points":
-            return slice(self.n_g, self.n_g + self.n_eq), slice(n, n + self.n_eq)
-        return slice(self.n_g + self.n_eq, None), slice(n + self.n_eq, None)
+    def _bind(self) -> None:
+        """(Re)binds the program's constraints as one (_program_rows): the limit rows in it under their current upper
+        bounds (self.limit_ub), the free form's via-points (equalities) and kept tangencies. In one binding, as each
+        binding is a call with the solver's variables as autodiff (for the free form's 168, 0.6 ms of Drake's and
+        pybind's own)."""
+        if self.constraints is not None:
+            self.prog.RemoveConstraint(self.constraints)
+        n_kept = 0 if self._kept is None else len(self._kept[0])
+        lower = np.concatenate([np.full(len(self.rows), -np.inf), np.zeros(self.n_eq), np.full(n_kept, -np.inf)])
+        upper = np.concatenate([self.limit_ub, np.zeros(self.n_eq), np.full(n_kept, -TANGENT_MARGIN)])
+        self.constraints = self.prog.AddConstraint(self._wrap(False), lower, upper, vars=self.vars)
+        self._cache_key = None  # the Jacobian's rows changed
 
     def _chain(self, grad: np.ndarray, z: np.ndarray) -> np.ndarray:
         """A gradient with respect to the solver's variables y as the solver takes it: times the gradient that z (y as
@@ -336,7 +336,7 @@ class TimingProblem:
             prog.AddLinearConstraint(
                 np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x[: self.nseg + 1]
             )
-        prog.AddCost(self._wrap("cost"), vars=x)
+        prog.AddCost(self._wrap(True), vars=x)
         nj, npieces = model.num_joints, self.npieces
         n_g = 5 * nj * npieces + (model.num_via if self.reach_constrained else 0)
         n_g += 2 * nj * npieces if model.case.position_limits else 0
@@ -344,16 +344,15 @@ class TimingProblem:
         ub[5 * nj * npieces :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         self.n_g, self.n_peaks, self.limits_ub = n_g, 5 * nj * npieces, ub
         self.rows = np.arange(n_g)  # the limit rows in the program (the free form's: screened at each start)
-        self.limits = prog.AddConstraint(self._wrap("limits"), np.full(n_g, -np.inf), ub, vars=x, description="limits")
+        self.limit_ub = ub  # their upper bounds in the program (polished: inside limits_ub)
         self.n_eq = nj * (model.num_via - 2) if self.free_form else 0  # the free form's interior via-points
-        if self.n_eq:
-            zero = np.zeros(self.n_eq)
-            prog.AddConstraint(self._wrap("via-points"), zero, zero, vars=x, description="via-points")
         # The unit of each g in the relative violations of exact_violation (the reach in m, of the arm's length).
         self.g_unit = np.ones(n_g)
         if self.reach_constrained:
             first = 5 * nj * npieces
             self.g_unit[first : first + self.model.num_via] = self.model.plan.kinematics.reach_scale_m
+        self.prog, self.constraints = prog, None
+        self._bind()
         return prog
 
     # ---- solving ----------------------------------------------------------------
@@ -402,9 +401,8 @@ class TimingProblem:
                 if not feasible:
                     before = self.exact_violation(x_start)[0] if last_violation is None else last_violation
                     if violation <= POLISHED_UP_TO and name not in INFEASIBLE_OUTCOMES:
-                        self.limits.evaluator().UpdateUpperBound(
-                            self.limits.evaluator().upper_bound() - 2 * violation * self.g_unit[self.rows]
-                        )
+                        self.limit_ub = self.limit_ub - 2 * violation * self.g_unit[self.rows]
+                        self._bind()
                         steps.append(f"polished ({violation:.2g} past)")
                     elif at_limit and violation < 0.5 * before:  # out of iterations, and getting nearer
                         steps.append("on from where it stopped")
@@ -504,12 +502,9 @@ class TimingProblem:
             return False
         ub = self.limits_ub[rows]
         if not fresh:  # the rows already there keep their (polished) bounds
-            ub[np.isin(rows, self.rows)] = self.limits.evaluator().upper_bound()
-        self.prog.RemoveConstraint(self.limits)
-        self.rows, self._cache_key = rows, None  # the Jacobian's new rows were not computed
-        self.limits = self.prog.AddConstraint(
-            self._wrap("limits"), np.full(len(rows), -np.inf), ub, vars=self.vars, description="limits"
-        )
+            ub[np.isin(rows, self.rows)] = self.limit_ub
+        self.rows, self.limit_ub = rows, ub
+        self._bind()
         return True
 
     # ---- tangencies: a velocity touching zero, kept on its side ------------------------
@@ -555,17 +550,7 @@ class TimingProblem:
             before = () if self._kept is None else zip(self._kept[0], self._kept[1], strict=True)
             new = self._stretches(motion, ext, new, TANGENT_BELOW * self._exact_peaks(x).speed, set(before))
         self._kept = new if self._kept is None else tuple(np.concatenate(p) for p in zip(self._kept, new, strict=True))
-        if self._kept_binding is not None:
-            self.prog.RemoveConstraint(self._kept_binding)
-        n = len(self._kept[0])
-        self._kept_binding = self.prog.AddConstraint(
-            self._wrap("tangencies"),
-            np.full(n, -np.inf),
-            np.full(n, -TANGENT_MARGIN),
-            vars=self.vars,
-            description="tangencies",
-        )
-        self._cache_key = None
+        self._bind()
         return True
 
     @staticmethod
@@ -618,10 +603,9 @@ class TimingProblem:
 
     def _release(self) -> None:
         """Drops the kept tangencies and restores the bounds of a solve."""
-        if self._kept_binding is not None:
-            self.prog.RemoveConstraint(self._kept_binding)
-        self._kept = self._kept_binding = self._cache_key = self._z_scale = None
-        self.limits.evaluator().UpdateUpperBound(self.limits_ub[self.rows])
+        self._kept = self._z_scale = None
+        self.limit_ub = self.limits_ub[self.rows]
+        self._bind()
 
     def energy(self, x: np.ndarray) -> float:
         """The exact energy of x (IK clamped, as in the solver)."""
