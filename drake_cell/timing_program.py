@@ -65,18 +65,6 @@ REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's gr
 # and optimize's robot alone at T = 3 s from 20.4598 to 20.4629 J, for half the evaluations of those solves.
 FREE_FORM_MAJOR_ITERATIONS = 200
 FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
-# SNOPT crawls along a kink of the free form's E, each major iteration a line search of a dozen evaluations down to
-# steps of 1e-10 (K = 60, T = 3 s, redundant: 105 of a run's 142 evaluations gained 2e-7 J). A run whose lowest
-# energy at points that meet the program's constraints gains less than CRAWL_GAIN of E over CRAWL_WINDOW such points
-# (three of those line searches) is stopped, and goes on from its lowest one as from a stall: at T = 3 s, K = 60,
-# 33 % and 25 % fewer evaluations (redundant, robot alone) for optima within 7e-6 of E of SNOPT's own ends (with
-# 1e-6 of E instead, the redundant cell at K = 50 stopped 0.0025 J higher, out of order of K). The points meet the
-# constraints to CRAWL_FEASIBILITY of 1 + max |y| (SNOPT's measure: its iterates along a kink reach 2.7e-6 and
-# 1.9e-7, a line search's trial steps 1e-5 to 1e-3); their via-points are then projected exactly.
-CRAWL_WINDOW = 45
-CRAWL_GAIN = 1e-7
-CRAWL_FEASIBILITY = 1e-5
-SNOPT_FEASIBILITY = 1e-8  # SNOPT's major feasibility tolerance (of the constraints g, in their units)
 # The free form's program holds the limit rows that matter near its start: peaks above this fraction of their
 # bound, every reach and position row (the rest are re-checked on the answer, and bring the solve back with them
 # if one comes near).
@@ -90,7 +78,7 @@ def _solver(solver: str, free_form: bool = False):
     options = SolverOptions()
     s = SOLVERS[solver]()
     if solver == "snopt":
-        options.SetOption(s.solver_id(), "Major feasibility tolerance", SNOPT_FEASIBILITY)
+        options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
         options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
         options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
         options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
@@ -114,30 +102,6 @@ def _stop(solver: str, result) -> tuple[bool, bool, str]:
         info = result.get_solver_details().info
         return info in SNOPT_STALLED, info == 32, name + (f" ({SNOPT_STALLED[info]})" if info in SNOPT_STALLED else "")
     return name in IPOPT_STALLED, name == "kIterationLimit", name
-
-
-class _CrawlingError(Exception):
-    """Raised from the functions to stop a solver run that crawls (CRAWL_WINDOW)."""
-
-
-class _Progress:
-    """A free-form SNOPT run's lowest energy at a point that meets the program's constraints, evaluation by
-    evaluation; raises _CrawlingError where it gained less than CRAWL_GAIN of E over CRAWL_WINDOW such points."""
-
-    def __init__(self):
-        self.best, self.x = np.inf, None
-        self.history: list[float] = []  # the lowest energy after each point that meets the constraints
-        self.crawled = False
-
-    def see(self, x: np.ndarray, energy: float, feasible: bool) -> None:
-        if not feasible:
-            return
-        if energy < self.best:
-            self.best, self.x = energy, x.copy()
-        self.history.append(self.best)
-        if len(self.history) > CRAWL_WINDOW and self.history[-1 - CRAWL_WINDOW] - self.best < CRAWL_GAIN * self.best:
-            self.crawled = True
-            raise _CrawlingError
 
 
 class TimingProblem:
@@ -180,8 +144,6 @@ class TimingProblem:
         self._kept: tuple[np.ndarray, ...] | None = None  # kept tangencies (segment, joint, window start, end, side)
         self._z_scale: np.ndarray | None = None  # in a solve: the variable scaling, the diagonal of z's gradient
         self._z_checked = False  # whether z's own was found to be it
-        self._progress: _Progress | None = None  # in a free-form SNOPT run
-        self._y = np.zeros(0)  # the solver's variables at its last call
         self.num_evaluations = 0
         self._preset = model.cell.to_dict()
         # The solver's variables y: the timing vector, then (free form) the free control points in units that
@@ -203,21 +165,12 @@ class TimingProblem:
             return self._cache
         self.num_evaluations += 1
         self._cache_key, self._cache = key, self._functions(x, gradient=True)
-        if self._progress is not None:
-            self._progress.see(x, self._cache[0], self._program_violation(self._cache[2]) <= CRAWL_FEASIBILITY)
         return self._cache
 
     def _program_rows(self, g: np.ndarray) -> np.ndarray:
         """The program's rows of the constraint values g: the limit rows in it (self.rows), then every row from n_g on
         (the free form's via-points and kept tangencies); those of the functions' Jacobian."""
         return np.concatenate([g[self.rows], g[self.n_g :]])
-
-    def _program_violation(self, g: np.ndarray) -> float:
-        """How far the constraint values g are from the program's bounds (the limits' as now polished), relative to
-        1 + max |y| as SNOPT measures it."""
-        program, c = self._program_rows(g), self.constraints.evaluator()
-        excess = np.maximum(program - c.upper_bound(), c.lower_bound() - program)
-        return max(float(excess.max(initial=0.0)), 0.0) / (1.0 + float(np.abs(self._y).max()))
 
     def values(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """Cost E and constraint values g, as functions() but without any gradient (for finite differences)."""
@@ -281,8 +234,7 @@ class TimingProblem:
             if z.dtype != object:
                 out = self.functions(self.decision(np.asarray(z, dtype=float)))
                 return np.atleast_1d(out[0] if cost else self._program_rows(out[2]))
-            self._y = ExtractValue(z).ravel()
-            out = self.functions(self.decision(self._y))
+            out = self.functions(self.decision(ExtractValue(z).ravel()))
             grad = out[1] if cost else out[3]
             if self._basis is not None:
                 grad = grad @ self._basis
@@ -373,6 +325,7 @@ class TimingProblem:
         self.prog.ClearVariableScaling()  # IPOPT takes no scaling (Drake warns, and ignores it)
         x_start, steps, accepted, last_violation = x, [], False, None  # the violation where it last stopped short
         energy = np.inf  # of the last stop at a feasible point
+        lowest = None  # (energy, x, violation, binding) of the lowest of them
         try:
             for restart in range(RESTARTS + 1):
                 if self.free_form and restart == 0:
@@ -387,7 +340,10 @@ class TimingProblem:
                 self._z_scale, self._z_checked = np.ones(len(self.vars)), False
                 for i, scale in self.prog.GetVariableScaling().items():
                     self._z_scale[i] = scale
-                x, stalled, at_limit, outcome, name, success = self._run(s, solver, y, options)
+                result = s.Solve(self.prog, y, options)
+                x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
+                stalled, at_limit, outcome = _stop(solver, result)
+                name = result.get_solution_result().name
                 if self.free_form:  # the via-points exactly (the solver meets its equalities to its tolerance)
                     x = freeform.project(self.model, x)
                 violation, binding = self.exact_violation(x)
@@ -396,7 +352,7 @@ class TimingProblem:
                     steps.append("again with the limits that came near")
                     continue
                 if feasible and not stalled and self._kept is None:
-                    accepted = success
+                    accepted = result.is_success()
                     break
                 if not feasible:
                     before = self.exact_violation(x_start)[0] if last_violation is None else last_violation
@@ -416,6 +372,8 @@ class TimingProblem:
                 # feasible step lowers E. The free form's solver stalls on kinks it cannot leave: it ends
                 # when a restart gains less than FREE_FORM_GAIN of E.
                 previous, energy = energy, self.energy(x)
+                if lowest is None or energy < lowest[0]:
+                    lowest = (energy, x, violation, binding)
                 if self.free_form and previous - energy < FREE_FORM_GAIN * energy:
                     accepted = True
                     steps.append(f"a restart gains < {FREE_FORM_GAIN:g} of E")
@@ -441,6 +399,12 @@ class TimingProblem:
                     steps.append("from a lower point nearby")
         finally:
             self._release()
+        if accepted and feasible and lowest is not None and self.energy(x) > lowest[0]:
+            # a restart ended above an earlier run's stop (SNOPT can leave a point it stalled on uphill, with
+            # tangencies kept: K = 40, redundant, from a point short of the stall, 16.811 J against 16.654): that
+            # stop is the answer
+            _, x, violation, binding = lowest
+            steps.append("back to the lowest stop")
         elapsed = time.perf_counter() - t0
         if accepted and feasible:
             status = Status.OPTIMAL
@@ -465,31 +429,6 @@ class TimingProblem:
             preset=self._preset,
             trajectory="434" if not self.free_form else "bspline",
         )
-
-    def _run(self, s, solver: str, y: np.ndarray, options: SolverOptions) -> tuple:
-        """One solver run from y: the decision vector where it ended, whether it stopped short and whether at its
-        iteration limit, its exit in words, the name of Drake's solution result, and whether Drake calls it a
-        success. A free-form SNOPT run that crawls ends at its lowest point that meets the program's constraints,
-        as stalled (CRAWL_WINDOW)."""
-        progress = _Progress() if self.free_form and solver == "snopt" else None
-        self._progress = progress
-        try:
-            result = s.Solve(self.prog, y, options)
-        except RuntimeError:  # Drake's, about the exception raised in the functions
-            if progress is None or not progress.crawled:
-                raise
-            return (
-                progress.x,
-                True,
-                False,
-                f"crawling (< {CRAWL_GAIN:g} of E in {CRAWL_WINDOW} evaluations)",
-                "",
-                False,
-            )
-        finally:
-            self._progress = None
-        x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
-        return x, *_stop(solver, result), result.get_solution_result().name, result.is_success()
 
     def _screen(self, x: np.ndarray, fresh: bool) -> bool:
         """Puts the limit rows that matter at x into the program (peaks above SCREEN of their bound, every other

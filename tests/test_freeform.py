@@ -36,7 +36,7 @@ from drake_cell.peaks import quantities
 from drake_cell.piecewise import PiecewiseSpline, evaluate_at
 from drake_cell.solve import optimize_model
 from drake_cell.table_motion import table_power
-from drake_cell.timing_program import CRAWL_GAIN, CRAWL_WINDOW, TANGENT_BELOW, TimingProblem, _CrawlingError, _Progress
+from drake_cell.timing_program import TANGENT_BELOW, TimingProblem
 
 # The targets of issue 12 (an independent SLSQP study, K = 60) at T = 3 s; the README gives the exact figures.
 TARGETS = {
@@ -404,22 +404,3 @@ def test_beyond_the_434_comparison(cell):
         assert saving.saving_J > 0.1  # the free form of only 20 control points already saves > 0.1 J
     assert 2.8 - 1e-9 <= data["free_cycle_time"]["cycle_time_free_form_s"] <= 3.6 + 1e-9  # at a bound to rounding
     assert c.free_cycle_time[1].energy_total_J <= c.at_cycle_time[1].energy_total_J * (1 + 1e-9)
-
-
-def test_a_crawling_run_is_stopped_only_where_its_feasible_energy_stops_falling():
-    """The free form's crawl watch stops a solver run only once CRAWL_WINDOW points that meet the program's
-    constraints have gained less than CRAWL_GAIN of E (points that do not meet them neither count nor become its
-    lowest point, however low), and it keeps the lowest point that does."""
-    progress = _Progress()
-    progress.see(np.array([-1.0]), 20.0, False)
-    for k in range(CRAWL_WINDOW):  # falling by 1e-6 of E a point: never stopped
-        progress.see(np.array([float(k)]), 10.0 - 1e-5 * k, True)
-        progress.see(np.array([-1.0]), 1.0, False)
-    lowest = 10.0 - 1e-5 * (CRAWL_WINDOW - 1)
-    flat = 0
-    with pytest.raises(_CrawlingError):
-        for flat in range(1, CRAWL_WINDOW + 2):
-            progress.see(np.array([100.0 + flat]), 10.0, True)
-    gained = 1e-5 * (CRAWL_WINDOW - flat)  # over the last CRAWL_WINDOW points when it stopped
-    assert gained < CRAWL_GAIN * lowest < gained + 1e-5
-    assert progress.crawled and progress.best == lowest and progress.x.tolist() == [CRAWL_WINDOW - 1]
