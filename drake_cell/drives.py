@@ -83,16 +83,13 @@ def motor_samples(
 def drive_samples(drive: DriveModel, dynamics: RobotDynamics, js: JointSamples) -> Samples:
     """Link torques from the plant's compiled inverse dynamics (Eq. 1), then Eqs. 1-4 per motor, at the joint
     samples; with their gradients when the samples have them (chain rule through the dynamics' Jacobians)."""
-    flat, n = js.q, js.s.size
+    flat = js.q
     if js.d_q is None:
         return Samples(js.seg, js.s, flat, motor_samples(drive, dynamics.tau(flat[0], flat[1], flat[2]), flat[1]))
     d_flat = js.d_q
-    nvar, nj = d_flat.shape[1], d_flat.shape[2]
     tau, J = dynamics.tau_and_jacobians(flat[0], flat[1], flat[2])  # J: (3 wrt q, v, a; nj tau; nj var; n)
-    # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], as one batched matmul
-    d_tau = np.ascontiguousarray(
-        (J.transpose(3, 1, 0, 2).reshape(n, nj, 3 * nj) @ d_flat[:3].transpose(3, 0, 2, 1).reshape(n, 3 * nj, nvar))
-        .transpose(2, 1, 0)
-    )  # fmt: skip
+    # d_tau[v, t] = sum over (wrt w, var j) of J[w, t, j] d_flat[w, v, j], point by point (einsum's own loop beat
+    # a batched matmul after transposes by 1.7 to 2.3 times, 60 to 560 points)
+    d_tau = np.einsum("wtjn,wvjn->vtn", J, d_flat[:3])
     motor = motor_samples(drive, tau, flat[1], d_tau, d_flat[1])
     return Samples(js.seg, js.s, flat, motor, d_flat, js.slots)

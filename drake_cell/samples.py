@@ -40,9 +40,15 @@ def weighted_sum(d: np.ndarray, w: np.ndarray, slots: Slots | None) -> np.ndarra
     if slots is None:
         return d @ w
     rest = d.shape[1:-1]
-    flat = np.moveaxis(d * w, -1, 1).reshape(d.shape[0] * d.shape[-1], -1)  # (slots x points, prod(rest))
+    if d.shape[-1] == 0:
+        return np.zeros((slots.num_vars, *rest))
+    # Consecutive points with the same slots (those of one segment) are summed first.
+    vi = slots.var_index
+    starts = np.flatnonzero(np.concatenate([[True], np.any(vi[:, 1:] != vi[:, :-1], axis=0)]))
+    runs = np.add.reduceat(d * w, starts, axis=-1)  # (slots, ..., runs)
+    flat = np.moveaxis(runs, -1, 1).reshape(d.shape[0] * starts.size, -1)  # (slots x runs, prod(rest))
     cols = flat.shape[1]
-    idx = (slots.var_index.ravel()[:, None] * cols + np.arange(cols)[None, :]).ravel()  # (variable, column) bins
+    idx = (vi[:, starts].ravel()[:, None] * cols + np.arange(cols)[None, :]).ravel()  # (variable, column) bins
     out = np.bincount(idx, weights=flat.ravel(), minlength=slots.num_vars * cols)
     return out.reshape(slots.num_vars, *rest)
 
