@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import multiprocessing
+import os
 import signal
 import threading
 import time
@@ -142,16 +143,18 @@ def reproduce(
 
 @contextlib.contextmanager
 def _pool(workers: int) -> Iterator[ProcessPoolExecutor]:
-    """A pool of fresh interpreters that ignore Ctrl-C and log like this one; on an error or Ctrl-C in the
-    block, its queued work is dropped and its workers are terminated at once.
+    """A pool of fresh interpreters that ignore Ctrl-C, log like this one and run numpy's OpenBLAS on one thread;
+    on an error or Ctrl-C in the block, its queued work is dropped and its workers are terminated at once.
 
     The workers are started with SIGINT ignored, which stays so across fork and exec: a Ctrl-C sent to the
-    whole process group reaches only the parent, even while a worker imports."""
+    whole process group reaches only the parent, even while a worker imports. They inherit OPENBLAS_NUM_THREADS=1:
+    each worker keeps a core busy, and OpenBLAS's own threads (the free form's products with its 168 variables)
+    spun against the other worker (reproduce: 263 s of CPU and 138 s, against 190 s and 101 s on one thread)."""
     before = set(multiprocessing.active_children())
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(workers, ctx, initializer=_worker_init, initargs=(logging.getLogger("drake").level,))
     try:
-        with _sigint_ignored():  # each submit starts a worker (up to ``workers``) before it returns
+        with _sigint_ignored(), _environment(OPENBLAS_NUM_THREADS="1"):  # each submit starts a worker before it returns
             for _ in range(workers):
                 pool.submit(int)
         yield pool
@@ -163,6 +166,21 @@ def _pool(workers: int) -> Iterator[ProcessPoolExecutor]:
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown()
+
+
+@contextlib.contextmanager
+def _environment(**values: str) -> Iterator[None]:
+    """The environment variables ``values`` set in the block (for the processes started in it), then restored."""
+    before = {name: os.environ.get(name) for name in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                del os.environ[name]
+            else:
+                os.environ[name] = value
 
 
 @contextlib.contextmanager

@@ -25,6 +25,7 @@ from conftest import PRESET, REPO
 
 import drake_cell.cli as cli
 import drake_cell.io as dio
+import drake_cell.reproduce
 from drake_cell.errors import DrakeCellError
 
 TIMES = "0.4,0.4,0.6,0.4,0.4"
@@ -296,7 +297,6 @@ def no_work(monkeypatch):
     import drake_cell.animate
     import drake_cell.calibrate
     import drake_cell.evaluation
-    import drake_cell.reproduce
     import drake_cell.solve
 
     monkeypatch.setattr(drake_cell.evaluation, "evaluate_vector", work)
@@ -477,3 +477,14 @@ def test_a_case_script_ends_with_the_folder_it_wrote(tmp_path):
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert r.stdout.endswith(f"wrote {tmp_path / 'paper_literal' / 'regen'}\n")
     assert (tmp_path / "paper_literal" / "regen" / "sweep.csv").is_file()
+
+
+def test_the_pools_workers_run_openblas_on_one_thread_and_the_parent_keeps_its_environment(monkeypatch):
+    """Each of reproduce's two workers keeps a core busy: they start with OPENBLAS_NUM_THREADS=1 (OpenBLAS's own
+    threads spun against the other worker), and the parent's environment is as it was, inside the block and after."""
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")
+    with drake_cell.reproduce._pool(2) as pool:
+        seen = {pool.submit(os.getenv, "OPENBLAS_NUM_THREADS").result() for _ in range(4)}
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "4"
+    assert seen == {"1"}
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "4"
