@@ -181,7 +181,7 @@ class TimingProblem:
         model = self.model
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
         # The peaks of the program's rows are sampled with the energy (with its gradients). With gradients and rows
-        # left out (the free form's screening), only the program's segments are sampled for their peaks: the rows
+        # left out (the free form's screening), only the program's peaks are found, on their own segments: the rows
         # left out are NaN, and have no Jacobian rows (the solver never reads them; values() computes every row).
         rows = self.rows[self.rows < self.n_peaks]
         screened = gradient and rows.size < self.n_peaks
