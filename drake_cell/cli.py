@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_cell import interrupt
 from drake_cell.bspline import TRAJECTORIES
 from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case
 from drake_cell.cell import Cell
@@ -361,13 +362,14 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     interrupts = []
 
-    def interrupt(signum, frame):
+    def on_sigint(signum, frame):
         interrupts.append(signum)
+        interrupt.note()  # for a solver that swallows the KeyboardInterrupt
         raise KeyboardInterrupt
 
     # Ctrl-C raises KeyboardInterrupt (also where the shell started us ignoring it); Drake's log keeps its
     # warnings but not the internal Meshcat server's "listening" line.
-    previous_handler = signal.signal(signal.SIGINT, interrupt)
+    previous_handler = signal.signal(signal.SIGINT, on_sigint)
     drake_log = logging.getLogger("drake")
     previous_level = drake_log.level
     drake_log.setLevel(logging.WARNING)
@@ -393,6 +395,7 @@ def main(argv: list[str] | None = None) -> int:
         raise
     finally:
         signal.signal(signal.SIGINT, previous_handler)
+        interrupt.clear()
         drake_log.setLevel(previous_level)
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
-from drake_cell import freeform
+from drake_cell import freeform, interrupt
 from drake_cell.energy import cell_energy
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import evaluate_vector, exact_peaks
@@ -341,6 +341,7 @@ class TimingProblem:
                 for i, scale in self.prog.GetVariableScaling().items():
                     self._z_scale[i] = scale
                 result = s.Solve(self.prog, y, options)
+                interrupt.raise_if_pending()
                 x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
                 stalled, at_limit, outcome = _stop(solver, result)
                 name = result.get_solution_result().name

@@ -24,9 +24,14 @@ import pytest
 from conftest import PRESET, REPO
 
 import drake_cell.cli as cli
+import drake_cell.interrupt
 import drake_cell.io as dio
 import drake_cell.reproduce
+from drake_cell.case import Case
 from drake_cell.errors import DrakeCellError
+from drake_cell.model import CaseModel
+from drake_cell.solve import initial_guesses
+from drake_cell.timing_program import TimingProblem
 
 TIMES = "0.4,0.4,0.6,0.4,0.4"
 STOP_WITHIN_S = 2.0
@@ -488,3 +493,17 @@ def test_the_pools_workers_run_openblas_on_one_thread_and_the_parent_keeps_its_e
         assert os.environ["OPENBLAS_NUM_THREADS"] == "4"
     assert seen == {"1"}
     assert os.environ["OPENBLAS_NUM_THREADS"] == "4"
+
+
+def test_an_interrupt_a_solver_swallowed_ends_the_next_solve(cell):
+    """A SIGINT that the command line saw but a solver swallowed (C++ calling Python for something else, such as a
+    log line as SNOPT ends) is raised again as soon as a solver returns."""
+    model = CaseModel.build(cell, Case(robot_only=True))
+    x0 = next(iter(initial_guesses(model, 3.0).values()))
+    drake_cell.interrupt.note()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            TimingProblem(model, cycle_time=3.0).solve(x0)
+    finally:
+        drake_cell.interrupt.clear()
+    assert TimingProblem(model, cycle_time=3.0).solve(x0).success  # cleared, the next solve runs
