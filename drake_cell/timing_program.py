@@ -247,9 +247,8 @@ class TimingProblem:
 
     def _bind(self) -> None:
         """(Re)binds the program's constraints as one (_program_rows): the limit rows in it under their current upper
-        bounds (self.limit_ub), the free form's via-points (equalities) and kept tangencies. In one binding, as each
-        binding is a call with the solver's variables as autodiff (for the free form's 168, 0.6 ms of Drake's and
-        pybind's own)."""
+        bounds (self.limit_ub), the free form's via-points (equalities) and kept tangencies. In one binding, the
+        solver calls Python twice an evaluation (cost and constraints), each call with its variables as autodiff."""
         if self.constraints is not None:
             self.prog.RemoveConstraint(self.constraints)
         n_kept = 0 if self._kept is None else len(self._kept[0])
