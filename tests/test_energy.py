@@ -13,6 +13,7 @@ from drake_cell.energy import cell_energy
 from drake_cell.evaluation import evaluate, evaluate_vector, profiles
 from drake_cell.model import CaseModel
 from drake_cell.motion import fit_motion
+from drake_cell.samples import Slots, dense, weighted_sum
 from drake_cell.timing import Timing
 
 G = 9.81  # DESIGN.md
@@ -317,3 +318,16 @@ def test_energy_has_no_jump_where_a_shallow_power_dip_crosses_zero():
     second = np.abs(E[:-2] - 2 * E[1:-1] + E[2:])  # a jump shows as a second difference of its size
     print(f"largest second difference {second.max():.1e} J at h = {h[1 + np.argmax(second)]:.1e} s")
     assert second.max() < 1e-8  # measured 6e-10 (2.0e-6 at h = -5e-7 s with the predicted dips only)
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 300])
+def test_a_slotted_gradients_weighted_sum_is_the_dense_ones(n):
+    """samples.weighted_sum over slots (summing runs of points with the same slots first) against the plain sum of
+    the dense gradient, with the points' segments in runs, out of order and repeated (distinct variables per point)."""
+    rng = np.random.default_rng(n)
+    num_vars, num_slots, nseg = 40, 6, 9
+    per_segment = np.array([rng.choice(num_vars, num_slots, replace=False) for _ in range(nseg)]).T  # (slots, nseg)
+    seg = np.repeat(rng.integers(0, nseg, size=n), rng.integers(1, 4, size=n))[:n]  # runs, then jumps back
+    slots = Slots(per_segment[:, seg], num_vars)
+    d, w = rng.normal(size=(num_slots, 3, n)), rng.normal(size=n)
+    np.testing.assert_allclose(weighted_sum(d, w, slots), dense(d, slots) @ w, rtol=1e-12, atol=1e-12)
