@@ -190,9 +190,10 @@ class TimingProblem:
         peak, d_peak = read.peaks(energy.extra)
         g_peak = np.abs(peak) / self.peak_bounds[read.index]
         dg_peak = None if d_peak is None else np.sign(peak)[None] * d_peak / self.peak_bounds[read.index]
-        if screened:
-            g_peak = np.full(self.n_peaks, np.nan)
-            g_peak[read.index] = np.abs(peak) / self.peak_bounds[read.index]
+        if screened:  # every peak's row, NaN where left out
+            every = np.full(self.n_peaks, np.nan)
+            every[read.index] = g_peak
+            g_peak = every
         parts = [(g_peak, dg_peak)]
         nv = model.num_vars
         if self.reach_constrained:
@@ -400,9 +401,9 @@ class TimingProblem:
         finally:
             self._release()
         if accepted and feasible and lowest is not None and self.energy(x) > lowest[0]:
-            # a restart ended above an earlier run's stop (SNOPT can leave a point it stalled on uphill, with
-            # tangencies kept: K = 40, redundant, from a point short of the stall, 16.811 J against 16.654): that
-            # stop is the answer
+            # a restart ended above an earlier run's stop: that stop is the answer (seen in an experiment that
+            # stopped SNOPT's runs early, since taken out: with the tangencies kept there, K = 40, redundant, the
+            # restart ended at 16.811 J against 16.654 J)
             _, x, violation, binding = lowest
             steps.append("back to the lowest stop")
         elapsed = time.perf_counter() - t0
