@@ -62,22 +62,25 @@ def motor_samples(
     d_tau_joint: np.ndarray | None = None,
     d_qd: np.ndarray | None = None,
 ) -> MotorSamples:
-    """Eqs. 1-4 on all samples; with the derivatives of tau_joint and qd, also those of torque and power.
+    """Eqs. 1-4 on all samples; with the derivatives of tau_joint and qd, also those of power and torque.
 
-    d sign(qd) / dx is 0 wherever it exists: its jumps are handled where the energy is integrated.
+    d sign(qd) / dx is 0 wherever it exists: its jumps are handled where the energy is integrated. The power's
+    gradient is taken straight from those of tau_joint and qd (dP = (2 R I + e) dI + k_b n I dqd, with dI = (dtau_j / n
+    + f_v n dqd) / k_t): two products over the gradient's (variables x motors x samples) instead of seven.
     """
     n = drive.gear_ratio
-    torque = tau_joint / n + drive.viscous * n * qd + drive.coulomb * rest_sign(qd, drive.rest_speed)
+    slope = drive.viscous * n
+    torque = tau_joint / n + slope * qd + drive.coulomb * rest_sign(qd, drive.rest_speed)
     current = torque / drive.torque_constant
     emf = drive.back_emf * n * qd
     voltage = drive.resistance * current + emf
     power = voltage * current
     if d_tau_joint is None:
         return MotorSamples(torque, current, voltage, power)
-    d_torque = d_tau_joint / n + drive.viscous * n * d_qd
-    d_current = d_torque / drive.torque_constant
-    d_power = (2 * drive.resistance * current + emf) * d_current + drive.back_emf * n * current * d_qd
-    return MotorSamples(torque, current, voltage, power, d_torque, d_power)
+    per_current = (2 * drive.resistance * current + emf) / drive.torque_constant  # dP / dI / k_t
+    d_power = (per_current / n) * d_tau_joint
+    d_power += (per_current * slope + drive.back_emf * n * current) * d_qd
+    return MotorSamples(torque, current, voltage, power, d_power, d_tau_joint, d_qd, (n, slope))
 
 
 def drive_samples(drive: DriveModel, dynamics: RobotDynamics, js: JointSamples) -> Samples:

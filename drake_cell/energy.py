@@ -134,7 +134,7 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
     if bus:
         P_tab, d_tab = table_power_at(model, motion, np.concatenate([seg, root_seg]), np.concatenate([s, root_s]))
     if drives == "regenerative":
-        drawn = np.ones_like(P)
+        drawn = 1.0  # every drive's power counts, drawn or fed back
     elif on_bus:  # every drive's share while the bus draws from the supply
         drawn = np.broadcast_to((P.sum(axis=0) + (P_tab[:n] if bus else 0.0)) > 0, P.shape).astype(float)
     else:
@@ -145,7 +145,8 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
     if not motion.has_gradient:
         return E, None, table_part, extra
     at, nodes = every.take(slice(n, n + m)), every.take(slice(0, n))
-    dE = weighted_sum(nodes.motor.d_power * drawn, wT, nodes.slots)  # (nvar, nj)
+    d_drawn = nodes.motor.d_power if drives == "regenerative" else nodes.motor.d_power * drawn
+    dE = weighted_sum(d_drawn, wT, nodes.slots)  # (nvar, nj)
     k, var, dT = sp.duration_terms(seg)  # d/dx of the factor T_seg
     var = var if nodes.slots is None else nodes.slots.var_index[var, k]
     np.add.at(dE, (var,), dT[:, None] * (P * drawn * w).T[k])

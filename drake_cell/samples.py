@@ -9,6 +9,7 @@ slots that ``Slots`` maps to the variables point by point.
 from __future__ import annotations
 
 import dataclasses as dc
+from functools import cached_property
 
 import numpy as np
 
@@ -66,14 +67,33 @@ class JointSamples:
 
 @dc.dataclass(frozen=True)
 class MotorSamples:
-    """Motor torque (N m), current (A), voltage (V) and electric power (W) per motor: (3, n) each."""
+    """Motor torque (N m), current (A), voltage (V) and electric power (W) per motor: (3, n) each; with gradients,
+    the power's (nvar, 3, n), and the torque's formed where it is read (d_torque: the energy reads only the power's
+    at its nodes, the peaks the torque's at theirs)."""
 
     torque: np.ndarray
     current: np.ndarray
     voltage: np.ndarray
     power: np.ndarray
-    d_torque: np.ndarray | None = None  # (nvar, 3, n) when gradients were asked for
-    d_power: np.ndarray | None = None
+    d_power: np.ndarray | None = None  # (nvar, 3, n) when gradients were asked for
+    d_link_torque: np.ndarray | None = None  # (nvar, 3, n): of the joint torque from the dynamics
+    d_speed: np.ndarray | None = None  # (nvar, 3, n): of the joint speed
+    torque_factors: tuple[np.ndarray, np.ndarray] | None = None  # (n, f_v n) per motor: Eq. 1's tau_j / n + f_v n qd
+
+    @cached_property
+    def d_torque(self) -> np.ndarray | None:
+        """The motor torque's gradient (nvar, 3, n) (Eq. 1; the Coulomb term's is 0 wherever it exists)."""
+        if self.d_link_torque is None:
+            return None
+        gear, slope = self.torque_factors
+        return self.d_link_torque / gear + slope * self.d_speed
+
+    def take(self, idx) -> MotorSamples:
+        """The samples at positions ``idx`` (a slice or an index array) of the n points."""
+        return MotorSamples(
+            self.torque[..., idx], self.current[..., idx], self.voltage[..., idx], self.power[..., idx],
+            _last(self.d_power, idx), _last(self.d_link_torque, idx), _last(self.d_speed, idx), self.torque_factors,
+        )  # fmt: skip
 
 
 @dc.dataclass(frozen=True)
@@ -89,13 +109,8 @@ class Samples:
 
     def take(self, idx) -> Samples:
         """The samples at positions ``idx`` (a slice or an index array) of the n points."""
-        m = self.motor
-        motor = MotorSamples(
-            m.torque[..., idx], m.current[..., idx], m.voltage[..., idx], m.power[..., idx],
-            _last(m.d_torque, idx), _last(m.d_power, idx),
-        )  # fmt: skip
         slots = None if self.slots is None else self.slots.at(idx)
-        return Samples(self.seg[idx], self.s[idx], self.q[..., idx], motor, _last(self.d_q, idx), slots)
+        return Samples(self.seg[idx], self.s[idx], self.q[..., idx], self.motor.take(idx), _last(self.d_q, idx), slots)
 
 
 def _last(a: np.ndarray | None, idx) -> np.ndarray | None:
