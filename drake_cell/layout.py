@@ -25,7 +25,7 @@ from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.errors import DrakeCellError
 from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
-from drake_cell.solve import best_of_starts, best_solution, default_starts
+from drake_cell.solve import best_of_starts, default_starts
 from drake_cell.timing_program import TimingProblem
 from drake_cell.via_plan import ViaPlan
 
@@ -133,19 +133,17 @@ def least_energy(
     model: CaseModel, rng: SweepRange, neighbours: Sequence[np.ndarray] = ()
 ) -> tuple[Optimum, np.ndarray | None]:
     """The free-cycle-time optimum of a placed cell and its decision vector (None unless optimal), from the chord
-    and centripetal guesses at the first of optimize's default start times (a quarter into the range): two starts
-    instead of six. Where one of them fails, the placement is one where the start matters (near the edge of the
-    reach, where the guesses' via-points leave it): there the optima of its ``neighbours`` (decision vectors of
-    the neighbouring placements) are starts too; where none ends optimal, solve.fallback_starts."""
+    and centripetal guesses at the first of optimize's default start times (a quarter into the range), and from
+    the optima of its ``neighbours`` (decision vectors of the neighbouring placements): up to four starts instead
+    of optimize's six; where none ends optimal, solve.fallback_starts. (Near the edge of the reach, both guesses
+    may end on the same local optimum far above the neighbours': paper_calibrated, regenerative, offset (-0.479,
+    -0.432) m, H = 0.8 m: 24.86 J at 3.75 s from both, 16.15 J at 2.61 s from a neighbour's optimum.)"""
     lo, hi = rng.t_to, rng.t_from
     problem = TimingProblem(model, cycle_time_range=(lo, hi))
     # The first two of optimize's starts, by their names: the fallback's spread of starts then skips them.
-    first = dict(list(default_starts(model, None, (lo, hi)).items())[:2])
-    solutions = [problem.solve(x0, "snopt", name) for name, x0 in first.items()]
-    if all(s.success for s in solutions):
-        s = best_solution(solutions)
-    else:
-        s = best_of_starts(problem, {f"neighbour {k + 1}": x for k, x in enumerate(neighbours)}, solved=solutions)
+    starts = dict(list(default_starts(model, None, (lo, hi)).items())[:2])
+    starts.update({f"neighbour {k + 1}": x for k, x in enumerate(neighbours)})
+    s = best_of_starts(problem, starts)
     if not s.success:
         return Optimum(s.status.value), None
     return Optimum(s.status.value, s.evaluation.energy_total_J, s.evaluation.cycle_time_s), model.vector(s.timing)
