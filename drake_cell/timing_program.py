@@ -37,7 +37,7 @@ from drake_cell.energy import cell_energy
 from drake_cell.errors import DrakeCellError
 from drake_cell.evaluation import evaluate_vector, exact_peaks
 from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel, Peaks
-from drake_cell.motion import Motion, fit_motion, joint_samples
+from drake_cell.motion import Motion, every_segment, fit_motion, joint_samples
 from drake_cell.peaks import QUANTITIES, peak_nodes
 from drake_cell.quadrature import velocity_extremes
 from drake_cell.ranges import position_excess
@@ -69,6 +69,16 @@ FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than t
 # bound, every reach and position row (the rest are re-checked on the answer, and bring the solve back with them
 # if one comes near).
 SCREEN = 0.5
+# The free form's first SNOPT run is watched for a velocity that touches zero (a tangency, _tangencies) every this
+# many evaluations; one touched at TANGENCY_WATCH_CHECKS of the checks ends the run, and it goes on with the velocity
+# kept on its side, as after a stall. (SNOPT stalls there, E's slope being infinite, but takes long to say so: T = 3
+# s, K = 60, the redundant cell's first run returned to the quill's tangency in bursts (its line searches) from its
+# 19th evaluation to its stall at the 155th.) Only the first run: a later one touches tangencies on its way that it
+# then leaves (with every run watched, the robot alone's solve kept five stretches, one after another, and ran out of
+# restarts).
+TANGENCY_WATCH_EVERY = 5
+TANGENCY_WATCH_CHECKS = 4
+TANGENCY_WATCH_RUNS = 1
 
 
 def _solver(solver: str, free_form: bool = False):
@@ -102,6 +112,19 @@ def _stop(solver: str, result) -> tuple[bool, bool, str]:
         info = result.get_solver_details().info
         return info in SNOPT_STALLED, info == 32, name + (f" ({SNOPT_STALLED[info]})" if info in SNOPT_STALLED else "")
     return name in IPOPT_STALLED, name == "kIterationLimit", name
+
+
+class _TangencyTouchedError(Exception):
+    """Raised from the functions to end a solver run whose iterates sit on a velocity that touches zero."""
+
+
+class _TangencyWatch:
+    """The tangencies (segment, joint) that a run's iterates touched at the last check, and the point where the run
+    ended because they touched one at two checks in a row."""
+
+    def __init__(self):
+        self.touched: dict[tuple[int, int], int] = {}  # checks in a row at which each was touched
+        self.x: np.ndarray | None = None
 
 
 class TimingProblem:
@@ -144,6 +167,7 @@ class TimingProblem:
         self._kept: tuple[np.ndarray, ...] | None = None  # kept tangencies (segment, joint, window start, end, side)
         self._z_scale: np.ndarray | None = None  # in a solve: the variable scaling, the diagonal of z's gradient
         self._z_checked = False  # whether z's own was found to be it
+        self._watch: _TangencyWatch | None = None  # in a free-form SNOPT run
         self.num_evaluations = 0
         self._preset = model.cell.to_dict()
         # The solver's variables y: the timing vector, then (free form) the free control points in units that
@@ -165,7 +189,20 @@ class TimingProblem:
             return self._cache
         self.num_evaluations += 1
         self._cache_key, self._cache = key, self._functions(x, gradient=True)
+        if self._watch is not None and self.num_evaluations % TANGENCY_WATCH_EVERY == 0:
+            self._check_tangencies(x)
         return self._cache
+
+    def _check_tangencies(self, x: np.ndarray) -> None:
+        """The tangency watch's check at x: raises _TangencyTouchedError where a new tangency was touched at the last
+        check too (its peak speeds from the velocity's extremes, exact for a polynomial)."""
+        found = self._tangencies(x, exact=False)
+        touched = set() if found is None else set(zip(found[0].tolist(), found[1].tolist(), strict=True))
+        for t in touched:
+            self._watch.touched[t] = self._watch.touched.get(t, 0) + 1
+        if max(self._watch.touched.values(), default=0) >= TANGENCY_WATCH_CHECKS:
+            self._watch.x = x.copy()
+            raise _TangencyTouchedError
 
     def _program_rows(self, g: np.ndarray) -> np.ndarray:
         """The program's rows of the constraint values g: the limit rows in it (self.rows), then every row from n_g on
@@ -313,7 +350,8 @@ class TimingProblem:
 
         Where the solver stops short, what a careful user would do next: stalled at a kink of E, it goes on
         from a lower point next to it, with every velocity that touches zero there kept on its side (E has an
-        infinite slope beyond); out of iterations away from feasibility, on from where it stopped; an answer
+        infinite slope beyond; the free form's first run ends as soon as its iterates keep returning to such a
+        velocity, TANGENCY_WATCH_EVERY); out of iterations away from feasibility, on from where it stopped; an answer
         just past a bound (the exact check's finer grid, a kink of a peak) is polished: solved again with the
         bounds that much inside. A point is accepted as optimal only if the exact model finds it feasible and,
         where the solver did not converge on the program itself, no small feasible step lowers its energy.
@@ -340,8 +378,23 @@ class TimingProblem:
                 self._z_scale, self._z_checked = np.ones(len(self.vars)), False
                 for i, scale in self.prog.GetVariableScaling().items():
                     self._z_scale[i] = scale
-                result = s.Solve(self.prog, y, options)
+                watch = self.free_form and solver == "snopt" and self.keep_tangencies and restart < TANGENCY_WATCH_RUNS
+                self._watch = _TangencyWatch() if watch else None
+                try:
+                    result = s.Solve(self.prog, y, options)
+                except RuntimeError:  # Drake's, about an exception raised in the functions
+                    if self._watch is None or self._watch.x is None:
+                        raise
+                finally:
+                    watched, self._watch = self._watch, None
                 interrupt.raise_if_pending()
+                if watched is not None and watched.x is not None:  # its iterates sat on a velocity touching zero
+                    if self._keep_tangencies(watched.x):
+                        steps.append("a velocity touched zero: kept off it")
+                    else:
+                        steps.append("on from where a velocity touched zero")
+                    x = freeform.project(self.model, watched.x)
+                    continue
                 x = self.decision(np.asarray(result.GetSolution(self.vars), dtype=float))
                 stalled, at_limit, outcome = _stop(solver, result)
                 name = result.get_solution_result().name
@@ -457,6 +510,17 @@ class TimingProblem:
         side (the velocity's lowest value in the window between its neighbouring extremes, a smooth constraint),
         the tangency becomes a bound that SNOPT moves along.
         """
+        new = self._tangencies(x, exact=True)
+        if new is None:
+            return False
+        self._kept = new if self._kept is None else tuple(np.concatenate(p) for p in zip(self._kept, new, strict=True))
+        self._bind()
+        return True
+
+    def _tangencies(self, x: np.ndarray, exact: bool) -> tuple[np.ndarray, ...] | None:
+        """The new tangencies of x (segment, joint, window start, end, side), with the free form's stretches
+        (_stretches), or None; each joint's peak speed from the exact peaks, or (not ``exact``, the watch's) from
+        the velocity's extremes and the segments' ends."""
         motion = fit_motion(self.model, x, clamp=True)
         ext = velocity_extremes(motion.spline.coeffs)  # (nseg, nj, ne), sorted, 1.0 where there are fewer
         seg, joint, which = np.nonzero((ext > 1e-6) & (ext < 1 - 1e-6))
@@ -468,7 +532,12 @@ class TimingProblem:
         bounded = np.concatenate([np.zeros((*ext.shape[:2], 1)), ext, np.ones((*ext.shape[:2], 1))], axis=-1)
         a, b = bounded[seg, joint, which], bounded[seg, joint, which + 2]
         side = np.sign(jerk)  # +1: a minimum of qd, kept >= 0
-        near = TANGENT_BELOW * self._exact_peaks(x).speed[joint]
+        if exact:
+            peak_speed = self._exact_peaks(x).speed
+        else:
+            peak_speed = np.abs(joint_samples(motion, *every_segment(len(ext), np.array([0.0]))).q[1]).max(axis=1)
+            np.maximum.at(peak_speed, joint, np.abs(qd))
+        near = TANGENT_BELOW * peak_speed[joint]
         ends = joint_samples(motion, np.concatenate([seg, seg]), np.concatenate([a, b])).q[1]
         ends = side * ends[np.tile(joint, 2), np.arange(2 * k.size)].reshape(2, -1)
         # A tangency: the extremum touches zero, the window's ends are clearly on its side (not the start of
@@ -484,14 +553,12 @@ class TimingProblem:
             for k_seg, k_joint, k_a, k_b, _ in zip(*self._kept, strict=True):
                 touch &= ~((seg == k_seg) & (joint == k_joint) & (s0 > k_a) & (s0 < k_b))
         if not np.any(touch):
-            return False
+            return None
         new = tuple(v[touch] for v in (seg, joint, a, b, side))
         if self.free_form:
             before = () if self._kept is None else zip(self._kept[0], self._kept[1], strict=True)
-            new = self._stretches(motion, ext, new, TANGENT_BELOW * self._exact_peaks(x).speed, set(before))
-        self._kept = new if self._kept is None else tuple(np.concatenate(p) for p in zip(self._kept, new, strict=True))
-        self._bind()
-        return True
+            new = self._stretches(motion, ext, new, TANGENT_BELOW * peak_speed, set(before))
+        return new
 
     @staticmethod
     def _stretches(

@@ -36,7 +36,13 @@ from drake_cell.peaks import quantities
 from drake_cell.piecewise import PiecewiseSpline, evaluate_at
 from drake_cell.solve import optimize_model
 from drake_cell.table_motion import table_power
-from drake_cell.timing_program import TANGENT_BELOW, TimingProblem
+from drake_cell.timing_program import (
+    TANGENCY_WATCH_CHECKS,
+    TANGENT_BELOW,
+    TimingProblem,
+    _TangencyTouchedError,
+    _TangencyWatch,
+)
 
 # The targets of issue 12 (an independent SLSQP study, K = 60) at T = 3 s; the README gives the exact figures.
 TARGETS = {
@@ -248,6 +254,34 @@ def test_a_kept_tangency_holds_its_whole_stretch(cell, optima):
                 assert beyond in (0, nseg - 1) or lowest(beyond, j, sign) <= -near[j]
             stretches.append(f"j{j + 1} {'+' if sign > 0 else '-'} intervals {run[0]}-{run[-1]}")
     print(f"kept of {nseg} knot intervals: {', '.join(sorted(stretches))}")
+
+
+def test_the_tangency_watch_ends_a_run_on_what_keeping_keeps(cell, optima):
+    """The watch's check (its peak speeds from the velocity's extremes) finds at the redundant cell's regenerative
+    optimum the tangencies that keeping them (with the exact peaks) keeps; it ends the run at the check where one
+    of them has been touched TANGENCY_WATCH_CHECKS times, with that point, and never at the 434's fit, where no
+    velocity touches zero."""
+    free = optima["redundant_regen"][1]
+    model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
+    x = decision_vector(model, free.timing, free.robot_trajectory)
+    problem = TimingProblem(model, cycle_time=3.0)
+    cheap, exact = problem._tangencies(x, exact=False), problem._tangencies(x, exact=True)
+    assert cheap is not None and exact is not None
+    for a, b in zip(cheap, exact, strict=True):
+        np.testing.assert_array_equal(a, b)
+    problem._watch = _TangencyWatch()
+    for _ in range(TANGENCY_WATCH_CHECKS - 1):
+        problem._check_tangencies(x)
+    assert problem._watch.x is None
+    with pytest.raises(_TangencyTouchedError):
+        problem._check_tangencies(x)
+    np.testing.assert_array_equal(problem._watch.x, x)
+    s434 = optima["redundant_regen"][0]
+    start = fit(model, CaseModel.build(cell, free.case).vector(s434.timing), s434.robot_trajectory)
+    problem._watch = _TangencyWatch()
+    for _ in range(2 * TANGENCY_WATCH_CHECKS):
+        problem._check_tangencies(start)
+    assert problem._watch.touched == {}
 
 
 @pytest.mark.parametrize("name", CASES)
