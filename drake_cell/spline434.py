@@ -18,7 +18,6 @@ import dataclasses as dc
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg.lapack import dgesv, dgetrs
 
 from drake_cell.piecewise import PiecewiseSpline, derivative_basis
 
@@ -117,15 +116,12 @@ def fit_434(
     p = _pattern(num_via)
     n = (num_via - 1) * p.num_coeffs
     values = p.base * T[p.seg] ** (-p.order.astype(float))
-    A_T = np.zeros((n, n))  # A in column-major order, as LAPACK takes it
-    A_T[p.cols, p.rows] = values
+    A = np.zeros((n, n))
+    A[p.rows, p.cols] = values
     b = np.zeros((n, nj))
     has_rhs = p.rhs_via >= 0
     b[has_rhs] = via_q[p.rhs_via[has_rhs]]
-    # LAPACK directly (a third of np.linalg.solve's time on a system this small), its LU kept for the gradient.
-    lu, pivots, a, info = dgesv(A_T.T, b, overwrite_a=True, overwrite_b=True)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"the 434 spline's system is singular (durations {T})")
+    a = np.linalg.solve(A, b)
     if not with_gradient:
         return PiecewiseSpline(T, a.reshape(num_via - 1, p.num_coeffs, nj))
     # The derivatives of A a = b: A da/dx = db/dx - dA/dx a, all of x's variables in one solve.
@@ -136,7 +132,7 @@ def fit_434(
     np.add.at(rhs, (p.seg, p.rows), contrib)
     if d_via_q is not None:
         rhs[:, has_rhs] += d_via_q[:, p.rhs_via[has_rhs]]
-    da, _ = dgetrs(lu, pivots, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))
+    da = np.linalg.solve(A, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))
     da = da.reshape(n, nvar, nj).transpose(1, 0, 2)
     shape = (num_via - 1, p.num_coeffs, nj)
     # Segment i's duration is x_i.
