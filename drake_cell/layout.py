@@ -25,7 +25,7 @@ from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.errors import DrakeCellError
 from drake_cell.io import write_atomic
 from drake_cell.model import CaseModel
-from drake_cell.solve import best_of_starts, default_starts
+from drake_cell.solve import best_of_starts, default_starts, fallback_starts
 from drake_cell.timing_program import TimingProblem
 from drake_cell.via_plan import ViaPlan
 
@@ -134,16 +134,19 @@ def least_energy(
 ) -> tuple[Optimum, np.ndarray | None]:
     """The free-cycle-time optimum of a placed cell and its decision vector (None unless optimal), from the chord
     and centripetal guesses at the first of optimize's default start times (a quarter into the range), and from
-    the optima of its ``neighbours`` (decision vectors of the neighbouring placements): up to four starts instead
-    of optimize's six; where none ends optimal, solve.fallback_starts. (Near the edge of the reach, both guesses
-    may end on the same local optimum far above the neighbours': paper_calibrated, regenerative, offset (-0.479,
-    -0.432) m, H = 0.8 m: 24.86 J at 3.75 s from both, 16.15 J at 2.61 s from a neighbour's optimum.)"""
+    the optima of its ``neighbours`` (decision vectors of the neighbouring placements). Where a guess fails, the
+    placement is one where the start matters (near the edge of the reach, where the guesses' via-points leave
+    it): there optimize's other starts follow too (solve.fallback_starts). (There, both guesses may also end on
+    the same local optimum far above the neighbours': paper_calibrated, regenerative, offset (-0.479, -0.432) m,
+    H = 0.8 m: 24.86 J at 3.75 s from both, 16.15 J at 2.61 s from a neighbour's optimum.)"""
     lo, hi = rng.t_to, rng.t_from
     problem = TimingProblem(model, cycle_time_range=(lo, hi))
     # The first two of optimize's starts, by their names: the fallback's spread of starts then skips them.
-    starts = dict(list(default_starts(model, None, (lo, hi)).items())[:2])
-    starts.update({f"neighbour {k + 1}": x for k, x in enumerate(neighbours)})
-    s = best_of_starts(problem, starts)
+    first = [problem.solve(x0, "snopt", name) for name, x0 in list(default_starts(model, None, (lo, hi)).items())[:2]]
+    starts = {f"neighbour {k + 1}": x for k, x in enumerate(neighbours)}
+    if not all(s.success for s in first):
+        starts.update(fallback_starts(problem, first, "snopt"))
+    s = best_of_starts(problem, starts, solved=first)
     if not s.success:
         return Optimum(s.status.value), None
     return Optimum(s.status.value, s.evaluation.energy_total_J, s.evaluation.cycle_time_s), model.vector(s.timing)

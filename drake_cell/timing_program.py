@@ -65,9 +65,10 @@ REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's gr
 # and optimize's robot alone at T = 3 s from 20.4598 to 20.4629 J, for half the evaluations of those solves.
 FREE_FORM_MAJOR_ITERATIONS = 200
 FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than this (relative) ends the solve
-# The free form's program holds the limit rows that matter near its start: peaks above this fraction of their
-# bound, every reach and position row (the rest are re-checked on the answer, and bring the solve back with them
-# if one comes near).
+# The program holds the limit rows that matter near its start: peaks above this fraction of their bound, every
+# reach and position row (the rest are re-checked on the answer, and bring the solve back with them if one comes
+# near). SNOPT then works on fewer rows, and the peaks are sampled on fewer segments: the 434's two starts at
+# T = 3 s (bench_solve's) 53.5 -> 44.4 ms, the same optima to 1e-14 J.
 SCREEN = 0.5
 # The free form's first SNOPT run is watched for a velocity that touches zero (a tangency, _tangencies) every this
 # many evaluations; one touched at TANGENCY_WATCH_CHECKS of the checks ends the run, and it goes on with the velocity
@@ -218,7 +219,7 @@ class TimingProblem:
         model = self.model
         motion = fit_motion(model, x, gradient=gradient, clamp=True)
         # The peaks of the program's rows are sampled with the energy (with its gradients). With gradients and rows
-        # left out (the free form's screening), only the program's peaks are found, on their own segments: the rows
+        # left out (screened at the start), only the program's peaks are found, on their own segments: the rows
         # left out are NaN, and have no Jacobian rows (the solver never reads them; values() computes every row).
         rows = self.rows[self.rows < self.n_peaks]
         screened = gradient and rows.size < self.n_peaks
@@ -332,7 +333,7 @@ class TimingProblem:
         ub = np.ones(n_g)
         ub[5 * nj * npieces :] = 0.0  # reach excess (m) <= 0, position excess <= 0
         self.n_g, self.n_peaks, self.limits_ub = n_g, 5 * nj * npieces, ub
-        self.rows = np.arange(n_g)  # the limit rows in the program (the free form's: screened at each start)
+        self.rows = np.arange(n_g)  # the limit rows in the program (screened at each start)
         self.limit_ub = ub  # their upper bounds in the program (polished: inside limits_ub)
         self.n_eq = nj * (model.num_via - 2) if self.free_form else 0  # the free form's interior via-points
         # The unit of each g in the relative violations of exact_violation (the reach in m, of the arm's length).
@@ -366,7 +367,7 @@ class TimingProblem:
         lowest = None  # (energy, x, violation, binding) of the lowest of them
         try:
             for restart in range(RESTARTS + 1):
-                if self.free_form and restart == 0:
+                if restart == 0:
                     self._screen(x, fresh=True)
                 y = self._solver_vector(x)  # the free form's control points in units at x
                 if solver == "snopt" and (restart == 0 or self.free_form):
@@ -402,7 +403,7 @@ class TimingProblem:
                     x = freeform.project(self.model, x)
                 violation, binding = self.exact_violation(x)
                 feasible = violation <= FEASIBILITY_TOLERANCE
-                if self.free_form and not feasible and self._screen(x, fresh=False):
+                if not feasible and self._screen(x, fresh=False):
                     steps.append("again with the limits that came near")
                     continue
                 if feasible and not stalled and self._kept is None:

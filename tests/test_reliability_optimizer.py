@@ -181,9 +181,9 @@ def random_task(seed: int, stroke: float) -> list[list[float]]:
 
 def test_layout_placement_whose_two_starts_fail_is_solved_from_the_spread_starts():
     """The layout study's placement (-0.783, -0.176) m with a 1 m stroke (calibrated preset, synchronized via
-    timing, regenerative) came out "failed" from its two starts; with the cycle time free, the starts spread over
-    the range that were not tried follow before a solve says so: optimal, and no higher than optimize's own best
-    of all six."""
+    timing, regenerative) came out "failed" from its two starts; its chord start still fails (a via-point out of
+    reach). Where a start fails, the starts spread over the range that were not tried follow: optimal, and no
+    higher than optimize's own best of all six."""
     cell = placed_cell(Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"), (-0.782654, -0.176055), 1.0)
     model = CaseModel.build(cell, Case(via_timing="synchronized"))
     rng = SweepRange()
