@@ -9,6 +9,7 @@ reflected rotor inertia n^2 J_m); I = tau_m / k_t (Eq. 2); V = R I + k_b n qd
 from __future__ import annotations
 
 import dataclasses as dc
+from functools import cached_property
 
 import numpy as np
 
@@ -29,6 +30,16 @@ class DriveModel:
     peak_torque: np.ndarray
     peak_power: np.ndarray
     rest_speed: float  # |qd| at or below this counts as at rest: no Coulomb friction (rounding noise)
+
+    @cached_property
+    def friction_slope(self) -> np.ndarray:
+        """f_v n: the motor torque's viscous term per joint speed (Eq. 1)."""
+        return self.viscous * self.gear_ratio
+
+    @cached_property
+    def emf_slope(self) -> np.ndarray:
+        """k_b n: the back-EMF per joint speed (Eq. 3)."""
+        return self.back_emf * self.gear_ratio
 
     @classmethod
     def from_cell(cls, cell: Cell) -> DriveModel:
@@ -68,18 +79,17 @@ def motor_samples(
     gradient is taken straight from those of tau_joint and qd (dP = (2 R I + e) dI + k_b n I dqd, with dI = (dtau_j / n
     + f_v n dqd) / k_t): two products over the gradient's (variables x motors x samples) instead of seven.
     """
-    n = drive.gear_ratio
-    slope = drive.viscous * n
+    n, slope = drive.gear_ratio, drive.friction_slope
     torque = tau_joint / n + slope * qd + drive.coulomb * rest_sign(qd, drive.rest_speed)
     current = torque / drive.torque_constant
-    emf = drive.back_emf * n * qd
+    emf = drive.emf_slope * qd
     voltage = drive.resistance * current + emf
     power = voltage * current
     if d_tau_joint is None:
         return MotorSamples(torque, current, voltage, power)
     per_current = (2 * drive.resistance * current + emf) / drive.torque_constant  # dP / dI / k_t
     d_power = (per_current / n) * d_tau_joint
-    d_power += (per_current * slope + drive.back_emf * n * current) * d_qd
+    d_power += (per_current * slope + drive.emf_slope * current) * d_qd
     return MotorSamples(torque, current, voltage, power, d_power, d_tau_joint, d_qd, (n, slope))
 
 

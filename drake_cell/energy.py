@@ -19,6 +19,8 @@ from drake_cell.quadrature import nodes_on_pieces, piece_ends, pieces, sign_chan
 from drake_cell.samples import Samples, dense, weighted_sum
 from drake_cell.table_motion import table_energy, table_power_partials
 
+_NO_POINTS = (np.zeros(0, dtype=int), np.zeros(0))  # (segment, s) of no extra point
+
 
 @dc.dataclass(frozen=True)
 class CellEnergy:
@@ -56,8 +58,7 @@ def cell_energy(model: CaseModel, motion: Motion, extra: tuple[np.ndarray, np.nd
     On a shared DC bus the table's power is integrated with the robot's, E = the integral of max(sum_j P_j +
     P_table, 0): the parts are then each drive's power while the bus draws from the supply (their sum is E;
     only the sum's gradient is the energy's, the parts' hold no term for the cuts where the bus turns)."""
-    none = (np.zeros(0, dtype=int), np.zeros(0))
-    E_m, dE_m, bus_table, extra_samples = _robot_energy(model, motion, *(none if extra is None else extra))
+    E_m, dE_m, bus_table, extra_samples = _robot_energy(model, motion, *(_NO_POINTS if extra is None else extra))
     if bus_table is not None:
         return CellEnergy(E_m, bus_table[0], dE_m, bus_table[1], extra_samples)
     tab = table_energy_of(model, motion.x)
@@ -140,7 +141,7 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
     else:
         drawn = (P > 0).astype(float)
     wT = w * sp.durations[seg]
-    E = (P * drawn) @ wT
+    E = P @ wT if drives == "regenerative" else (P * drawn) @ wT
     table_part = None if not bus else (float((P_tab[:n] * drawn[0]) @ wT), None)
     if not motion.has_gradient:
         return E, None, table_part, extra

@@ -21,6 +21,8 @@ from drake_cell.samples import JointSamples, Samples
 from drake_cell.spline434 import fit_434
 from drake_cell.table_motion import DoubleS
 
+_ORDERS = np.arange(4.0)  # the derivative orders of JointSamples.q: position, velocity, acceleration, jerk
+
 
 @dc.dataclass(frozen=True)
 class Motion:
@@ -80,7 +82,6 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
     sp = motion.spline
     nc = sp.coeffs.shape[1]
     T = sp.durations[seg]
-    orders = np.arange(4.0)
     # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds; batched matmuls beat einsum here
     scale = np.empty((T.size, 4))  # T^-d, by products
     scale[:, 0] = 1.0
@@ -94,7 +95,7 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
         return JointSamples(seg, s, flat, None)
     d_q = sp.coefficient_gradients(basis, seg)  # (4, nvar, nj, n)
     rows, d_T = sp.duration_gradients(seg)  # T_seg^-d in d/dt^d, where T_seg depends on x
-    d_q[:, rows] -= (orders[:, None, None] / T * flat)[:, None] * d_T[None, :, None, :]
+    d_q[:, rows] -= (_ORDERS[:, None, None] / T * flat)[:, None] * d_T[None, :, None, :]
     slots = None if sp.slots is None else sp.slots.at(seg)
     return JointSamples(seg, s, flat, d_q, slots)
 

@@ -15,7 +15,7 @@ the coefficients with respect to the durations.
 from __future__ import annotations
 
 import dataclasses as dc
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -44,6 +44,11 @@ class _Pattern:
     seg: np.ndarray
     order: np.ndarray
     rhs_via: np.ndarray  # via-point index whose position is the row's right side, or -1
+
+    @cached_property
+    def power(self) -> np.ndarray:
+        """-order, as floats: the power of T[seg] in each entry."""
+        return -self.order.astype(float)
 
 
 @lru_cache(maxsize=16)
@@ -115,7 +120,7 @@ def fit_434(
         raise ValueError(f"expected {num_via - 1} segment durations, got {T.shape}")
     p = _pattern(num_via)
     n = (num_via - 1) * p.num_coeffs
-    values = p.base * T[p.seg] ** (-p.order.astype(float))
+    values = p.base * T[p.seg] ** p.power
     A = np.zeros((n, n))
     A[p.rows, p.cols] = values
     b = np.zeros((n, nj))
