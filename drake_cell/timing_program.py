@@ -120,11 +120,11 @@ class _TangencyTouchedError(Exception):
 
 
 class _TangencyWatch:
-    """The tangencies (segment, joint) that a run's iterates touched at the last check, and the point where the run
-    ended because they touched one at two checks in a row."""
+    """How many of a run's checks touched each new tangency (segment, joint), and the point where the run ended
+    because one was touched at TANGENCY_WATCH_CHECKS of them."""
 
     def __init__(self):
-        self.touched: dict[tuple[int, int], int] = {}  # checks in a row at which each was touched
+        self.touched: dict[tuple[int, int], int] = {}  # checks at which each was touched
         self.x: np.ndarray | None = None
 
 
@@ -195,8 +195,8 @@ class TimingProblem:
         return self._cache
 
     def _check_tangencies(self, x: np.ndarray) -> None:
-        """The tangency watch's check at x: raises _TangencyTouchedError where a new tangency was touched at the last
-        check too (its peak speeds from the velocity's extremes, exact for a polynomial)."""
+        """The tangency watch's check at x: raises _TangencyTouchedError where a new tangency has been touched at
+        TANGENCY_WATCH_CHECKS checks (its peak speeds from the velocity's extremes, exact for a polynomial)."""
         found = self._tangencies(x, exact=False)
         touched = set() if found is None else set(zip(found[0].tolist(), found[1].tolist(), strict=True))
         for t in touched:
