@@ -61,7 +61,8 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     # extreme within the rest band): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
     row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
     start = None
-    zr, zk = np.nonzero((v[:, 1:-1] == 0) & (v[:, :-2] * v[:, 2:] < 0))
+    zeros = v[:, 1:-1] == 0
+    zr, zk = np.nonzero(zeros & (v[:, :-2] * v[:, 2:] < 0)) if zeros.any() else (row[:0], k[:0])
     if zr.size:  # from the point itself: the root is within the rest band's width of it
         start = np.concatenate([np.full(row.size, np.nan), pts[zr, zk + 1]])
         row, k, step = np.concatenate([row, zr]), np.concatenate([k, zk]), np.repeat([1, 2], [row.size, zr.size])
