@@ -19,12 +19,12 @@ from conftest import PRESET, REPO
 from drake_cell.case import Case
 from drake_cell.cycle_time_sweep import SweepRange, sweep_model
 from drake_cell.evaluation import evaluate_vector, profiles
-from drake_cell.model import CaseModel
+from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.motion import every_segment, fit_motion, samples_at
 from drake_cell.peaks import quantities
 from drake_cell.solution import Status
 from drake_cell.solve import initial_guesses, optimize_model, scale_to
-from drake_cell.timing_program import TimingProblem
+from drake_cell.timing_program import SCREEN, TimingProblem
 
 CASES = {
     "robot_regen": Case(robot_only=True),
@@ -159,6 +159,23 @@ def test_position_limits_hold_at_their_optimum_and_cost_energy(optima, models):
     assert q_free[:, 2].max() > upper[2]  # the limits matter here
     assert np.all(q_held <= upper + 1e-6 * span) and np.all(q_held >= lower - 1e-6 * span)
     assert held.evaluation.energy_total_J >= free.evaluation.energy_total_J * (1 - 1e-9)
+
+
+def test_a_limit_left_out_at_the_start_is_brought_back_where_it_binds(models):
+    """The program holds only the limit rows above SCREEN of their bound at its start. From the chord guess of a
+    6 s cycle (every peak below that) at T = 2.2 s, the robot alone's first run ends past the power limit of j3;
+    the rows that came near join the program, and the answer is the one from optimize's own starts, at that
+    limit, with every row checked on the exact model."""
+    model = models["robot_regen"]
+    problem = TimingProblem(model, cycle_time=2.2)
+    x0 = initial_guesses(model, 6.0)["chord"]
+    assert np.max(problem.values(x0)[1][: problem.n_peaks]) < SCREEN
+    got = problem.solve(x0, "snopt", "chord@6s")
+    reference = optimize_model(model, cycle_time=2.2)
+    assert got.success and reference.success, got.detail
+    assert "again with the limits that came near" in got.detail
+    assert got.binding.startswith("peak motor power of j3") and got.max_violation <= FEASIBILITY_TOLERANCE
+    assert got.evaluation.energy_total_J == pytest.approx(reference.evaluation.energy_total_J, rel=1e-9)
 
 
 def test_free_cycle_time_is_no_worse_than_the_sweep(models):
