@@ -212,6 +212,25 @@ def test_layout_placement_at_the_edge_of_the_reach_is_solved_from_its_neighbours
     assert abs(got.energy_J - neighbour.energy_J) < 0.5 * abs(six.energy_total_J - neighbour.energy_J)
 
 
+def test_layout_placement_whose_guesses_agree_on_a_poor_optimum_takes_its_neighbours():
+    """The layout study's placement (-0.479, -0.432) m with a 0.8 m stroke: both of its guesses end optimal, on a
+    local optimum near 25 J at a cycle time near 3.75 s. Its neighbours' optima are starts too: from the one at
+    the previous y (same stroke, 14.5 J) it needs about 16.1 J (`pytest -s` prints the three)."""
+    base, case, rng = (
+        Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"),
+        Case(via_timing="synchronized"),
+        SweepRange(),
+    )
+    neighbour, x_neighbour = least_energy(CaseModel.build(placed_cell(base, (-0.478654, -0.688055), 0.8), case), rng)
+    model = CaseModel.build(placed_cell(base, (-0.478654, -0.432055), 0.8), case)
+    alone, _ = least_energy(model, rng)
+    got, _ = least_energy(model, rng, [x_neighbour])
+    print(f"its guesses {alone.energy_J:.4f} J, from the neighbour {got.energy_J:.4f} J, ", end="")
+    print(f"the neighbour itself {neighbour.energy_J:.4f} J")
+    assert alone.status == got.status == neighbour.status == "optimal"
+    assert got.energy_J < alone.energy_J - 5.0
+
+
 @pytest.mark.parametrize("seed", range(RANDOM_TASKS))
 def test_random_task_has_no_false_failure(cell, seed):
     """A random task in one of the six cases: optimal at the free-cycle-time optimum T* and at cycle times that
