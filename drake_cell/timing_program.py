@@ -379,7 +379,9 @@ class TimingProblem:
                 self._z_scale, self._z_checked = np.ones(len(self.vars)), False
                 for i, scale in self.prog.GetVariableScaling().items():
                     self._z_scale[i] = scale
-                watch = self.free_form and solver == "snopt" and self.keep_tangencies and restart < TANGENCY_WATCH_RUNS
+                # (never the last run: the solve ends on a run the solver itself ended)
+                watch = self.free_form and solver == "snopt" and self.keep_tangencies
+                watch = watch and restart < min(TANGENCY_WATCH_RUNS, RESTARTS)
                 self._watch = _TangencyWatch() if watch else None
                 try:
                     result = s.Solve(self.prog, y, options)
