@@ -141,11 +141,12 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
     else:
         drawn = (P > 0).astype(float)
     wT = w * sp.durations[seg]
-    E = P @ wT if drives == "regenerative" else (P * drawn) @ wT
+    E = (P * drawn) @ wT
     table_part = None if not bus else (float((P_tab[:n] * drawn[0]) @ wT), None)
     if not motion.has_gradient:
         return E, None, table_part, extra
     at, nodes = every.take(slice(n, n + m)), every.take(slice(0, n))
+    # regenerative: drawn is 1.0, and the gradient (variables x motors x nodes) is not copied to multiply by it
     d_drawn = nodes.motor.d_power if drives == "regenerative" else nodes.motor.d_power * drawn
     dE = weighted_sum(d_drawn, wT, nodes.slots)  # (nvar, nj)
     k, var, dT = sp.duration_terms(seg)  # d/dx of the factor T_seg
