@@ -1,6 +1,8 @@
 """One energy-optimal solve (paper task, redundant cell, regenerative, T = 3 s, cold start), against SLSQP;
 and one free-form solve of the same case (the B-spline of the default K, warm-started from the 434 optimum),
-against the 434's solve time of the same run.
+against the 434's solve time of the same run. The free form's SNOPT path on the energy's kinks is chaotic: a
+start moved by rounding (1e-13 relative) can take twice the evaluations of another. Its figure is the median
+over the fitted start and BSPLINE_STARTS - 1 such neighbours of it (a fixed seed), not the luck of one path.
 
 Ours: the MathematicalProgram with exact gradients, solved by SNOPT. Baseline, in
 the same run: scipy's SLSQP on finite-difference gradients of the same model
@@ -28,21 +30,26 @@ PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
 CASES = [Case(robot_only=r, regenerative=g) for r in (True, False) for g in (True, False)]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
-BSPLINE_RUNS = 3
+BSPLINE_STARTS = 7
+ROUNDING = 1e-13  # relative: the neighbours of the free form's start
 
 
-def solve_bspline(cell: Cell, case: Case, T: float) -> list[float]:
-    """Wall times of the free-form solve at the default K from the B-spline fitted to the 434 optimum at T."""
+def solve_bspline(cell: Cell, case: Case, T: float) -> tuple[list[float], list[int]]:
+    """Wall times and evaluations of the free-form solve at the default K from the B-spline fitted to the 434
+    optimum at T, and from BSPLINE_STARTS - 1 neighbours of it moved by rounding."""
     model_434 = CaseModel.build(cell, case)
     rec = optimize_model(model_434, cycle_time=T)
     model = CaseModel.build(cell, case, control_points=DEFAULT_CONTROL_POINTS)
     x0 = freeform.fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
-    times = []
-    for _ in range(BSPLINE_RUNS):
+    rng = np.random.default_rng(0)
+    times, evaluations = [], []
+    for k in range(BSPLINE_STARTS):
+        x = x0 * (1 + ROUNDING * rng.standard_normal(x0.shape)) if k else x0
         t0 = time.perf_counter()
-        TimingProblem(model, cycle_time=T).solve(x0, "snopt", "434 optimum")
+        sol = TimingProblem(model, cycle_time=T).solve(x, "snopt", "434 optimum")
         times.append(time.perf_counter() - t0)
-    return times
+        evaluations.append(sol.evaluations)
+    return times, evaluations
 
 
 def solve_ours(model: CaseModel, T: float) -> tuple[float, float | None]:
@@ -100,7 +107,7 @@ def run() -> dict:
     solve_ours(model, 3.0)  # warm up
     ours = [solve_ours(model, 3.0)[0] for _ in range(RUNS)]
     slsqp = [solve_slsqp(model, 3.0)[0] for _ in range(max(3, RUNS // 3))]
-    bspline = solve_bspline(cell, Case(), 3.0)
+    bspline, bspline_evaluations = solve_bspline(cell, Case(), 3.0)
     excess = 0.0
     for case in CASES:
         model_c = CaseModel.build(cell, case)
@@ -115,5 +122,7 @@ def run() -> dict:
         "solve_speedup": float(np.median(slsqp) / np.median(ours)),
         "energy_excess_vs_slsqp": float(excess),
         "bspline_solve_median_s": float(np.median(bspline)),
+        "bspline_solve_max_s": float(np.max(bspline)),
+        "bspline_evaluations_median": float(np.median(bspline_evaluations)),
         "bspline_vs_434_solve": float(np.median(bspline) / np.median(ours)),
     }

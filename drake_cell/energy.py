@@ -149,12 +149,10 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
     # regenerative: drawn is 1.0, and the gradient (variables x motors x nodes) is not copied to multiply by it
     d_drawn = nodes.motor.d_power if drives == "regenerative" else nodes.motor.d_power * drawn
     dE = weighted_sum(d_drawn, wT, nodes.slots)  # (nvar, nj)
-    k, var, dT = sp.duration_terms(seg)  # d/dx of the factor T_seg
-    var = var if nodes.slots is None else nodes.slots.var_index[var, k]
-    np.add.at(dE, (var,), dT[:, None] * (P * drawn * w).T[k])
+    dE += sp.duration_gradient(seg, P * drawn * w)  # d/dx of the factor T_seg
     if bus:
         dE_tab = (d_tab[:, :n] * drawn[0]) @ wT
-        np.add.at(dE_tab, var, dT * (P_tab[:n] * drawn[0] * w)[k])
+        dE_tab += sp.duration_gradient(seg, (P_tab[:n] * drawn[0] * w)[None])[:, 0]
         table_part = (table_part[0], dE_tab)
     if m:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
         k = np.arange(m)

@@ -112,11 +112,21 @@ class PiecewiseSpline:
         np.add.at(out, (self.slots.var_index, np.arange(len(self.durations))), self.d_durations)
         return out
 
-    def duration_terms(self, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Where the duration of a point's segment depends on x: (point index n, variable (slot) v,
-        d T_seg[n] / dx_v) for every nonzero, variable by variable."""
-        var, n = np.nonzero(self.d_durations[:, seg])
-        return n, var, self.d_durations[var, seg[n]]
+    def duration_gradient(self, seg: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """d/dx of sum_n T_seg[n] values[:, n] through the durations, values (m, n) at points of the segments
+        ``seg`` held fixed: (num_vars, m). Summed segment by segment first: a duration is one per segment."""
+        m, nseg = values.shape[0], len(self.durations)
+        bins = (np.arange(m)[:, None] * nseg + seg[None, :]).ravel()
+        per_segment = np.bincount(bins, weights=values.ravel(), minlength=m * nseg).reshape(m, nseg)
+        rows = self._duration_rows
+        d_T = self.d_durations[rows]  # (r, nseg)
+        if self.slots is None:
+            out = np.zeros((self.d_durations.shape[0], m))
+            out[rows] = d_T @ per_segment.T
+            return out
+        out = np.zeros((self.slots.num_vars, m))
+        np.add.at(out, self.slots.var_index[rows].ravel(), (d_T[:, :, None] * per_segment.T[None]).reshape(-1, m))
+        return out
 
     def to_piecewise_polynomial(self) -> PiecewisePolynomial:
         """The spline as a Drake PiecewisePolynomial in absolute time (local time t - t_i)."""
