@@ -58,6 +58,8 @@ class PeakNodes:
 
         Where the grid node is higher than the refined top (a peak at a segment end), it is kept.
         """
+        if self.index.size == 0:  # every peak screened out (TimingProblem's rows)
+            return np.zeros(0), None if sm.d_q is None else np.zeros((sm.num_vars, 0))
         f, df = quantities(sm)
         q, j, _ = np.unravel_index(self.index, self.shape)
         k = np.arange(self.index.size)
@@ -112,6 +114,8 @@ def peak_nodes(
     node)."""
     shape = (NQ, model.num_joints, motion.num_segments)
     index = np.arange(np.prod(shape)) if peaks is None else peaks
+    if index.size == 0:
+        return PeakNodes(shape, index, np.zeros(0), index, np.zeros((0, 3)))
     q, j, seg = np.unravel_index(index, shape)
     segments = np.unique(seg)
     g_grid, _ = quantities(samples_at(model, motion.without_gradient(), *every_segment(segments, grid)))

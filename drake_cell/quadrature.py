@@ -13,13 +13,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-BRACKET_PARTS = 32  # a bracket is first narrowed to the one of this many equal parts that holds its root
-_PART_ENDS = np.linspace(0.0, 1.0, BRACKET_PARTS + 1)
+from drake_cell.polynomial_roots import sign_change_roots_rows, unit_roots_rows
+
 _ORDERS = np.arange(16.0)  # k, the factor of d/ds s^k (polynomials of up to 16 coefficients)
-_ROUNDING = 8 * np.finfo(float).eps  # of a polynomial's value on [0, 1], relative to the sum of |coefficients|
-ROOT_TOLERANCE = 1e-14  # Newton steps (in units of a segment) until a velocity root moves less than this
-NEWTON_ITERATIONS = 60  # at most (bisection where Newton leaves its bracket)
-NEWTON_DONE = 1e-7  # a Newton step (in units of a segment) this short leaves the root to rounding
 GUARD = 0.1  # fraction of a bracket between the secant's root and each guard point (sign_change_roots)
 
 
@@ -45,78 +41,14 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     ``coeffs`` (nseg, nc, nj) are the normalised coefficients of a piecewise polynomial of any degree (the
     434's quartics and cubics, the free form's quintics); ``rest`` (nseg, nj), or (nseg, 1) for all joints, the
     velocity, in these units, at or below which a joint counts as at rest. Between the segment's ends and the
-    velocity's extremes (the real roots of its acceleration, unit_roots) the velocity is monotone: every sign
-    change between them is exactly one root, however narrow its dip, polished to rounding (bracketed_roots).
+    velocity's extremes (the real roots of its acceleration) the velocity is monotone: every sign change between
+    them is exactly one root, however narrow its dip, polished to rounding (drake_cell.polynomial_roots).
     """
     nseg, nc, nj = coeffs.shape
-    c = coeffs.transpose(0, 2, 1).reshape(nseg * nj, nc)  # a row per (segment, joint)
-    d1 = c[:, 1:] * _ORDERS[1:nc]  # the velocity's coefficients
-    rows = len(c)
-    pts = np.ones((rows, nc - 1))  # 0, the extremes in (0, 1) (1.0 where there are fewer), 1
-    pts[:, 0] = 0.0
-    pts[:, 1:-1] = unit_roots(d1[:, 1:] * _ORDERS[1 : nc - 1])
-    v = _value(d1[:, None, :], pts)
-    v[(np.abs(v).reshape(nseg, nj, -1) <= rest[:, :, None]).reshape(v.shape)] = 0.0
-    # A sign change between points, or through a zero on one (the roots of a symmetric timing often fall on an
-    # extreme within the rest band): bracket [k, k + 1], or [k - 1, k + 1] about the zero at k.
-    row, k = np.nonzero(v[:, :-1] * v[:, 1:] < 0)
-    start = None
-    zeros = v[:, 1:-1] == 0
-    zr, zk = np.nonzero(zeros & (v[:, :-2] * v[:, 2:] < 0)) if zeros.any() else (row[:0], k[:0])
-    if zr.size:  # from the point itself: the root is within the rest band's width of it
-        start = np.concatenate([np.full(row.size, np.nan), pts[zr, zk + 1]])
-        row, k, step = np.concatenate([row, zr]), np.concatenate([k, zk]), np.repeat([1, 2], [row.size, zr.size])
-    else:
-        step = 1
-    s = bracketed_roots(d1[row], pts[row, k], pts[row, k + step], v[row, k], v[row, k + step], start)
+    velocity = (coeffs.transpose(0, 2, 1)[..., 1:] * _ORDERS[1:nc]).reshape(nseg * nj, nc - 1)  # a row per joint
+    row, s = sign_change_roots_rows(velocity, np.ascontiguousarray(np.broadcast_to(rest, (nseg, nj)).ravel()))
     seg, joint = np.divmod(row, nj)
     return seg, s, joint
-
-
-def bracketed_roots(
-    c: np.ndarray, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray, start: np.ndarray | None = None
-) -> np.ndarray:
-    """The root of each row's polynomial sum_k c[:, k] s^k in its bracket [lo, hi], where it changes sign (f_lo,
-    f_hi at the ends), to rounding; from ``start`` where it is given (not NaN) and in the part below, else from
-    the secant.
-
-    The bracket is first narrowed to the first of BRACKET_PARTS equal parts where the sign changes (the
-    polynomial on all of them at once, by Horner's rule). From the secant there, two Newton steps kept in the bracket
-    reach rounding at a simple root: Newton converges quadratically, after a step below NEWTON_DONE the root
-    is within ~NEWTON_DONE^2. Near a tangency (two roots of a shallow dip) it is slow: on, bisecting where it
-    leaves the bracket, until |f| is rounding (its sign then says nothing) or s moves less than ROOT_TOLERANCE."""
-    points = lo[:, None] + (hi - lo)[:, None] * _PART_ENDS
-    values = _value(c[:, None, :], points)
-    values[:, 0], values[:, -1] = f_lo, f_hi
-    m, k = np.arange(len(c)), np.argmax(values[:, 1:] * f_lo[:, None] <= 0, axis=1)  # the first point past it
-    lo, hi, f_lo, f_hi = points[m, k], points[m, k + 1], values[m, k], values[m, k + 1]
-    s = lo - f_lo * (hi - lo) / (f_hi - f_lo)
-    if start is not None:
-        s = np.where((start > lo) & (start < hi), start, s)  # (NaN compares false)
-    noise = _ROUNDING * np.abs(c).sum(axis=1)  # rounding of the polynomial on [0, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for _ in range(2):  # a zero slope steps to the bracket's end (fmin / fmax drop a 0 / 0)
-            f, slope = _value_and_slope(c, s)
-            step = np.fmin(np.fmax(s - f / slope, lo), hi) - s
-            s = s + step
-    # Where |f| was rounding before the last step, its sign said nothing: the root is found; so is one that
-    # stopped on an end of its part where f is rounding (a symmetric timing's roots fall on them).
-    at_end = ((s == lo) & (np.abs(f_lo) > noise)) | ((s == hi) & (np.abs(f_hi) > noise))
-    todo = np.nonzero(((np.abs(step) > NEWTON_DONE) & (np.abs(f) > noise)) | at_end)[0]
-    for _ in range(NEWTON_ITERATIONS):
-        if todo.size == 0:
-            break
-        f, slope = _value_and_slope(c[todo], s[todo])
-        moves = np.abs(f) > noise[todo]
-        todo, f, slope = todo[moves], f[moves], slope[moves]
-        if todo.size == 0:
-            break
-        x, right = s[todo], np.sign(f) == np.sign(f_lo[todo])  # the root lies right of x
-        lo[todo], hi[todo] = np.where(right, x, lo[todo]), np.where(right, hi[todo], x)
-        newton = x - np.divide(f, slope, out=np.full_like(f, np.inf), where=slope != 0)
-        s[todo] = np.where((newton > lo[todo]) & (newton < hi[todo]), newton, 0.5 * (lo[todo] + hi[todo]))
-        todo = todo[np.abs(s[todo] - x) > ROOT_TOLERANCE]
-    return s
 
 
 def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
@@ -129,48 +61,8 @@ def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
 
 def unit_roots(c: np.ndarray) -> np.ndarray:
     """The real roots in (0, 1) of each row's polynomial sum_k c[:, k] s^k, sorted, as (rows, degree); 1.0
-    where there are fewer (zero-length intervals at the end of [0, 1]).
-
-    Degree 2 in closed form (without cancellation); a higher degree is monotone between the roots of its
-    derivative (found so, recursively): each sign change between them (and 0, 1) is one root, polished."""
-    rows, nc = c.shape
-    if nc <= 3:
-        a0, a1, a2 = (c[:, k] if k < nc else np.zeros(rows) for k in range(3))
-        disc = a1 * a1 - 4 * a2 * a0
-        q = -0.5 * (a1 + np.copysign(np.sqrt(np.maximum(disc, 0.0)), a1))  # the roots q / a2, a0 / q
-        r = np.empty((rows, 2))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            np.divide(q, a2, out=r[:, 0])
-            np.divide(a0, q, out=r[:, 1])  # NaN and inf are no root in (0, 1)
-        r[~((disc >= 0)[:, None] & (r > 0) & (r < 1))] = 1.0
-        r.sort(axis=1)
-        return r[:, : max(nc - 1, 0)]
-    ends = np.ones((rows, nc))
-    ends[:, 0] = 0.0
-    ends[:, 1:-1] = unit_roots(c[:, 1:] * _ORDERS[1:nc])
-    f = _value(c[:, None, :], ends)
-    row, k = np.nonzero(f[:, :-1] * f[:, 1:] < 0)
-    out = np.ones((rows, nc - 1))
-    out[row, k] = bracketed_roots(c[row], ends[row, k], ends[row, k + 1], f[row, k], f[row, k + 1])
-    return np.sort(out, axis=1)
-
-
-def _value(c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """sum_k c[..., k] s^k (Horner's rule), broadcast as in _value_and_slope."""
-    f = c[..., -1]
-    for k in range(c.shape[-1] - 2, -1, -1):
-        f = f * s + c[..., k]
-    return f
-
-
-def _value_and_slope(c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """sum_k c[..., k] s^k and its derivative in s (Horner's rule), broadcast: c (m, nc) with s (m,), or c
-    (m, 1, nc) with s (m, p)."""
-    f, slope = c[..., -1], 0.0
-    for k in range(c.shape[-1] - 2, -1, -1):
-        slope = slope * s + f
-        f = f * s + c[..., k]
-    return f, slope
+    where there are fewer (zero-length intervals at the end of [0, 1])."""
+    return unit_roots_rows(np.ascontiguousarray(c, dtype=float))
 
 
 def piece_ends(nseg: int, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -107,6 +107,11 @@ class Samples:
     d_q: np.ndarray | None = None  # (4, nvar, 3, n)
     slots: Slots | None = None  # when the gradients' variables are slots
 
+    @property
+    def num_vars(self) -> int:
+        """The length of the decision vector the gradients are taken with respect to."""
+        return self.d_q.shape[1] if self.slots is None else self.slots.num_vars
+
     def take(self, idx) -> Samples:
         """The samples at positions ``idx`` (a slice or an index array) of the n points."""
         slots = None if self.slots is None else self.slots.at(idx)

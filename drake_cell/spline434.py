@@ -18,6 +18,7 @@ import dataclasses as dc
 from functools import cached_property, lru_cache
 
 import numpy as np
+from scipy.linalg import lapack
 
 from drake_cell.piecewise import PiecewiseSpline, derivative_basis
 
@@ -46,9 +47,17 @@ class _Pattern:
     rhs_via: np.ndarray  # via-point index whose position is the row's right side, or -1
 
     @cached_property
-    def power(self) -> np.ndarray:
-        """-order, as floats: the power of T[seg] in each entry."""
-        return -self.order.astype(float)
+    def has_rhs(self) -> np.ndarray:
+        """The rows whose right side is a via-point's position."""
+        return self.rhs_via >= 0
+
+    @cached_property
+    def scatter(self) -> np.ndarray:
+        """(nseg * n, entries): sums each entry's term into its (segment, row) of dA/dT a (n rows)."""
+        n = len(self.rhs_via)
+        out = np.zeros(((self.seg.max() + 1) * n, self.seg.size))
+        np.add.at(out, (self.seg * n + self.rows, np.arange(self.seg.size)), 1.0)
+        return out
 
 
 @lru_cache(maxsize=16)
@@ -119,26 +128,27 @@ def fit_434(
     if T.shape != (num_via - 1,):
         raise ValueError(f"expected {num_via - 1} segment durations, got {T.shape}")
     p = _pattern(num_via)
-    n = (num_via - 1) * p.num_coeffs
-    values = p.base * T[p.seg] ** p.power
-    A = np.zeros((n, n))
-    A[p.rows, p.cols] = values
+    nseg, n = num_via - 1, (num_via - 1) * p.num_coeffs
+    values = p.base * (T[:, None] ** -np.arange(3.0))[p.seg, p.order]  # T_i^-d, d = 0, 1, 2
+    A_T = np.zeros((n, n))  # A transposed: A_T.T is A in Fortran order, as LAPACK takes it (no copy)
+    A_T[p.cols, p.rows] = values
     b = np.zeros((n, nj))
-    has_rhs = p.rhs_via >= 0
-    b[has_rhs] = via_q[p.rhs_via[has_rhs]]
-    a = np.linalg.solve(A, b)
+    b[p.has_rhs] = via_q[p.rhs_via[p.has_rhs]]
+    lu, piv, info = lapack.dgetrf(A_T.T)  # A = P L U, once for the coefficients and their derivatives
+    if info != 0:
+        raise ValueError(f"the 434 spline's system is singular for the segment durations {T.tolist()}")
+    a = lapack.dgetrs(lu, piv, b)[0]
+    shape = (nseg, p.num_coeffs, nj)
     if not with_gradient:
-        return PiecewiseSpline(T, a.reshape(num_via - 1, p.num_coeffs, nj))
+        return PiecewiseSpline(T, a.reshape(shape))
     # The derivatives of A a = b: A da/dx = db/dx - dA/dx a, all of x's variables in one solve.
-    nvar = (num_via - 1) if d_via_q is None else d_via_q.shape[0]
+    nvar = nseg if d_via_q is None else d_via_q.shape[0]
     rhs = np.zeros((nvar, n, nj))
     # -dA/dT_i a: entries of segment i scale as T_i^-d, so dA/dT_i = -d / T_i * A.
-    contrib = (p.order / T[p.seg] * values)[:, None] * a[p.cols]
-    np.add.at(rhs, (p.seg, p.rows), contrib)
+    rhs[:nseg] = (p.scatter @ ((p.order / T[p.seg] * values)[:, None] * a[p.cols])).reshape(nseg, n, nj)
     if d_via_q is not None:
-        rhs[:, has_rhs] += d_via_q[:, p.rhs_via[has_rhs]]
-    da = np.linalg.solve(A, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))
+        rhs[:, p.has_rhs] += d_via_q[:, p.rhs_via[p.has_rhs]]
+    da = lapack.dgetrs(lu, piv, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))[0]
     da = da.reshape(n, nvar, nj).transpose(1, 0, 2)
-    shape = (num_via - 1, p.num_coeffs, nj)
     # Segment i's duration is x_i.
-    return PiecewiseSpline(T, a.reshape(shape), da.reshape((nvar, *shape)), np.eye(nvar, num_via - 1))
+    return PiecewiseSpline(T, a.reshape(shape), da.reshape((nvar, *shape)), np.eye(nvar, nseg))
