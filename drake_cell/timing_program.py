@@ -68,8 +68,10 @@ FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than t
 # The program holds the limit rows that matter near its start: peaks above this fraction of their bound, every
 # reach and position row (the rest are re-checked on the answer, and bring the solve back with them if one comes
 # near). SNOPT then works on fewer rows, and the peaks are sampled on fewer segments: the 434's two starts at
-# T = 3 s (bench_solve's) 53.5 -> 44.4 ms, the same optima to 1e-14 J.
-SCREEN = 0.5
+# T = 3 s (bench_solve's) 53.5 -> 44.4 ms, the same optima to 1e-14 J. From 0.5 to 0.6: the 40 solves of each paper
+# preset (4 cases, T = 2 to 5.5 s, two starts) 1.69 -> 1.54 s and 1.82 -> 1.71 s, the same optima to 1e-13 J, brought
+# back by a limit that came near 1 and 4 times (against 1 and 3); at 0.7, the literal preset's 4 times, and slower.
+SCREEN = 0.6
 # The free form's first SNOPT run is watched for a velocity that touches zero (a tangency, _tangencies) every this
 # many evaluations; one touched at TANGENCY_WATCH_CHECKS of the checks ends the run, and it goes on with the velocity
 # kept on its side, as after a stall. (SNOPT stalls there, E's slope being infinite, but takes long to say so: T = 3

@@ -204,7 +204,9 @@ def test_ctrl_c_stops_a_sweep_inside_the_solver_with_one_line(tmp_path, ignored)
     """SNOPT turns the KeyboardInterrupt raised in its callback into its own RuntimeError: still one line, 130."""
     csv = tmp_path / "sweep.csv"
     code, elapsed, stdout, err, left = _interrupt(
-        ["sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(csv)], handler_installed(1.5), ignored=ignored
+        ["sweep", str(PRESET), "--from", "7", "--to", "2", "--step", "0.02", "-o", str(csv)],
+        handler_installed(1.5),
+        ignored=ignored,
     )
     print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
     assert code == 130 and err == "drake-cell sweep: interrupted\n" and stdout == ""
@@ -217,7 +219,7 @@ def test_ctrl_c_clears_the_progress_bar_before_its_line(tmp_path):
     leader, follower = pty.openpty()
     fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 24 x 100: room for a bar
     p = subprocess.Popen(
-        _command("sweep", str(PRESET), "--from", "7", "--to", "2", "-o", str(tmp_path / "s.csv")),
+        _command("sweep", str(PRESET), "--from", "7", "--to", "2", "--step", "0.02", "-o", str(tmp_path / "s.csv")),
         cwd=REPO, env=_env(), stdout=subprocess.DEVNULL, stderr=follower, start_new_session=True,
     )  # fmt: skip
     os.close(follower)
