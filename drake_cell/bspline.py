@@ -90,16 +90,22 @@ class BsplinePieces(PiecewiseSpline):
 
     intervals: np.ndarray | None = None  # M (n, 6, 6), with the gradients
 
-    def coefficient_gradients(self, basis: np.ndarray, seg: np.ndarray) -> np.ndarray:
-        """PiecewiseSpline.coefficient_gradients from the interval matrices: d q_j / d P[i + r, j'] = (basis @
-        M_i)[r] where j = j', zero in the timing variables."""
+    def at_points(self, basis: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """PiecewiseSpline.at_points from the interval matrices: d q_j / d P[i + r, j'] = (basis @ M_i)[r] where
+        j = j', zero in the timing variables; through the durations, -d / T_seg q^(d) dT_seg/dx."""
+        values = self.values_at(basis, seg)
+        if self.d_durations is None:
+            return values, None
         n, orders, _ = basis.shape
         nj = self.coeffs.shape[2]
         local = (basis @ self.intervals[seg]).transpose(1, 2, 0)  # (orders, 6, n)
         out = np.zeros((orders, self.slots.var_index.shape[0], nj, n))
         j = np.arange(nj)
         out[:, -ORDER * nj :].reshape(orders, ORDER, nj, nj, n)[:, :, j, j, :] = local[:, :, None, :]
-        return out
+        rows = self._duration_rows  # the timing variables
+        d_T = self.d_durations[rows][:, seg]
+        out[:, rows] -= (np.arange(orders)[:, None, None] / self.durations[seg] * values)[:, None] * d_T[None, :, None]
+        return values, out
 
 
 def to_piecewise(P: np.ndarray, T: float, d_T: np.ndarray | None = None) -> PiecewiseSpline:

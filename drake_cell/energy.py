@@ -42,13 +42,16 @@ class CellEnergy:
         return None if self.d_per_motor is None else self.d_per_motor.sum(axis=1) + self.d_table
 
 
+def velocity_sign_changes(model: CaseModel, sp: PiecewiseSpline) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The instants (segment, s, joint) where a joint's velocity changes sign (beyond the rest speed)."""
+    return velocity_roots(sp.coeffs, model.drive.rest_speed * sp.durations[:, None])  # d q / ds = T qd
+
+
 def velocity_pieces(model: CaseModel, sp: PiecewiseSpline):
     """The instants (segment, s, joint) where a velocity changes sign, and the quadrature points
     (segment, s, weight) of the pieces they cut the segments into."""
-    nseg = len(sp.durations)
-    rest = model.drive.rest_speed * sp.durations[:, None]  # d q / ds = T qd
-    roots = velocity_roots(sp.coeffs, rest)
-    return roots, nodes_on_pieces(*pieces(nseg, roots[0], roots[1]), model.piece_nodes, model.piece_weights)
+    seg, s, joint = velocity_sign_changes(model, sp)
+    return (seg, s, joint), nodes_on_pieces(*pieces(len(sp.durations), seg, s), model.piece_nodes, model.piece_weights)
 
 
 def cell_energy(model: CaseModel, motion: Motion, extra: tuple[np.ndarray, np.ndarray] | None = None) -> CellEnergy:

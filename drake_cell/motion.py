@@ -21,8 +21,6 @@ from drake_cell.samples import JointSamples, Samples
 from drake_cell.spline434 import fit_434
 from drake_cell.table_motion import DoubleS
 
-_ORDERS = np.arange(4.0)  # the derivative orders of JointSamples.q: position, velocity, acceleration, jerk
-
 
 @dc.dataclass(frozen=True)
 class Motion:
@@ -82,22 +80,17 @@ def joint_samples(motion: Motion, seg: np.ndarray, s: np.ndarray) -> JointSample
     sp = motion.spline
     nc = sp.coeffs.shape[1]
     T = sp.durations[seg]
-    # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds; batched matmuls beat einsum here
+    # (n, 4, nc): d^d/dt^d of s^k, as d/dt = (1/T) d/ds
     scale = np.empty((T.size, 4))  # T^-d, by products
     scale[:, 0] = 1.0
     np.divide(1.0, T, out=scale[:, 1])
     np.multiply(scale[:, 1], scale[:, 1], out=scale[:, 2])
     np.multiply(scale[:, 2], scale[:, 1], out=scale[:, 3])
     basis = derivative_bases(s, nc).transpose(2, 0, 1) * scale[:, :, None]
-    by_point = basis @ sp.coeffs[seg]  # (n, 4, nj)
-    flat = np.ascontiguousarray(by_point.transpose(1, 2, 0))  # (4, nj, n)
-    if not motion.has_gradient:
+    flat, d_q = sp.at_points(basis, seg)  # (4, nj, n), (4, nvar, nj, n)
+    if d_q is None:
         return JointSamples(seg, s, flat, None)
-    d_q = sp.coefficient_gradients(basis, seg)  # (4, nvar, nj, n)
-    rows, d_T = sp.duration_gradients(seg)  # T_seg^-d in d/dt^d, where T_seg depends on x
-    d_q[:, rows] -= (_ORDERS[:, None, None] / T * flat)[:, None] * d_T[None, :, None, :]
-    slots = None if sp.slots is None else sp.slots.at(seg)
-    return JointSamples(seg, s, flat, d_q, slots)
+    return JointSamples(seg, s, flat, d_q, None if sp.slots is None else sp.slots.at(seg))
 
 
 def absolute_times(motion: Motion, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

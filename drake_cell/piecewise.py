@@ -70,30 +70,36 @@ class PiecewiseSpline:
         """The length of the decision vector the gradients are taken with respect to."""
         return self.d_durations.shape[0] if self.slots is None else self.slots.num_vars
 
-    @cached_property
-    def d_coeffs_by_segment(self) -> np.ndarray:
-        """d_coeffs segment-major (nseg, num_coeffs, nvar * num_joints): a segment's gradients in one row to gather."""
-        nvar, nseg, nc, nj = self.d_coeffs.shape
-        return np.ascontiguousarray(self.d_coeffs.transpose(1, 2, 0, 3).reshape(nseg, nc, nvar * nj))
+    def values_at(self, basis: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        """basis[n] @ coeffs[seg[n]], (orders, nj, n), of bases (n, orders, num_coeffs) at points of the segments
+        ``seg`` (batched matmuls beat einsum here)."""
+        return np.ascontiguousarray((basis @ self.coeffs[seg]).transpose(1, 2, 0))
 
-    def coefficient_gradients(self, basis: np.ndarray, seg: np.ndarray) -> np.ndarray:
-        """d (basis[n] @ coeffs[seg[n]]) / dx through the coefficients, (orders, nvar, nj, n), of bases (n, orders,
-        num_coeffs) at points of the segments ``seg``."""
-        nvar, nj = self.d_coeffs.shape[0], self.coeffs.shape[2]
-        d = (basis @ self.d_coeffs_by_segment[seg]).reshape(len(seg), basis.shape[1], nvar, nj)
-        return np.ascontiguousarray(d.transpose(1, 2, 3, 0))
+    def at_points(self, basis: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """values_at, and with gradients its derivative (orders, nvar, nj, n), where the bases' order-d rows hold the
+        factor T_seg^-d (d/dt = (1/T) d/ds): through the coefficients and the durations in one product per point,
+        [basis, d basis] @ [[da/dx], [-a/T dT/dx]] (d/dx T^-d = -d/T T^-d dT/dx)."""
+        values = self.values_at(basis, seg)
+        if self.d_durations is None:
+            return values, None
+        n, orders, _ = basis.shape
+        both = np.concatenate([basis, basis * np.arange(orders)[None, :, None]], axis=2)
+        d = (both @ self._point_gradient_coefficients[seg]).transpose(1, 2, 0)  # (orders, nvar * nj, n)
+        return values, np.ascontiguousarray(d).reshape(orders, -1, self.coeffs.shape[2], n)
+
+    @cached_property
+    def _point_gradient_coefficients(self) -> np.ndarray:
+        """Per segment, the coefficients of at_points' gradients over [basis, d basis], (nseg, 2 nc, nvar nj)."""
+        nvar, nseg, nc, nj = self.d_coeffs.shape
+        through_T = -(self.coeffs / self.durations[:, None, None])[:, :, None, :] * self.d_durations.T[:, None, :, None]
+        by_coeffs = self.d_coeffs.transpose(1, 2, 0, 3)  # (nseg, nc, nvar, nj)
+        return np.concatenate([by_coeffs, through_T], axis=1).reshape(nseg, 2 * nc, nvar * nj)
 
     @cached_property
     def _duration_rows(self) -> slice:
         """The leading range of the variables (slots) that holds every one on which a duration depends."""
         used = np.flatnonzero(np.any(self.d_durations != 0, axis=1))
         return slice(0, 0 if used.size == 0 else int(used[-1]) + 1)
-
-    def duration_gradients(self, seg: np.ndarray) -> tuple[slice, np.ndarray]:
-        """d T_seg[n] / dx on the leading range of variables (slots) of which the durations depend: (that range,
-        (len(range), n))."""
-        rows = self._duration_rows
-        return rows, self.d_durations[rows][:, seg]
 
     @property
     def breaks(self) -> np.ndarray:

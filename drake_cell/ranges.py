@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_cell.energy import velocity_pieces
+from drake_cell.energy import velocity_sign_changes
 from drake_cell.model import CaseModel
-from drake_cell.motion import Motion, every_segment, samples_at
+from drake_cell.motion import Motion, every_segment, joint_samples
 from drake_cell.samples import dense
 
 
@@ -18,9 +18,9 @@ def position_extremes(model: CaseModel, motion: Motion) -> tuple[np.ndarray, np.
     qd = 0, so the extreme moves with x as q does at that fixed instant (the envelope theorem).
     """
     nseg, nj = motion.num_segments, motion.spline.coeffs.shape[-1]
-    (root_seg, root_s, root_joint), _ = velocity_pieces(model, motion.spline)
+    root_seg, root_s, root_joint = velocity_sign_changes(model, motion.spline)
     ends_seg, ends_s = every_segment(nseg, np.array([0.0, 1.0]))
-    sm = samples_at(model, motion, np.concatenate([ends_seg, root_seg]), np.concatenate([ends_s, root_s]))
+    sm = joint_samples(motion, np.concatenate([ends_seg, root_seg]), np.concatenate([ends_s, root_s]))
     # Candidates (joint, segment, value, index of the sample): both ends for every joint, and the roots.
     m_ends, m = ends_seg.size, root_seg.size
     c_joint = np.concatenate([np.repeat(np.arange(nj), m_ends), root_joint])

@@ -74,7 +74,7 @@ def test_piecewise_form_is_drakes_bspline(rng):
 
 
 def test_structured_point_gradients_are_the_dense_ones(rng):
-    """The B-spline's coefficient gradients at points, from its interval matrices, against the generic product with
+    """The B-spline's values and gradients at points, from its interval matrices, against the generic product with
     its dense coefficient gradients (PiecewiseSpline's), every order, slot and joint; bitwise zero where they are."""
     K, nv, nj = 14, 4, 3
     P = rng.normal(size=(K, nj))
@@ -87,10 +87,11 @@ def test_structured_point_gradients_are_the_dense_ones(rng):
     generic = PiecewiseSpline(spline.durations, spline.coeffs, d_coeffs, spline.d_durations, spline.slots)
     seg = rng.integers(0, K - 5, 40)
     basis = rng.normal(size=(40, 4, 6))
-    structured, dense_product = spline.coefficient_gradients(basis, seg), generic.coefficient_gradients(basis, seg)
+    (values, structured), (dense_values, dense_product) = spline.at_points(basis, seg), generic.at_points(basis, seg)
     assert structured.shape == dense_product.shape == (4, nv + 18, 3, 40)
+    np.testing.assert_array_equal(values, dense_values)
     np.testing.assert_allclose(structured, dense_product, rtol=1e-14, atol=1e-14)
-    assert np.all(structured[:, :nv] == 0.0) and np.all((structured == 0) == (dense_product == 0))
+    assert np.all(structured[:, nv - 1] == 0.0) and np.all((structured == 0) == (dense_product == 0))
 
 
 # ---- exact gradients ------------------------------------------------------------------------------------
