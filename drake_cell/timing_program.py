@@ -58,6 +58,11 @@ TANGENT_BELOW = 1e-5  # a velocity extremum this near zero (relative to the join
 # the rest speed, below which a dip is no reversal (E jumps by 2e-6 J where a dip's depth crosses it).
 TANGENT_MARGIN = 1e-7
 SNOPT_MAJOR_ITERATIONS = 25  # near a kink SNOPT crawls on: more iterations gain < 1e-8 of E
+# SNOPT's optimality tolerance for the 434's few variables: from 1e-6 to 1e-5, the 56 solves of each paper preset (4
+# cases, T = 2 to 7 s, two starts) took 5 % and 7 % fewer evaluations, and their optima moved by 5e-10 of E at most
+# (some down). The free form keeps 1e-6: it stops on its restarts' gains (FREE_FORM_GAIN).
+OPTIMALITY_TOLERANCE = 1e-5
+FREE_FORM_OPTIMALITY_TOLERANCE = 1e-6
 IPOPT_ITERATIONS = 100  # IPOPT crawled for 27,000 evaluations (98 s) along a tangency before it failed
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
 # The free form's hundreds of variables need more major iterations than the 434's; without regeneration SNOPT then
@@ -92,11 +97,12 @@ def _solver(solver: str, free_form: bool = False):
     s = SOLVERS[solver]()
     if solver == "snopt":
         options.SetOption(s.solver_id(), "Major feasibility tolerance", 1e-8)
-        options.SetOption(s.solver_id(), "Major optimality tolerance", 1e-6)
+        options.SetOption(s.solver_id(), "Major optimality tolerance", OPTIMALITY_TOLERANCE)
         options.SetOption(s.solver_id(), "Major iterations limit", SNOPT_MAJOR_ITERATIONS)
         options.SetOption(s.solver_id(), "Verify level", -1)  # the gradients are checked by the tests
         if free_form:
             options.SetOption(s.solver_id(), "Major iterations limit", FREE_FORM_MAJOR_ITERATIONS)
+            options.SetOption(s.solver_id(), "Major optimality tolerance", FREE_FORM_OPTIMALITY_TOLERANCE)
             options.SetOption(s.solver_id(), "Hessian full memory", 1)
             # On function values alone it stalls on the Coulomb kinks lower (K = 60, robot alone, T = 3 s:
             # 15.8037 J in 162 evaluations, against 15.8087 J in 103 with the derivative line search).
