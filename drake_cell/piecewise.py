@@ -124,12 +124,10 @@ class PiecewiseSpline:
         m, nseg = values.shape[0], len(self.durations)
         bins = (np.arange(m)[:, None] * nseg + seg[None, :]).ravel()
         per_segment = np.bincount(bins, weights=values.ravel(), minlength=m * nseg).reshape(m, nseg)
+        if self.slots is None:
+            return self.d_durations @ per_segment.T
         rows = self._duration_rows
         d_T = self.d_durations[rows]  # (r, nseg)
-        if self.slots is None:
-            out = np.zeros((self.d_durations.shape[0], m))
-            out[rows] = d_T @ per_segment.T
-            return out
         out = np.zeros((self.slots.num_vars, m))
         np.add.at(out, self.slots.var_index[rows].ravel(), (d_T[:, :, None] * per_segment.T[None]).reshape(-1, m))
         return out

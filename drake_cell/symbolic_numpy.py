@@ -234,7 +234,10 @@ def _function(num_args: int, body: list[str], returns: str) -> tuple[Callable[..
 def _stacked(outputs: list[str], shape: tuple[int, ...]) -> tuple[list[str], str]:
     """The lines that write the outputs (arrays or constants, broadcast over the samples) into one array, and
     its return expression."""
-    lines = [f"    out = np.empty(({len(outputs)},) + S)"] + [f"    out[{i}] = {o}" for i, o in enumerate(outputs)]
+    zero = "0.0"  # an output that is zero (a Jacobian's many): written by the allocation, not by a line of its own
+    alloc = "np.zeros" if zero in outputs else "np.empty"
+    lines = [f"    out = {alloc}(({len(outputs)},) + S)"]
+    lines += [f"    out[{i}] = {o}" for i, o in enumerate(outputs) if o != zero]
     return lines, f"out.reshape({shape} + S)"
 
 
