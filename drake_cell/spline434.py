@@ -18,7 +18,6 @@ import dataclasses as dc
 from functools import cached_property, lru_cache
 
 import numpy as np
-from scipy.linalg import lapack
 
 from drake_cell.piecewise import PiecewiseSpline, derivative_basis
 
@@ -130,14 +129,11 @@ def fit_434(
     p = _pattern(num_via)
     nseg, n = num_via - 1, (num_via - 1) * p.num_coeffs
     values = p.base * (T[:, None] ** -np.arange(3.0))[p.seg, p.order]  # T_i^-d, d = 0, 1, 2
-    A_T = np.zeros((n, n))  # A transposed: A_T.T is A in Fortran order, as LAPACK takes it (no copy)
-    A_T[p.cols, p.rows] = values
+    A = np.zeros((n, n))
+    A[p.rows, p.cols] = values
     b = np.zeros((n, nj))
     b[p.has_rhs] = via_q[p.rhs_via[p.has_rhs]]
-    lu, piv, info = lapack.dgetrf(A_T.T)  # A = P L U, once for the coefficients and their derivatives
-    if info != 0:
-        raise ValueError(f"the 434 spline's system is singular for the segment durations {T.tolist()}")
-    a = lapack.dgetrs(lu, piv, b)[0]
+    a = np.linalg.solve(A, b)
     shape = (nseg, p.num_coeffs, nj)
     if not with_gradient:
         return PiecewiseSpline(T, a.reshape(shape))
@@ -148,7 +144,7 @@ def fit_434(
     rhs[:nseg] = (p.scatter @ ((p.order / T[p.seg] * values)[:, None] * a[p.cols])).reshape(nseg, n, nj)
     if d_via_q is not None:
         rhs[:, p.has_rhs] += d_via_q[:, p.rhs_via[p.has_rhs]]
-    da = lapack.dgetrs(lu, piv, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))[0]
+    da = np.linalg.solve(A, rhs.transpose(1, 0, 2).reshape(n, nvar * nj))
     da = da.reshape(n, nvar, nj).transpose(1, 0, 2)
     # Segment i's duration is x_i.
     return PiecewiseSpline(T, a.reshape(shape), da.reshape((nvar, *shape)), np.eye(nvar, nseg))
