@@ -76,7 +76,10 @@ FREE_FORM_GAIN = 1e-6  # a restart of the free form that lowers E by less than t
 # T = 3 s (bench_solve's) 53.5 -> 44.4 ms, the same optima to 1e-14 J. From 0.5 to 0.6: the 40 solves of each paper
 # preset (4 cases, T = 2 to 5.5 s, two starts) 1.69 -> 1.54 s and 1.82 -> 1.71 s, the same optima to 1e-13 J, brought
 # back by a limit that came near 1 and 4 times (against 1 and 3); at 0.7, the literal preset's 4 times, and slower.
+# The free form keeps 0.5: at 0.6 its K study (paper_literal, T = 3 s) ended the redundant cell at K = 80 on a local
+# optimum 0.0037 J above K = 60's (16.6473 against 16.6436 J; at 0.5, 16.6418 against 16.6446 J).
 SCREEN = 0.6
+FREE_FORM_SCREEN = 0.5
 # The free form's first SNOPT run is watched for a velocity that touches zero (a tangency, _tangencies) every this
 # many evaluations; one touched at TANGENCY_WATCH_CHECKS of the checks ends the run, and it goes on with the velocity
 # kept on its side, as after a stall. (SNOPT stalls there, E's slope being infinite, but takes long to say so: T = 3
@@ -496,9 +499,11 @@ class TimingProblem:
         )
 
     def _screen(self, x: np.ndarray, fresh: bool) -> bool:
-        """Puts the limit rows that matter at x into the program (peaks above SCREEN of their bound, every other
-        row), and, unless ``fresh``, keeps those already there with their bounds; whether the rows changed."""
-        keep = (np.arange(self.n_g) >= self.n_peaks) | (self.values(x)[1][: self.n_g] >= SCREEN)
+        """Puts the limit rows that matter at x into the program (peaks above SCREEN of their bound, the free form's
+        FREE_FORM_SCREEN; every other row), and, unless ``fresh``, keeps those already there with their bounds;
+        whether the rows changed."""
+        screen = FREE_FORM_SCREEN if self.free_form else SCREEN
+        keep = (np.arange(self.n_g) >= self.n_peaks) | (self.values(x)[1][: self.n_g] >= screen)
         if not fresh:
             keep[self.rows] = True
         rows = np.flatnonzero(keep)
