@@ -68,7 +68,8 @@ def _identified(relative_error: float) -> str:
 
 
 def _pct(ours: float | None, paper: float) -> str:
-    return "n/a" if ours is None else f"{100 * (ours / paper - 1):+.1f} %"
+    """The relative difference in % to one decimal (one that rounds to zero reads +0.0, never -0.0)."""
+    return "n/a" if ours is None else f"{round(100 * (ours / paper - 1), 1) + 0.0:+.1f} %"
 
 
 def _num(v: float | None, digits: int) -> str:
