@@ -7,8 +7,9 @@ over the fitted start and BSPLINE_STARTS - 1 such neighbours of it (a fixed seed
 Ours: the MathematicalProgram with exact gradients, solved by SNOPT. Baseline, in
 the same run: scipy's SLSQP on finite-difference gradients of the same model
 (the same cost and constraint values, computed without gradients) from the same
-starts, what a Python user would reach for. Also the largest relative excess of our energy over SLSQP's, over
-a handful of cycle times and all four cases.
+starts, what a Python user would reach for. The two are timed interleaved (one SLSQP solve after every third of
+ours), so that the machine's drift over a run falls on both alike. Also the largest relative excess of our energy
+over SLSQP's, over a handful of cycle times and all four cases.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from drake_cell.timing_program import TimingProblem
 
 PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
+SLSQP_EVERY = 3  # one SLSQP solve after every third of ours (4 of 10): it takes ten times as long
 CASES = [Case(robot_only=r, regenerative=g) for r in (True, False) for g in (True, False)]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
 BSPLINE_STARTS = 7
@@ -105,8 +107,11 @@ def run() -> dict:
     cell = Cell.from_yaml(PRESET)
     model = CaseModel.build(cell, Case())  # compiles the dynamics once
     solve_ours(model, 3.0)  # warm up
-    ours = [solve_ours(model, 3.0)[0] for _ in range(RUNS)]
-    slsqp = [solve_slsqp(model, 3.0)[0] for _ in range(max(3, RUNS // 3))]
+    ours, slsqp = [], []
+    for k in range(RUNS):  # interleaved: a slow stretch of the machine falls on both alike
+        ours.append(solve_ours(model, 3.0)[0])
+        if k % SLSQP_EVERY == 0:
+            slsqp.append(solve_slsqp(model, 3.0)[0])
     bspline, bspline_evaluations = solve_bspline(cell, Case(), 3.0)
     excess = 0.0
     for case in CASES:
