@@ -46,7 +46,7 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     """
     nseg, nc, nj = coeffs.shape
     velocity = (coeffs.transpose(0, 2, 1)[..., 1:] * _ORDERS[1:nc]).reshape(nseg * nj, nc - 1)  # a row per joint
-    row, s = sign_change_roots_rows(velocity, np.ascontiguousarray(np.broadcast_to(rest, (nseg, nj)).ravel()))
+    row, s = sign_change_roots_rows(velocity, np.broadcast_to(rest, (nseg, nj)).ravel())  # ravel copies: contiguous
     seg, joint = np.divmod(row, nj)
     return seg, s, joint
 
