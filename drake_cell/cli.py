@@ -362,14 +362,15 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     interrupts = []
 
-    def on_sigint(signum, frame):
+    def on_signal(signum, frame):
         interrupts.append(signum)
         interrupt.note()  # for a solver that swallows the KeyboardInterrupt
         raise KeyboardInterrupt
 
-    # Ctrl-C raises KeyboardInterrupt (also where the shell started us ignoring it); Drake's log keeps its
+    # Ctrl-C and SIGTERM raise KeyboardInterrupt (also where the shell started us ignoring SIGINT), so that
+    # every block's cleanup runs (a pool's workers stopped, a partial folder removed); Drake's log keeps its
     # warnings but not the internal Meshcat server's "listening" line.
-    previous_handler = signal.signal(signal.SIGINT, on_sigint)
+    previous_handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     drake_log = logging.getLogger("drake")
     previous_level = drake_log.level
     drake_log.setLevel(logging.WARNING)
@@ -383,8 +384,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except BaseException as e:
         if isinstance(e, KeyboardInterrupt) or interrupts:  # a solver may wrap the interrupt in its own error
-            print(f"drake-cell {args.command}: interrupted", file=sys.stderr)
-            return 130
+            terminated = signal.SIGTERM in interrupts
+            print(f"drake-cell {args.command}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+            return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
         if isinstance(e, DrakeCellError):  # one line, whatever text of the user's it quotes
             print(f"drake-cell {args.command}: error: " + str(e).replace("\n", "\\n"), file=sys.stderr)
             return 2
@@ -394,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         raise
     finally:
-        signal.signal(signal.SIGINT, previous_handler)
+        for sig, handler in previous_handlers.items():
+            signal.signal(sig, handler)
         interrupt.clear()
         drake_log.setLevel(previous_level)
 

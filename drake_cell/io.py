@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import glob
 import json
 import os
 import shutil
@@ -94,7 +95,8 @@ def replaced_folder(path: str | Path, marker: str) -> Iterator[Path]:
     if path.is_dir() and not (path / marker).exists() and any(p.is_dir() for p in path.iterdir()):
         raise DrakeCellError(f"{path}: a folder with subfolders but no {marker}: not one to replace")
     path.parent.mkdir(parents=True, exist_ok=True)
-    new = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial"))
+    _remove_stale(path)
+    new = Path(tempfile.mkdtemp(dir=path.parent, prefix=_prefix(path), suffix=".partial"))
     try:
         yield new
         os.chmod(new, 0o755)  # mkdtemp makes it private; results are for everyone to read
@@ -107,6 +109,27 @@ def replaced_folder(path: str | Path, marker: str) -> Iterator[Path]:
         shutil.rmtree(new, ignore_errors=True)
 
 
+def _prefix(path: Path) -> str:
+    """The name's start of a folder that a run fills beside ``path``: the run's pid in it, so that a later run
+    can tell a folder left by a run that was killed (SIGKILL, a lost machine) from one still being filled."""
+    return f".{path.name}.{os.getpid()}."
+
+
+def _remove_stale(path: Path) -> None:
+    """Removes the partial folders beside ``path`` left by runs that are no longer alive (see _prefix). A stale
+    ``.old`` folder is kept: a run killed between _swap's two renames left the earlier results in it."""
+    for entry in path.parent.glob(f".{glob.escape(path.name)}.*.partial"):
+        pid = entry.name[len(path.name) + 2 :].split(".")[0]
+        if not (entry.is_dir() and pid.isdigit()):
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(entry, ignore_errors=True)
+        except PermissionError:  # alive, another user's
+            pass
+
+
 def _swap(new: Path, path: Path) -> None:
     """Puts the folder ``new`` at ``path``, and the folder that was there (if any) at ``new``."""
     if not path.exists():
@@ -114,7 +137,7 @@ def _swap(new: Path, path: Path) -> None:
         return
     if _exchange(new, path):
         return
-    old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".old"))
+    old = Path(tempfile.mkdtemp(dir=path.parent, prefix=_prefix(path), suffix=".old"))
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # no Ctrl-C between the two renames
     try:
         os.replace(path, old)

@@ -7,9 +7,16 @@ would leave the bracket, until |f| is rounding (its sign then says nothing) or s
 ROOT_TOLERANCE. A row per polynomial, in compiled loops: vectorised over rows of a few entries, numpy's
 per-call overhead dominated (bench_evaluate's energy evaluation: the velocity's roots took 87 of its 290 us,
 compiled 11 us).
+
+The compiled loops are built (or loaded from numba's cache) once per process, in a thread of their own
+(``_compiled``): Python runs signal handlers in the main thread only, so a Ctrl-C during the build raises in
+the main thread's wait, never inside one of llvmlite's ctypes callbacks, where the KeyboardInterrupt would be
+printed as "Exception ignored" with a traceback and then lost.
 """
 
 from __future__ import annotations
+
+import threading
 
 import numba
 import numpy as np
@@ -114,7 +121,7 @@ def _unit_roots(c: np.ndarray, out: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def unit_roots_rows(c: np.ndarray) -> np.ndarray:
+def _unit_roots_rows(c: np.ndarray) -> np.ndarray:
     """unit_roots of each row of c (rows, nc): (rows, nc - 1), sorted, 1.0 where there are fewer."""
     rows, nc = c.shape
     out = np.empty((rows, max(nc - 1, 1)))
@@ -124,7 +131,7 @@ def unit_roots_rows(c: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def sign_change_roots_rows(c: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _sign_change_roots_rows(c: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The roots (row, s in (0, 1)) where each row's polynomial c (rows, nc) changes sign, |f| <= rest[row]
     counting as zero: between consecutive points of [0, its extremes, 1], and through a zero on an extreme (the
     roots of a symmetric timing often fall there, within the rest band), from that extreme. The sign changes
@@ -157,3 +164,60 @@ def sign_change_roots_rows(c: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray,
                 out_s[n] = bracketed_root(c[r], pts[r, k - 1], pts[r, k + 1], v[r, k - 1], v[r, k + 1], pts[r, k])
                 n += 1
     return out_row[:n], out_s[:n]
+
+
+_ROWS = numba.types.float64[:, ::1]  # the one signature of each compiled entry: C-ordered, writable float64
+_LAYOUT = ("C", "W")  # what _rows makes of an argument (numba types a read-only array as another type)
+_build_lock = threading.Lock()
+_built = False
+
+
+def _build() -> None:
+    _unit_roots_rows.compile((_ROWS,))
+    _sign_change_roots_rows.compile((_ROWS, numba.types.float64[::1]))
+    for dispatcher in (_unit_roots_rows, _sign_change_roots_rows):
+        dispatcher.disable_compile()  # every later call takes the signature above (the wrappers make sure)
+
+
+def _compiled() -> None:
+    """Builds the compiled loops (or loads them from numba's cache) in a daemon thread, waited for here; once
+    per process. A daemon: an interrupted command exits without waiting for the build."""
+    global _built
+    if _built:
+        return
+    with _build_lock:
+        if _built:
+            return
+        failure: list[BaseException] = []
+
+        def build() -> None:
+            try:
+                _build()
+            except BaseException as e:  # raised again in the caller's thread
+                failure.append(e)
+
+        thread = threading.Thread(target=build, name="drake_cell-numba-build", daemon=True)
+        thread.start()
+        thread.join()  # a Ctrl-C here raises KeyboardInterrupt in the main thread, as anywhere else
+        if failure:
+            raise failure[0]
+        _built = True
+
+
+def unit_roots_rows(c: np.ndarray) -> np.ndarray:
+    """The real roots in (0, 1) of each row's polynomial sum_k c[r, k] s^k, for c (rows, nc): (rows, nc - 1),
+    sorted, 1.0 where there are fewer."""
+    _compiled()
+    return _unit_roots_rows(_rows(c))
+
+
+def sign_change_roots_rows(c: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The roots (row, s in (0, 1)) where each row's polynomial c (rows, nc) changes sign, |f| <= rest[row]
+    (rows,) counting as zero (see _sign_change_roots_rows): row indices (int64) and normalised times."""
+    _compiled()
+    return _sign_change_roots_rows(_rows(c), _rows(rest))
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """``a`` as the compiled signature takes it: a copy only where it is not C-ordered, writable float64."""
+    return np.require(a, dtype=float, requirements=_LAYOUT)

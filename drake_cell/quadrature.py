@@ -46,7 +46,7 @@ def velocity_roots(coeffs: np.ndarray, rest: np.ndarray) -> tuple[np.ndarray, np
     """
     nseg, nc, nj = coeffs.shape
     velocity = (coeffs.transpose(0, 2, 1)[..., 1:] * _ORDERS[1:nc]).reshape(nseg * nj, nc - 1)  # a row per joint
-    row, s = sign_change_roots_rows(velocity, np.broadcast_to(rest, (nseg, nj)).ravel())  # ravel copies: contiguous
+    row, s = sign_change_roots_rows(velocity, np.broadcast_to(rest, (nseg, nj)).ravel())
     seg, joint = np.divmod(row, nj)
     return seg, s, joint
 
@@ -62,7 +62,7 @@ def velocity_extremes(coeffs: np.ndarray) -> np.ndarray:
 def unit_roots(c: np.ndarray) -> np.ndarray:
     """The real roots in (0, 1) of each row's polynomial sum_k c[:, k] s^k, sorted, as (rows, degree); 1.0
     where there are fewer (zero-length intervals at the end of [0, 1])."""
-    return unit_roots_rows(np.ascontiguousarray(c, dtype=float))
+    return unit_roots_rows(c)
 
 
 def piece_ends(nseg: int, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,6 +18,7 @@ were. On Ctrl-C (or any error) the pool's workers are terminated at once.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import logging
 import multiprocessing
 import os
@@ -152,7 +153,9 @@ def _pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     spun against the other worker (reproduce: 263 s of CPU and 138 s, against 190 s and 101 s on one thread)."""
     before = set(multiprocessing.active_children())
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, ctx, initializer=_worker_init, initargs=(logging.getLogger("drake").level,))
+    pool = ProcessPoolExecutor(
+        workers, ctx, initializer=_worker_init, initargs=(logging.getLogger("drake").level, os.getpid())
+    )
     try:
         with _sigint_ignored(), _environment(OPENBLAS_NUM_THREADS="1"):  # each submit starts a worker before it returns
             for _ in range(workers):
@@ -196,11 +199,37 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
-def _worker_init(drake_level: int) -> None:
-    """Logs like the parent (e.g. the command line's: no Meshcat "listening" line); tqdm's lock (bars are off
-    here) a thread lock, not its default process-shared semaphore, which a terminated worker would leak."""
+def _worker_init(drake_level: int, parent: int) -> None:
+    """Ends with its parent; logs like the parent (e.g. the command line's: no Meshcat "listening" line); tqdm's
+    lock (bars are off here) a thread lock, not its default process-shared semaphore, which a terminated worker
+    would leak."""
+    _end_with_parent(parent)
     logging.getLogger("drake").setLevel(drake_level)
     tqdm.set_lock(threading.RLock())
+
+
+PARENT_WATCH_S = 0.5  # where the OS has no parent-death signal: how often a worker looks for its parent
+
+
+def _end_with_parent(parent: int) -> None:
+    """A worker killed as soon as ``parent`` dies, however it dies (SIGKILL, the OOM killer), so that no worker
+    computes on for nobody: Linux's parent-death signal, else a thread that watches the parent's pid."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        pr_set_pdeathsig = 1
+        watched = libc.prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0) == 0
+    except (OSError, AttributeError):  # not Linux
+        watched = False
+    if os.getppid() != parent:  # the parent died before the signal was set (or it is not the parent's to send)
+        os._exit(1)
+    if not watched:
+
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(PARENT_WATCH_S)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="drake_cell-parent-watch", daemon=True).start()
 
 
 def finish_case(

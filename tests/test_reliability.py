@@ -108,19 +108,26 @@ def workers_started(then_s: float = 0.0):
 
 
 def _interrupt(
-    argv: list[str], when, to_group: bool = True, ignored: bool = False, cwd=REPO, kill_worker: bool = False
+    argv: list[str],
+    when,
+    to_group: bool = True,
+    ignored: bool = False,
+    cwd=REPO,
+    kill_worker: bool = False,
+    sig: int = signal.SIGINT,
+    env: dict | None = None,
 ):
-    """Runs the command in a new process group, sends SIGINT when ``when(pid)`` says so (or, with ``kill_worker``,
-    SIGKILL to one of its pool's workers); returns (exit code, seconds from the signal to the exit, stdout,
-    stderr, the group's processes left 0.5 s later)."""
+    """Runs the command in a new process group, sends ``sig`` when ``when(pid)`` says so (or, with
+    ``kill_worker``, SIGKILL to one of its pool's workers); returns (exit code, seconds from the signal to the
+    exit, stdout, stderr, the group's processes left 0.5 s later)."""
 
     def child_setup():  # a script's `cmd &` starts it with SIGINT ignored: it must stop all the same
         if ignored:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     p = subprocess.Popen(
-        _command(*argv), cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True, preexec_fn=child_setup,
+        _command(*argv), cwd=cwd, env={**_env(), **(env or {})}, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, start_new_session=True, preexec_fn=child_setup,
     )  # fmt: skip
     deadline = time.monotonic() + 60
     while not when(p.pid) and p.poll() is None and time.monotonic() < deadline:
@@ -130,13 +137,13 @@ def _interrupt(
     if kill_worker:
         os.kill(next(pid for pid, parent, _, cmd in _processes() if parent == p.pid and "spawn_main" in cmd), 9)
     else:
-        (os.killpg if to_group else os.kill)(p.pid, signal.SIGINT)
+        (os.killpg if to_group else os.kill)(p.pid, sig)
     try:
         out, err = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
         out, err = p.communicate()
-        pytest.fail(f"still running 30 s after SIGINT: {err[-2000:]}")
+        pytest.fail(f"still running 30 s after {signal.Signals(sig).name}: {err[-2000:]}")
     elapsed = time.monotonic() - t0
     time.sleep(0.5)
     left = _group(p.pid)
@@ -182,6 +189,96 @@ def test_ctrl_c_stops_reproduce_and_keeps_the_earlier_results(tmp_path, when, to
     assert left == [], "the pool's workers outlived the interrupt"
     assert _files(out) == earlier  # the earlier folder, untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]  # no half-written folder beside it
+
+
+@pytest.mark.parametrize("to_group", [True, False], ids=["group", "parent_alone"])
+def test_sigterm_stops_reproduce_its_workers_and_removes_its_partial_folder(tmp_path, to_group):
+    """SIGTERM (a service manager's stop, a CI runner's time limit) ends the run as Ctrl-C does, with 143."""
+    out = tmp_path / "results"
+    earlier = _earlier_results(out)
+    argv = ["reproduce", "-o", str(out), "--from", "7", "--to", "2", "--step", "0.1", "--no-animation"]
+    code, elapsed, stdout, err, left = _interrupt(argv, workers_started(2.0), to_group, sig=signal.SIGTERM)
+    print(f"exit {code} {elapsed:.2f} s after SIGTERM; stderr {err!r}")
+    assert code == 143 and err == "drake-cell reproduce: terminated\n" and stdout == ""
+    assert elapsed < STOP_WITHIN_S
+    assert left == [], "the pool's workers outlived SIGTERM"
+    assert _files(out) == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+
+
+def test_workers_end_with_a_killed_parent_and_the_next_run_removes_its_partial_folder(tmp_path):
+    """SIGKILL leaves the parent no time to stop its pool: the workers must see it gone and end by themselves,
+    and the half-filled folder it left beside the results goes at the next run into the same folder."""
+    out = tmp_path / "results"
+    earlier = _earlier_results(out)
+    argv = ["reproduce", "-o", str(out), "--from", "7", "--to", "2", "--step", "0.1", "--no-animation"]
+    p = subprocess.Popen(
+        _command(*argv), cwd=REPO, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )  # fmt: skip
+    ready, deadline = workers_started(2.0), time.monotonic() + 60
+    while not ready(p.pid) and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert p.poll() is None, "reproduce ended before it was killed"
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait(timeout=30)
+    deadline = time.monotonic() + 10  # "within a few seconds"
+    while _group(p.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = _group(p.pid)
+    if left:
+        os.killpg(p.pid, signal.SIGKILL)
+    assert left == [], "the workers outlived their killed parent"
+    assert _files(out) == earlier
+    (stale,) = [e for e in tmp_path.iterdir() if e.name.endswith(".partial")]
+    assert stale.name.startswith(f".results.{p.pid}.")
+    with dio.replaced_folder(out, "summary.json") as new:
+        assert not stale.exists()  # a dead run's folder goes; this run's own is kept
+        (new / "summary.json").write_text("{}\n")
+    assert sorted(e.name for e in tmp_path.iterdir()) == ["results"]
+
+
+def test_a_partial_folder_of_a_live_run_is_left_alone(tmp_path):
+    """Two runs into the same folder at once: neither removes the other's partial folder."""
+    out = tmp_path / "results"
+    sleeper = subprocess.Popen(["sleep", "30"])
+    try:
+        other = tmp_path / f".results.{sleeper.pid}.abc.partial"
+        other.mkdir()
+        with dio.replaced_folder(out, "summary.json") as new:
+            (new / "summary.json").write_text("{}\n")
+        assert other.is_dir()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+def numba_cache_holds(cache: Path, files: int, then_s: float = 0.0):
+    """When to interrupt: ``then_s`` after numba's cache folder ``cache`` holds ``files`` files (numba writes
+    two a compiled function, as it goes: the build is under way and writing)."""
+    since = []
+
+    def ready(pid: int) -> bool:
+        if not since and cache.is_dir() and sum(1 for f in cache.rglob("*") if f.is_file()) >= files:
+            since.append(time.monotonic())
+        return bool(since) and time.monotonic() - since[0] >= then_s
+
+    return ready
+
+
+@pytest.mark.parametrize("files, then_s", [(1, 0.0), (10, 0.3), (12, 0.2), (14, 0.2), (14, 0.6)])
+def test_ctrl_c_while_numba_builds_or_caches_is_one_line(tmp_path, files, then_s):
+    """The first evaluation builds the compiled root finder and writes numba's cache (about 5 s, a function at a
+    time): a Ctrl-C then, whatever step of it is running, is the same one line (llvmlite's ctypes callbacks
+    printed "Exception ignored ... _raw_object_cache_notify" with a traceback when the interrupt came in them)."""
+    cache = tmp_path / "numba_cache"  # empty: this process compiles
+    argv = ["sweep", str(PRESET), "--from", "7", "--to", "2", "--step", "0.02", "-o", str(tmp_path / "s.csv")]
+    code, elapsed, stdout, err, left = _interrupt(
+        argv, numba_cache_holds(cache, files, then_s), env={"NUMBA_CACHE_DIR": str(cache)}
+    )
+    print(f"exit {code} {elapsed:.2f} s after SIGINT; stderr {err!r}")
+    assert code == 130 and err == "drake-cell sweep: interrupted\n" and stdout == ""
+    assert elapsed < STOP_WITHIN_S and left == []
 
 
 def test_a_killed_worker_is_one_line_and_keeps_the_earlier_results(tmp_path):

@@ -15,6 +15,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -29,10 +30,24 @@ DEPENDENCIES = ("pydrake", "numpy", "scipy", "matplotlib", "tqdm")  # the module
 TIMES = "0.6,0.6,0.6,0.6,0.6"
 
 
-def _run(cmd: list, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+HANG_S = 1200  # a guard against a hang, not a speed test: a loaded machine's reproduce took over 300 s
+
+
+def _run(cmd: list, cwd: Path, timeout: float = HANG_S) -> subprocess.CompletedProcess:
+    """The command in a process group of its own, the whole group killed if it outlasts ``timeout``."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
     env["PYTHONNOUSERSITE"] = "1"
-    return subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    p = subprocess.Popen(
+        [str(c) for c in cmd], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        pytest.fail(f"{cmd[:3]} still running after {timeout} s: killed with its process group")
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
 def _version(dist: str) -> tuple[int, ...] | None:
@@ -167,7 +182,7 @@ def test_wheel_installed_in_a_fresh_venv_runs_from_any_directory(work: Path, sou
 
     _evaluate_paper_preset(venv, cwd)
 
-    cheap = ["--from", "3", "--to", "2.9", "--step", "0.1", "--no-animation"]
+    cheap = ["--from", "3", "--to", "2.9", "--step", "0.1", "--no-animation", "--paper-only"]
     r = _run([venv / "bin" / "drake-cell", "reproduce", "-o", "out", *cheap], cwd)
     assert r.returncode == 0, r.stderr
     out = cwd / "out"
