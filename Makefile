@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: reproduce test fuzz bench lint format clean
+.PHONY: reproduce test test-fast fuzz bench lint typecheck format docs clean
 
 # (Re)create the venv and install the project when it is missing or older than pyproject.toml.
 $(STAMP): pyproject.toml
@@ -19,6 +19,10 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# Everything but the tests marked slow (the whole study, the fresh installs): for a quick check while editing.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
 # The property-based tests of tests/test_fuzz.py with 20 times the examples of `make test`, new ones each run,
 # and the optimiser's no-false-failed test on 32 random tasks (6 in `make test`).
 fuzz: $(STAMP)
@@ -30,6 +34,13 @@ bench: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/pyright
+
+# The API reference, generated from the docstrings into docs/api/ (not committed).
+docs: $(STAMP)
+	$(BIN)/pdoc -o docs/api drake_cell
 
 format: $(STAMP)
 	$(BIN)/ruff format . && $(BIN)/ruff check --fix .

@@ -14,10 +14,10 @@ import numpy as np
 from pydrake.multibody.tree import MultibodyForces
 
 from drake_cell import Case, Cell, Timing
-from drake_cell.energy import cell_energy, velocity_pieces
-from drake_cell.model import CaseModel
-from drake_cell.motion import fit_motion, samples_at
-from drake_cell.presets import MODELS_DIR
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.presets import MODELS_DIR
+from drake_cell.pipeline.energy import cell_energy, velocity_pieces
+from drake_cell.pipeline.motion import fit_motion, samples_at
 
 PRESET = MODELS_DIR / "paper_literal.yaml"
 PRESET_6AXIS = MODELS_DIR / "irb120_rail.yaml"  # a 6-axis arm on the rail, the same evaluation

@@ -35,8 +35,9 @@ sys.path.insert(0, str(REPO / "tests"))
 
 import headless_browser  # noqa: E402
 
-from drake_cell import Case, Cell, Evaluation, Timing, animate, evaluate  # noqa: E402
-from drake_cell.presets import MODELS_DIR  # noqa: E402
+from drake_cell import Case, Cell, Evaluation, Timing, evaluate  # noqa: E402
+from drake_cell.cell.presets import MODELS_DIR  # noqa: E402
+from drake_cell.render import animate  # noqa: E402
 
 if TYPE_CHECKING:
     from playwright.sync_api import Playwright

@@ -19,13 +19,14 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_cell import Case, Cell, freeform
-from drake_cell.bspline import DEFAULT_CONTROL_POINTS
-from drake_cell.evaluation import evaluate_vector
-from drake_cell.model import CaseModel
-from drake_cell.presets import MODELS_DIR
-from drake_cell.solve import initial_guesses, optimize_model
-from drake_cell.timing_program import TimingProblem
+from drake_cell import Case, Cell
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.presets import MODELS_DIR
+from drake_cell.optimization.solve import initial_guesses, optimize_model
+from drake_cell.optimization.timing_program import TimingProblem
+from drake_cell.pipeline import freeform
+from drake_cell.pipeline.evaluation import evaluate_vector
+from drake_cell.trajectories.bspline import DEFAULT_CONTROL_POINTS
 
 PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10

@@ -13,7 +13,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from drake_cell.io import merge_json  # noqa: E402
+from drake_cell.output import merge_json  # noqa: E402
 
 OUT = HERE.parent / "results" / "bench.json"
 

@@ -19,17 +19,17 @@ from importlib.metadata import PackageNotFoundError, version
 # is quick and the command line can handle Ctrl-C from its first instant.
 _EXPORTS = {
     "Case": "drake_cell.case",
-    "Cell": "drake_cell.cell",
-    "SweepRange": "drake_cell.cycle_time_sweep",
-    "SweepResult": "drake_cell.cycle_time_sweep",
-    "sweep": "drake_cell.cycle_time_sweep",
+    "Cell": "drake_cell.cell.plant",
+    "SweepRange": "drake_cell.optimization.cycle_time_sweep",
+    "SweepResult": "drake_cell.optimization.cycle_time_sweep",
+    "sweep": "drake_cell.optimization.cycle_time_sweep",
     "DrakeCellError": "drake_cell.errors",
-    "Evaluation": "drake_cell.evaluation",
-    "evaluate": "drake_cell.evaluation",
-    "Peaks": "drake_cell.model",
-    "Solution": "drake_cell.solution",
-    "Status": "drake_cell.solution",
-    "optimize": "drake_cell.solve",
+    "Evaluation": "drake_cell.pipeline.evaluation",
+    "evaluate": "drake_cell.pipeline.evaluation",
+    "Peaks": "drake_cell.cell.case_model",
+    "Solution": "drake_cell.optimization.solution",
+    "Status": "drake_cell.optimization.solution",
+    "optimize": "drake_cell.optimization.solve",
     "Timing": "drake_cell.timing",
 }
 

@@ -20,19 +20,19 @@ from pathlib import Path
 import numpy as np
 
 from drake_cell import interrupt
-from drake_cell.bspline import TRAJECTORIES
 from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case
-from drake_cell.cell import Cell
-from drake_cell.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
+from drake_cell.cell.plant import Cell
+from drake_cell.cell.presets import MODELS_DIR, PACKAGED_PRESETS, preset_path
 from drake_cell.errors import DrakeCellError
-from drake_cell.evaluation import Evaluation, evaluate
-from drake_cell.io import check_writable
-from drake_cell.layout import DEFAULT_GRID, LayoutGrid
-from drake_cell.presets import MODELS_DIR, PACKAGED_PRESETS, preset_path
-from drake_cell.solution import Solution
-from drake_cell.solve import optimize
-from drake_cell.timing import Timing
-from drake_cell.timing_program import SOLVERS
+from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
+from drake_cell.optimization.solution import Solution
+from drake_cell.optimization.solve import optimize
+from drake_cell.optimization.timing_program import SOLVERS
+from drake_cell.output import check_writable
+from drake_cell.paper.layout import DEFAULT_GRID, LayoutGrid
+from drake_cell.pipeline.evaluation import Evaluation, evaluate
+from drake_cell.timing import PAPER_CYCLE_TIME_RANGE_S, Timing
+from drake_cell.trajectories.bspline import TRAJECTORIES
 
 
 def parse_floats(text: str, what: str) -> list[float]:
@@ -210,7 +210,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 # ---- animate, reproduce, calibrate -------------------------------------------------------
 def cmd_animate(args: argparse.Namespace) -> int:
     """``drake-cell animate OPTIMUM.json [...] -o FILE.html``: the optima side by side in one page."""
-    from drake_cell.animate import check_frame_rate, export_animation, load_optimum
+    from drake_cell.render.animate import check_frame_rate, export_animation, load_optimum
 
     check_frame_rate(args.fps)
     check_writable(args.output)
@@ -225,9 +225,9 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 def cmd_trajectory(args: argparse.Namespace) -> int:
     """``drake-cell trajectory OPTIMUM.json --rate HZ -o FILE.csv``: the optimum's motion sampled for a controller."""
-    from drake_cell.animate import load_optimum
-    from drake_cell.export import check_rate, trajectory_csv
-    from drake_cell.io import write_atomic
+    from drake_cell.output import write_atomic
+    from drake_cell.render.animate import load_optimum
+    from drake_cell.render.export import check_rate, trajectory_csv
 
     rate, out = check_rate(args.rate), check_writable(args.output)
     cell, evaluation = load_optimum(args.optimum)
@@ -241,7 +241,7 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from drake_cell.reproduce import PRESETS, reproduce
+    from drake_cell.paper.reproduce import PRESETS, reproduce
 
     presets = {p: MODELS_DIR / f"{p}.yaml" for p in PRESETS}
     missing = [str(v) for v in presets.values() if not v.is_file()]
@@ -264,8 +264,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from drake_cell.calibrate import UNKNOWNS, calibrate, calibrated_yaml
-    from drake_cell.io import write_atomic
+    from drake_cell.output import write_atomic
+    from drake_cell.paper.calibrate import UNKNOWNS, calibrate, calibrated_yaml
 
     out, literal = check_writable(args.output), preset_path(args.literal)
     record = check_writable(Path(args.output).with_suffix(".fit.json"))
@@ -312,8 +312,13 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--cycle-time", type=float, help="T in s")
     g.add_argument("--free-cycle-time", action="store_true", help="T is a decision variable too")
-    p.add_argument("--t-min", type=float, default=2.0, help="lower bound of T with --free-cycle-time (s)")
-    p.add_argument("--t-max", type=float, default=7.0, help="upper bound of T with --free-cycle-time (s)")
+    t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
+    p.add_argument(
+        "--t-min", type=float, default=t_min, help=f"lower bound of T with --free-cycle-time (s; default {t_min:g})"
+    )
+    p.add_argument(
+        "--t-max", type=float, default=t_max, help=f"upper bound of T with --free-cycle-time (s; default {t_max:g})"
+    )
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="the optimum at each T from long to short (Figs. 2, 7)")

@@ -13,6 +13,10 @@ from drake_cell.errors import DrakeCellError
 MIN_DURATION_S = 1e-3
 MAX_DURATION_S = 1e4
 
+# The cycle times of the paper's Figs. 2 and 7, 2 s to 7 s: the default range of a cycle-time sweep (from its
+# long end down) and of the paper study's free-cycle-time search (s).
+PAPER_CYCLE_TIME_RANGE_S = (2.0, 7.0)
+
 
 @dc.dataclass(frozen=True)
 class Timing:

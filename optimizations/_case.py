@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.errors import DrakeCellError
-from drake_cell.study import run_case
+from drake_cell.optimization.cycle_time_sweep import SweepRange
+from drake_cell.paper.study import run_case
 
 
 def main(case: str, description: str) -> int:

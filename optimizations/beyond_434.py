@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 
 from drake_cell import Case, Cell, DrakeCellError
-from drake_cell.beyond434 import compare_free_form
-from drake_cell.io import write_json
-from drake_cell.model import CaseModel
-from drake_cell.solve import optimize_model
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.optimization.solve import optimize_model
+from drake_cell.output import write_json
+from drake_cell.paper.beyond434 import compare_free_form
 
 CASES = {
     "robot alone, regenerative": Case(robot_only=True),

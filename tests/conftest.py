@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump, yaml_load
 
-from drake_cell.cell import Cell
-from drake_cell.config import CellConfig, load_config
+from drake_cell.cell.config import CellConfig, load_config
+from drake_cell.cell.plant import Cell
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "models" / "paper_literal.yaml"

@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_cell import animate
 from drake_cell.case import Case
-from drake_cell.cell import Cell
+from drake_cell.cell.plant import Cell
 from drake_cell.cli import main
-from drake_cell.evaluation import Evaluation, evaluate
-from drake_cell.solution import Solution, Status
+from drake_cell.optimization.solution import Solution, Status
+from drake_cell.pipeline.evaluation import Evaluation, evaluate
+from drake_cell.render import animate
 from drake_cell.timing import Timing
 
 REPO = Path(__file__).resolve().parents[1]

@@ -15,8 +15,8 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from drake_cell import Case, Cell, DrakeCellError, Timing, evaluate, optimize
+from drake_cell.cell.case_model import CaseModel
 from drake_cell.cli import main
-from drake_cell.model import CaseModel
 
 REPO = Path(__file__).resolve().parents[1]
 URDF = REPO / "models" / "scara_cell.urdf"

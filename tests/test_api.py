@@ -15,7 +15,7 @@ import pytest
 
 import drake_cell
 from drake_cell import Case, Cell, DrakeCellError, Solution, Status, Timing, evaluate, optimize
-from drake_cell.model import CaseModel
+from drake_cell.cell.case_model import CaseModel
 
 REPO = Path(__file__).resolve().parents[1]
 

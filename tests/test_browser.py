@@ -20,10 +20,10 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_cell import animate
 from drake_cell.case import Case
-from drake_cell.cell import Cell
-from drake_cell.evaluation import evaluate
+from drake_cell.cell.plant import Cell
+from drake_cell.pipeline.evaluation import evaluate
+from drake_cell.render import animate
 from drake_cell.timing import Timing
 
 REPO = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from conftest import PRESET
 
-from drake_cell.config import load_config
+from drake_cell.cell.config import load_config
 from drake_cell.errors import DrakeCellError
 
 

@@ -16,7 +16,7 @@ import pytest
 from conftest import URDF
 from pydrake.multibody.tree import MultibodyForces
 
-from drake_cell.cell import Cell
+from drake_cell.cell.plant import Cell
 
 DRAKE_NS = "{http://drake.mit.edu}"
 G = 9.81  # DESIGN.md: gravity 9.81 m/s^2 along -z

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from drake_cell.case import Case
-from drake_cell.cell import Cell
-from drake_cell.config import load_config
-from drake_cell.energy import cell_energy
-from drake_cell.evaluation import evaluate, evaluate_vector, profiles
-from drake_cell.model import CaseModel
-from drake_cell.motion import fit_motion
-from drake_cell.samples import Slots, dense, weighted_sum
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.config import load_config
+from drake_cell.cell.plant import Cell
+from drake_cell.numerics.samples import Slots, dense, weighted_sum
+from drake_cell.pipeline.energy import cell_energy
+from drake_cell.pipeline.evaluation import evaluate, evaluate_vector, profiles
+from drake_cell.pipeline.motion import fit_motion
 from drake_cell.timing import Timing
 
 G = 9.81  # DESIGN.md

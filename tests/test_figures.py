@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from drake_cell import figures
 from drake_cell.case import Case
-from drake_cell.cycle_time_sweep import SweepRange, sweep_model
-from drake_cell.energy import cell_energy, table_energy_of
-from drake_cell.evaluation import evaluate_vector, profiles
-from drake_cell.layout import LayoutPlan, LayoutResult, Optimum
-from drake_cell.model import CaseModel
-from drake_cell.motion import fit_motion
-from drake_cell.solve import optimize_model
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep_model
+from drake_cell.optimization.solve import optimize_model
+from drake_cell.paper.layout import LayoutPlan, LayoutResult, Optimum
+from drake_cell.pipeline.energy import cell_energy, table_energy_of
+from drake_cell.pipeline.evaluation import evaluate_vector, profiles
+from drake_cell.pipeline.motion import fit_motion
+from drake_cell.render import figures
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

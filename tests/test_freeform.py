@@ -15,13 +15,21 @@ from pydrake.math import RigidTransform
 
 import drake_cell.cli as cli
 from drake_cell import Case, DrakeCellError, Solution, evaluate, optimize
-from drake_cell.beyond434 import compare_free_form
-from drake_cell.bspline import DEFAULT_CONTROL_POINTS, basis_matrix, interval_matrices, to_drake, to_piecewise
 from drake_cell.case import DRIVES
-from drake_cell.drives import motor_samples
-from drake_cell.evaluation import evaluate_vector, profiles
-from drake_cell.export import trajectory_table
-from drake_cell.freeform import (
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.drives import motor_samples
+from drake_cell.numerics.piecewise import PiecewiseSpline, evaluate_at
+from drake_cell.optimization.solve import optimize_model
+from drake_cell.optimization.timing_program import (
+    TANGENCY_WATCH_CHECKS,
+    TANGENT_BELOW,
+    TimingProblem,
+    _TangencyTouchedError,
+    _TangencyWatch,
+)
+from drake_cell.paper.beyond434 import compare_free_form
+from drake_cell.pipeline.evaluation import evaluate_vector, profiles
+from drake_cell.pipeline.freeform import (
     control_point_metric,
     decision_vector,
     fit,
@@ -30,19 +38,17 @@ from drake_cell.freeform import (
     via_errors,
     whitening,
 )
-from drake_cell.model import CaseModel
-from drake_cell.motion import every_segment, fit_motion, joint_samples, samples_at
-from drake_cell.peaks import quantities
-from drake_cell.piecewise import PiecewiseSpline, evaluate_at
-from drake_cell.solve import optimize_model
-from drake_cell.table_motion import table_power
-from drake_cell.timing_program import (
-    TANGENCY_WATCH_CHECKS,
-    TANGENT_BELOW,
-    TimingProblem,
-    _TangencyTouchedError,
-    _TangencyWatch,
+from drake_cell.pipeline.motion import every_segment, fit_motion, joint_samples, samples_at
+from drake_cell.pipeline.peaks import quantities
+from drake_cell.render.export import trajectory_table
+from drake_cell.trajectories.bspline import (
+    DEFAULT_CONTROL_POINTS,
+    basis_matrix,
+    interval_matrices,
+    to_drake,
+    to_piecewise,
 )
+from drake_cell.trajectories.double_s import table_power
 
 # The targets of issue 12 (an independent SLSQP study, K = 60) at T = 3 s; the README gives the exact figures.
 TARGETS = {

@@ -23,8 +23,8 @@ from hypothesis import strategies as st
 from pydrake.common.yaml import yaml_dump, yaml_load
 
 import drake_cell.cli as cli
-from drake_cell.cycle_time_sweep import SweepRange
 from drake_cell.errors import DrakeCellError
+from drake_cell.optimization.cycle_time_sweep import SweepRange
 
 QUIET = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]  # capsys is read (and emptied) every example
 settings.register_profile("suite", deadline=None, derandomize=True, database=None, suppress_health_check=QUIET)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from drake_cell.case import Case
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.kinematics import ScaraKinematics
 from drake_cell.errors import DrakeCellError
-from drake_cell.kinematics import ScaraKinematics
-from drake_cell.model import CaseModel
 from drake_cell.timing import Timing
 
 L1, L2 = 0.45, 0.35  # paper Table 1

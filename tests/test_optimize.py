@@ -17,14 +17,14 @@ import pytest
 from conftest import PRESET, REPO
 
 from drake_cell.case import Case
-from drake_cell.cycle_time_sweep import SweepRange, sweep_model
-from drake_cell.evaluation import evaluate_vector, profiles
-from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
-from drake_cell.motion import every_segment, fit_motion, samples_at
-from drake_cell.peaks import quantities
-from drake_cell.solution import Status
-from drake_cell.solve import initial_guesses, optimize_model, scale_to
-from drake_cell.timing_program import SCREEN, TimingProblem
+from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
+from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep_model
+from drake_cell.optimization.solution import Status
+from drake_cell.optimization.solve import initial_guesses, optimize_model, scale_to
+from drake_cell.optimization.timing_program import SCREEN, TimingProblem
+from drake_cell.pipeline.evaluation import evaluate_vector, profiles
+from drake_cell.pipeline.motion import every_segment, fit_motion, samples_at
+from drake_cell.pipeline.peaks import quantities
 
 CASES = {
     "robot_regen": Case(robot_only=True),

@@ -10,10 +10,10 @@ import pytest
 from conftest import PRESET, REPO
 
 from drake_cell import cli
-from drake_cell.animate import load_optimum
-from drake_cell.cell import Cell
+from drake_cell.cell.plant import Cell
+from drake_cell.cell.presets import MODELS_DIR, PACKAGED_PRESETS, URDF_NAME, preset_path
 from drake_cell.errors import DrakeCellError
-from drake_cell.presets import MODELS_DIR, PACKAGED_PRESETS, URDF_NAME, preset_path
+from drake_cell.render.animate import load_optimum
 
 TIMES = "0.6,0.6,0.6,0.6,0.6"
 

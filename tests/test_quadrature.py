@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_cell.quadrature import sign_change_roots, unit_roots, velocity_roots
+from drake_cell.numerics.quadrature import sign_change_roots, unit_roots, velocity_roots
 
 
 class Counted:

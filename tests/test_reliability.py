@@ -25,13 +25,13 @@ from conftest import PRESET, REPO
 
 import drake_cell.cli as cli
 import drake_cell.interrupt
-import drake_cell.io as dio
-import drake_cell.reproduce
+import drake_cell.output as dio
+import drake_cell.paper.reproduce
 from drake_cell.case import Case
+from drake_cell.cell.case_model import CaseModel
 from drake_cell.errors import DrakeCellError
-from drake_cell.model import CaseModel
-from drake_cell.solve import initial_guesses
-from drake_cell.timing_program import TimingProblem
+from drake_cell.optimization.solve import initial_guesses
+from drake_cell.optimization.timing_program import TimingProblem
 
 TIMES = "0.4,0.4,0.6,0.4,0.4"
 STOP_WITHIN_S = 2.0
@@ -398,17 +398,17 @@ def no_work(monkeypatch):
     def work(*args, **kwargs):
         raise AssertionError("the work started before the input was checked")
 
-    import drake_cell.animate
-    import drake_cell.calibrate
-    import drake_cell.evaluation
-    import drake_cell.solve
+    import drake_cell.optimization.solve
+    import drake_cell.paper.calibrate
+    import drake_cell.pipeline.evaluation
+    import drake_cell.render.animate
 
-    monkeypatch.setattr(drake_cell.evaluation, "evaluate_vector", work)
-    monkeypatch.setattr(drake_cell.solve, "optimize_model", work)
+    monkeypatch.setattr(drake_cell.pipeline.evaluation, "evaluate_vector", work)
+    monkeypatch.setattr(drake_cell.optimization.solve, "optimize_model", work)
     monkeypatch.setattr(cli, "sweep", work)
-    monkeypatch.setattr(drake_cell.reproduce, "_pool", work)
-    monkeypatch.setattr(drake_cell.calibrate, "least_squares", work)
-    monkeypatch.setattr(drake_cell.animate, "load_optimum", work)
+    monkeypatch.setattr(drake_cell.paper.reproduce, "_pool", work)
+    monkeypatch.setattr(drake_cell.paper.calibrate, "least_squares", work)
+    monkeypatch.setattr(drake_cell.render.animate, "load_optimum", work)
 
 
 def _run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -496,9 +496,9 @@ def test_animate_refuses_a_cycle_longer_than_a_page_shows_before_any_work(tmp_pa
     """A 700 s optimum at 1 frame per second is few frames but 70,000 path points: refused before the scene."""
     assert cli.main(["optimize", "paper_literal", "--robot-only", "--cycle-time", "700", "--json"]) == 0
     (tmp_path / "long.json").write_text(capsys.readouterr().out)
-    import drake_cell.animate
+    import drake_cell.render.animate
 
-    monkeypatch.setattr(drake_cell.animate, "sample_motion", lambda *a: pytest.fail("the motion was sampled"))
+    monkeypatch.setattr(drake_cell.render.animate, "sample_motion", lambda *a: pytest.fail("the motion was sampled"))
     code, out, err = _run(capsys, "animate", str(tmp_path / "long.json"), "--fps", "1", "-o", str(tmp_path / "a.html"))
     assert code == 2 and err == "drake-cell animate: error: animate: a cycle of 700 s, expected at most 600 s\n"
     assert not (tmp_path / "a.html").exists()
@@ -587,7 +587,7 @@ def test_the_pools_workers_run_openblas_on_one_thread_and_the_parent_keeps_its_e
     """Each of reproduce's two workers keeps a core busy: they start with OPENBLAS_NUM_THREADS=1 (OpenBLAS's own
     threads spun against the other worker), and the parent's environment is as it was, inside the block and after."""
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")
-    with drake_cell.reproduce._pool(2) as pool:
+    with drake_cell.paper.reproduce._pool(2) as pool:
         seen = {pool.submit(os.getenv, "OPENBLAS_NUM_THREADS").result() for _ in range(4)}
         assert os.environ["OPENBLAS_NUM_THREADS"] == "4"
     assert seen == {"1"}

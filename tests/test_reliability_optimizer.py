@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 
 from drake_cell import Case, Cell, Status, optimize, sweep
-from drake_cell.cycle_time_sweep import SweepRange
-from drake_cell.energy import cell_energy, velocity_pieces
-from drake_cell.layout import least_energy, placed_cell
-from drake_cell.model import FEASIBILITY_TOLERANCE, CaseModel
-from drake_cell.motion import every_segment, fit_motion, samples_at
-from drake_cell.presets import MODELS_DIR
-from drake_cell.solve import scale_to
-from drake_cell.timing_program import TimingProblem
+from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
+from drake_cell.cell.presets import MODELS_DIR
+from drake_cell.optimization.cycle_time_sweep import SweepRange
+from drake_cell.optimization.solve import scale_to
+from drake_cell.optimization.timing_program import TimingProblem
+from drake_cell.paper.layout import least_energy, placed_cell
+from drake_cell.pipeline.energy import cell_energy, velocity_pieces
+from drake_cell.pipeline.motion import every_segment, fit_motion, samples_at
 
 SMALL_SCARA = Path(__file__).resolve().parent / "data" / "small_scara_8via" / "small_scara_8via.yaml"
 RANDOM_TASKS = int(os.environ.get("DRAKE_CELL_RANDOM_TASKS", "6"))

@@ -8,8 +8,8 @@ import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from drake_cell import Case, Cell, DrakeCellError, Timing
-from drake_cell.kinematics import SerialKinematics
-from drake_cell.model import CaseModel
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.kinematics import SerialKinematics
 
 
 @pytest.fixture(scope="module")

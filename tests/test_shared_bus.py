@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from drake_cell import Case, DrakeCellError, Timing
+from drake_cell.cell.case_model import CaseModel
 from drake_cell.cli import main
-from drake_cell.energy import cell_energy
-from drake_cell.evaluation import evaluate_vector, profiles
-from drake_cell.model import CaseModel
-from drake_cell.motion import fit_motion
-from drake_cell.table_motion import DoubleS, LinearUnitModel, table_power, table_power_partials
+from drake_cell.pipeline.energy import cell_energy
+from drake_cell.pipeline.evaluation import evaluate_vector, profiles
+from drake_cell.pipeline.motion import fit_motion
+from drake_cell.trajectories.double_s import DoubleS, LinearUnitModel, table_power, table_power_partials
 
 TIMINGS = [Timing((0.5, 0.4, 1.2, 0.4, 0.5), 1.0), Timing((0.3, 0.3, 0.9, 0.3, 0.4), 0.6)]
 

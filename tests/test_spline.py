@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_cell.piecewise import evaluate_at
-from drake_cell.spline434 import fit_434
+from drake_cell.numerics.piecewise import evaluate_at
+from drake_cell.trajectories.spline434 import fit_434
 
 NJ = 3
 TOL = 1e-9

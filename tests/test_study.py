@@ -1,7 +1,7 @@
 """The paper's study end to end (a coarse sweep): outputs, the report against summary.json, and the claims.
 
 Each claim of the text is checked here from the written files (sweep.csv, optimum JSON) on the
-calibrated preset, independently of drake_cell.claims, and must agree with the report's verdict.
+calibrated preset, independently of drake_cell.paper.claims, and must agree with the report's verdict.
 A claim that does not hold is an expected failure, with its numbers.
 """
 
@@ -18,16 +18,18 @@ from conftest import REPO
 from pydrake.math import RigidTransform
 
 from drake_cell.case import Case
-from drake_cell.cell import Cell
+from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.plant import Cell
 from drake_cell.cli import main
-from drake_cell.cycle_time_sweep import SweepRange
-from drake_cell.evaluation import Evaluation, evaluate, evaluate_vector, profiles
-from drake_cell.layout import LayoutGrid
-from drake_cell.model import CaseModel
-from drake_cell.reproduce import LAYOUT_CASE, PRESETS, reproduce
-from drake_cell.study import CASES, CONFIGS, case_of
-from drake_cell.table_motion import table_power
+from drake_cell.optimization.cycle_time_sweep import SweepRange
+from drake_cell.paper.layout import LayoutGrid
+from drake_cell.paper.reproduce import LAYOUT_CASE, PRESETS, reproduce
+from drake_cell.paper.study import CASES, CONFIGS, case_of
+from drake_cell.pipeline.evaluation import Evaluation, evaluate, evaluate_vector, profiles
 from drake_cell.timing import Timing
+from drake_cell.trajectories.double_s import table_power
+
+pytestmark = pytest.mark.slow  # the whole study, once for the module
 
 MODELS = REPO / "models"
 COARSE = SweepRange(4.0, 2.0, 0.5)

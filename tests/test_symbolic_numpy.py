@@ -17,7 +17,7 @@ from pydrake.symbolic import Expression, Jacobian, Variable
 from pydrake.systems.framework import Context
 
 from drake_cell import Cell
-from drake_cell.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
+from drake_cell.numerics.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
 
 NUM_STATES = 50
 SIX_AXIS_JOINTS = [f"joint_{i}" for i in range(1, 7)]

@@ -9,8 +9,8 @@ from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
 from drake_cell.errors import DrakeCellError
-from drake_cell.table_motion import DoubleS, LinearUnitModel, table_energy
 from drake_cell.timing import check_accel_time
+from drake_cell.trajectories.double_s import DoubleS, LinearUnitModel, table_energy
 
 H = 0.8  # stroke, DESIGN.md
 CASES = [(0.8, 2.2, 2.2 / 3), (0.8, 3.0, 1.5), (0.8, 3.0, 0.05), (0.5, 1.0, 0.2), (1.3, 4.0, 0.01)]

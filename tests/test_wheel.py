@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 from pydrake.common.yaml import yaml_load
 
-pytestmark = pytest.mark.packaging
+pytestmark = [pytest.mark.packaging, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[1]
 DEPENDENCIES = ("pydrake", "numpy", "scipy", "matplotlib", "tqdm")  # the modules pyproject's dependencies give
@@ -145,7 +145,7 @@ def _fresh_venv(path: Path, dependencies: Path, install: list) -> Path:
 def _where(venv: Path, cwd: Path) -> dict:
     """Where the venv imports drake_cell from, and its models folder."""
     code = (
-        "import json, drake_cell, drake_cell.cli, drake_cell.presets as p\n"
+        "import json, drake_cell, drake_cell.cli, drake_cell.cell.presets as p\n"
         "print(json.dumps({'path': list(drake_cell.__path__), 'cli': drake_cell.cli.__file__,"
         " 'models': str(p.MODELS_DIR), 'presets': p.PACKAGED_PRESETS}))"
     )

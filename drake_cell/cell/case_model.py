@@ -1,0 +1,173 @@
+"""The numbers one study case needs, gathered once from the cell: drives, linear unit, via plan, limits.
+
+A CaseModel holds parameters only; each stage of the pipeline is a function in its own module
+(motion, samples, energy, peaks, ranges) that takes the model and a fitted motion.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.multibody.tree import RevoluteJoint
+
+from drake_cell.case import Case
+from drake_cell.cell.drives import DriveModel
+from drake_cell.cell.plant import Cell, RobotDynamics
+from drake_cell.cell.via_plan import ViaPlan
+from drake_cell.numerics.quadrature import gauss_legendre
+from drake_cell.timing import Timing
+from drake_cell.trajectories.bspline import DEGREE, checked_control_points
+from drake_cell.trajectories.double_s import LinearUnitModel
+
+# Exactly re-evaluated violations up to this (relative to each bound, or to a joint's range) count as within.
+FEASIBILITY_TOLERANCE = 1e-6
+
+
+@dc.dataclass(frozen=True)
+class Peaks:
+    """A value per robot joint (3,) of each bounded quantity of Eq. 22: motor torque and power, joint speed,
+    acceleration and jerk. The limits, and the peaks of a motion (largest absolute values over the cycle)."""
+
+    motor_torque_Nm: np.ndarray
+    motor_power_W: np.ndarray
+    speed: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+    def stacked(self) -> np.ndarray:
+        """(5, 3) in the order of drake_cell.pipeline.peaks.QUANTITIES: speed, acceleration, jerk, torque, power."""
+        return np.stack([self.speed, self.acceleration, self.jerk, self.motor_torque_Nm, self.motor_power_W])
+
+
+@dc.dataclass(frozen=True)
+class CaseModel:
+    """One cell in one case: everything the pipeline's stages read, fixed for the whole study."""
+
+    cell: Cell
+    case: Case
+    dynamics: RobotDynamics
+    drive: DriveModel
+    linear_unit: LinearUnitModel
+    plan: ViaPlan
+    fixed_targets: np.ndarray | None  # the joint targets (N, 3) when they do not depend on the timing
+    piece_nodes: np.ndarray  # Gauss-Legendre rule of each smooth piece of the energy integral, on [0, 1]
+    piece_weights: np.ndarray
+    solver_nodes: np.ndarray  # Gauss-Legendre nodes of the solver's grid of the peaks, per segment
+    min_segment_time_s: float
+    limits: Peaks
+    position_limits: np.ndarray  # (2, 3) the URDF's lower and upper joint limits
+    control_points: int | None = (
+        None  # K of the free-form B-spline (drake_cell.trajectories.bspline); None: the 434 spline
+    )
+
+    @classmethod
+    def build(
+        cls,
+        cell: Cell,
+        case: Case,
+        nodes_per_segment: int | None = None,
+        nodes_per_piece: int | None = None,
+        control_points: int | None = None,
+    ):
+        """The model of ``cell`` in ``case``; the node counts default to the preset's numerics. With
+        ``control_points``, the robot moves on the free-form B-spline of that many control points per joint."""
+        cfg = cell.config
+        lu = cfg.linear_unit
+        task = cfg.task
+        p_V = np.asarray(task.via_points_m, dtype=float)
+        on_table = np.array([f == "workpiece" for f in task.via_point_frames])
+        plan = ViaPlan(
+            p_WV0=np.where(on_table[:, None], cell.X_WT0.multiply(p_V.T).T, cell.X_WB.multiply(p_V.T).T),
+            on_table=on_table,
+            axis_W=cell.rail_axis_W,
+            stroke_m=lu.stroke_m,
+            at_table_start=task.via_points_at_table_start,
+            kinematics=cell.kinematics,
+            revolute=np.array([isinstance(j, RevoluteJoint) for j in cell.robot_joints]),
+            via_timing=case.via_timing,
+            table_moves=not case.robot_only,
+        )
+        drive = DriveModel.from_cell(cell)
+        pieces = gauss_legendre(nodes_per_piece or cfg.numerics.quadrature_nodes_per_piece)
+        lim = cfg.joint_limits
+        fixed = None
+        if not plan.targets_move:
+            x = np.ones(plan.num_vars)
+            fixed = plan.joint_targets(x)[0]
+        return cls(
+            cell=cell,
+            case=case,
+            dynamics=cell.dynamics,
+            drive=drive,
+            linear_unit=LinearUnitModel(
+                mass=cell.table_mass_kg,
+                viscous=lu.viscous_friction_Ns_per_m,
+                coulomb=lu.coulomb_friction_N,
+                resistance=lu.resistance_ohm,
+                force_constant=lu.force_constant_N_per_A,
+                back_emf=lu.back_emf_Vs_per_m,
+            ),
+            plan=plan,
+            fixed_targets=fixed,
+            piece_nodes=pieces[0],
+            piece_weights=pieces[1],
+            solver_nodes=gauss_legendre(nodes_per_segment or cfg.numerics.solver_nodes_per_segment)[0],
+            min_segment_time_s=cfg.numerics.min_segment_time_s,
+            limits=Peaks(
+                motor_torque_Nm=drive.peak_torque[:, 0],
+                motor_power_W=drive.peak_power[:, 0],
+                speed=np.array([j.max_speed for j in lim]),
+                acceleration=np.array([j.max_acceleration for j in lim]),
+                jerk=np.array([j.max_jerk for j in lim]),
+            ),
+            position_limits=cell.position_limits,
+            control_points=None if control_points is None else checked_control_points(control_points),
+        )
+
+    @property
+    def num_via(self) -> int:
+        return self.plan.num_via
+
+    @property
+    def num_segments(self) -> int:
+        return self.plan.num_via - 1
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.cell.joint_names)
+
+    @property
+    def num_vars(self) -> int:
+        """The timing vector's length: T_1..T_{N-1}[, t_a] (the 434's durations, the B-spline's pass times)."""
+        return self.plan.num_vars
+
+    @property
+    def num_spline_segments(self) -> int:
+        """The robot's polynomial pieces: the 434's segments between via-points, or the B-spline's knot intervals."""
+        return self.num_segments if self.control_points is None else self.control_points - DEGREE
+
+    @property
+    def num_decision_vars(self) -> int:
+        """The decision vector's length: the timing vector, then the B-spline's control points (K x nj, by row)."""
+        return self.num_vars + (0 if self.control_points is None else self.num_joints * self.control_points)
+
+    def joint_targets(
+        self, x: np.ndarray, gradient: bool = False, clamp: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The via-points in joint space (N, nj) of the timing vector x, and d q / dx (nvar, N, nj) if asked: the via
+        plan's (ViaPlan.joint_targets), or the fixed targets where they do not depend on the timing."""
+        if self.fixed_targets is None:
+            return self.plan.joint_targets(x, gradient, clamp)
+        return self.fixed_targets, np.zeros((self.num_vars, *self.fixed_targets.shape)) if gradient else None
+
+    def vector(self, timing: Timing) -> np.ndarray:
+        """The timing vector x = (T_1..T_{N-1}[, t_a]) of a checked timing (t_a = T/3 unless given)."""
+        t = timing.check(self.num_via, self.case.robot_only)
+        T = np.asarray(t.segment_times_s)
+        return T if self.case.robot_only else np.append(T, t.accel_time_s)
+
+    def timing(self, x: np.ndarray) -> Timing:
+        """The typed timing of a timing (or decision) vector."""
+        nseg = self.num_segments
+        return Timing(tuple(np.asarray(x[:nseg], dtype=float)), None if self.case.robot_only else float(x[nseg]))

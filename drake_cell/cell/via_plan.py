@@ -1,0 +1,110 @@
+"""Via plan: where the robot aims at each via-point, given the timing and the via timing.
+
+The via-points are given in the table frame T. The table carries them along its rail
+axis; the robot reaches each one at the world position it has when the robot is due
+there: with the ``paper`` via timing the pick half (the first N/2) with the table at its
+start and the place half at its end; with ``synchronized`` each via-point where the table
+is at that via-point's time (Eqs. 19-20). Inverse kinematics gives the joint targets.
+Every quantity comes with its gradient with respect to the timing vector when asked.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_cell.cell.kinematics import ScaraKinematics, SerialKinematics
+from drake_cell.trajectories.double_s import DoubleS
+
+
+@dc.dataclass(frozen=True)
+class ViaPlan:
+    """The task and the geometry that place it: the via-points' world positions p_WV0 (N, 3) with the table
+    at its start, which of them ride on the table (the workpiece frame's) and which stay (the robot base
+    frame's), the rail's axis in the world, the table's stroke H, how many via-points the paper's via timing
+    reaches with the table at its start, the robot's kinematics, and the via timing.
+
+    The timing vector x holds the segment durations T_1..T_{N-1}, then t_a unless the table stands still.
+    """
+
+    p_WV0: np.ndarray
+    on_table: np.ndarray  # (N,) bool
+    axis_W: np.ndarray
+    stroke_m: float
+    at_table_start: int
+    kinematics: ScaraKinematics | SerialKinematics
+    revolute: np.ndarray  # (nj,) bool: the joints whose angles are unwrapped along the via-points
+    via_timing: str
+    table_moves: bool
+
+    @property
+    def num_via(self) -> int:
+        return len(self.p_WV0)
+
+    @property
+    def num_vars(self) -> int:
+        return self.num_via - 1 + (1 if self.table_moves else 0)
+
+    @property
+    def targets_move(self) -> bool:
+        """Whether the joint targets depend on the timing (the synchronized redundant cell)."""
+        return self.table_moves and self.via_timing == "synchronized"
+
+    def table_motion(self, x: np.ndarray) -> DoubleS | None:
+        """The table's double-S motion over the cycle (None when it stands still)."""
+        if not self.table_moves:
+            return None
+        return DoubleS(self.stroke_m, float(np.sum(x[: self.num_via - 1])), float(x[-1]))
+
+    def table_positions(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """q4 at which each via-point is reached (N,), and d q4 / dx (nvar, N)."""
+        N = self.num_via
+        d = np.zeros((self.num_vars, N))
+        table = self.table_motion(x)
+        if table is None:
+            return np.zeros(N), d
+        if self.via_timing == "paper":  # the first ones with the table at its start, the rest at its end
+            return np.where(np.arange(N) < self.at_table_start, 0.0, self.stroke_m), d
+        t_via = np.concatenate([[0.0], np.cumsum(x[: N - 1])])
+        q4 = table.evaluate(t_via)
+        if gradient:
+            d_t, d_T, d_ta = table.position_partials(t_via)
+            # t_k = sum_{i<k} T_i; the cycle time T = sum_i T_i
+            d[: N - 1] = d_t[None, :] * (np.arange(N - 1)[:, None] < np.arange(N)[None, :]) + d_T[None, :]
+            d[N - 1] = d_ta
+        return q4, d
+
+    def world_positions(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """p_WV of each via-point when the robot reaches it (N, 3), and d p_WV / dx (nvar, N, 3)."""
+        q4, d_q4 = self.table_positions(x, gradient)
+        moved = self.on_table[:, None] * self.axis_W  # (N, 3): a via-point on the table moves with it
+        return self.p_WV0 + q4[:, None] * moved, d_q4[:, :, None] * moved
+
+    def joint_targets(
+        self, x: np.ndarray, gradient: bool = False, clamp: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The via-points in joint space (N, 3), and d q / dx (nvar, N, 3) if asked.
+
+        Raises DrakeCellError on a via-point out of reach; with ``clamp`` (inside the solver, which
+        constrains the reach) the IK is clamped at the edge of the workspace instead."""
+        p_W, d_p_W = self.world_positions(x, gradient)
+        q = self.kinematics.inverse(p_W, "via-point", clamp)
+        # Each revolute joint turns the short way from one via-point to the next (an IK's angles are
+        # taken in (-pi, pi]: a task straddling +-pi would otherwise send the arm the long way round).
+        q[:, self.revolute] = np.unwrap(q[:, self.revolute], axis=0)
+        if not gradient:
+            return q, None
+        if not self.targets_move:
+            return q, np.zeros((self.num_vars, *q.shape))
+        dq_dp = self.kinematics.inverse_jacobian(q)  # (N, nj, 3)
+        return q, np.einsum("nij,vnj->vni", dq_dp, d_p_W)
+
+    def reach_excess(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable),
+        and its gradient (nvar, N)."""
+        p_W, d_p = self.world_positions(x, gradient)
+        excess, d_excess = self.kinematics.reach_excess(p_W)
+        if not gradient:
+            return excess, None
+        return excess, np.einsum("nj,vnj->vn", d_excess, d_p)

@@ -1,0 +1,26 @@
+"""Numerical building blocks with no knowledge of cells: the real roots of many small polynomials
+(compiled), the quadrature on a spline's smooth pieces, the samples passed between the pipeline's stages,
+piecewise polynomials in normalised time, and Drake symbolic expressions turned into vectorised numpy.
+"""
+
+from drake_cell.numerics.piecewise import PiecewiseSpline
+from drake_cell.numerics.polynomial_roots import sign_change_roots_rows, unit_roots_rows
+from drake_cell.numerics.quadrature import gauss_legendre, unit_roots, velocity_extremes, velocity_roots
+from drake_cell.numerics.samples import JointSamples, MotorSamples, Samples
+from drake_cell.numerics.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
+
+__all__ = [
+    "JointSamples",
+    "MotorSamples",
+    "PiecewiseSpline",
+    "Samples",
+    "compile_expressions",
+    "compile_with_derivatives",
+    "gauss_legendre",
+    "sign_change_roots_rows",
+    "symbolic_inverse_dynamics",
+    "unit_roots",
+    "unit_roots_rows",
+    "velocity_extremes",
+    "velocity_roots",
+]
