@@ -77,7 +77,7 @@ def solve_slsqp(model: CaseModel, T: float) -> tuple[float, float | None]:
         key = x.tobytes()
         if key not in last:
             last.clear()
-            last[key] = problem.values(x)
+            last[key] = problem.functions.values(x)
         return last[key]
 
     bounds = [(problem.t_min, None)] * nvar
@@ -97,7 +97,7 @@ def solve_slsqp(model: CaseModel, T: float) -> tuple[float, float | None]:
             constraints=cons,
             options={"maxiter": 300, "ftol": 1e-10},
         )
-        viol, _ = problem.exact_violation(res.x)
+        viol, _ = problem.check.violation(res.x)
         if res.success and viol <= 1e-6:
             e = evaluate_vector(model, res.x).energy_total_J
             best = e if best is None else min(best, e)

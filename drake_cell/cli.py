@@ -24,10 +24,10 @@ from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case
 from drake_cell.cell.plant import Cell
 from drake_cell.cell.presets import MODELS_DIR, PACKAGED_PRESETS, preset_path
 from drake_cell.errors import DrakeCellError
+from drake_cell.optimization.backends import BACKENDS
 from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.optimization.solution import Solution
 from drake_cell.optimization.solve import optimize
-from drake_cell.optimization.timing_program import SOLVERS
 from drake_cell.output import check_writable
 from drake_cell.paper.layout import DEFAULT_GRID, LayoutGrid
 from drake_cell.pipeline.evaluation import Evaluation, evaluate
@@ -297,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def solve_options(p: argparse.ArgumentParser) -> None:
         add_case_arguments(p)
-        p.add_argument("--solver", choices=sorted(SOLVERS), default="snopt", help="SNOPT (default) or IPOPT")
+        p.add_argument("--solver", choices=sorted(BACKENDS), default="snopt", help="SNOPT (default) or IPOPT")
         p.add_argument(
             "--position-limits", action="store_true",
             help="keep every joint within the URDF's position limits (a constraint beyond the paper's Eq. 22)",

@@ -20,13 +20,13 @@ from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.drives import motor_samples
 from drake_cell.numerics.piecewise import PiecewiseSpline, evaluate_at
 from drake_cell.optimization.solve import optimize_model
-from drake_cell.optimization.timing_program import (
+from drake_cell.optimization.tangencies import (
     TANGENCY_WATCH_CHECKS,
     TANGENT_BELOW,
-    TimingProblem,
-    _TangencyTouchedError,
-    _TangencyWatch,
+    TangencyTouchedError,
+    TangencyWatch,
 )
+from drake_cell.optimization.timing_program import TimingProblem
 from drake_cell.paper.beyond434 import compare_free_form
 from drake_cell.pipeline.evaluation import evaluate_vector, profiles
 from drake_cell.pipeline.freeform import (
@@ -122,14 +122,14 @@ def test_free_form_gradients_match_finite_differences(cell, rng, case):
     x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
     x[model.num_vars :] += 1e-3 * rng.normal(size=x.size - model.num_vars)  # off the 434's fit
     problem = TimingProblem(model, cycle_time=3.0)
-    cost, d_cost, _, d_g = problem._functions(x, gradient=True)
+    cost, d_cost, _, d_g = problem.functions.compute(x, gradient=True)
     held = np.arange(model.num_vars, model.num_vars + 9)
     free = np.setdiff1d(np.arange(model.num_vars, x.size), held)
     for k in [*range(model.num_vars), *rng.choice(free, 8, replace=False)]:
         h = 1e-8  # small enough that no peak's point leaves its cell of the lattice
         e = np.zeros_like(x)
         e[k] = h
-        (cp, gp), (cm, gm) = problem.values(x + e), problem.values(x - e)
+        (cp, gp), (cm, gm) = problem.functions.values(x + e), problem.functions.values(x - e)
         assert d_cost[k] == pytest.approx((cp - cm) / (2 * h), rel=1e-5, abs=1e-5), k
         np.testing.assert_allclose(d_g[:, k], (gp - gm) / (2 * h), rtol=1e-4, atol=1e-5, err_msg=str(k))
     _, d_err = via_errors(model, x, gradient=True)
@@ -150,13 +150,13 @@ def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
     rec = optimize_model(model_434, cycle_time=3.0)
     x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
     full, screened = TimingProblem(model, cycle_time=3.0), TimingProblem(model, cycle_time=3.0)
-    screened._screen(x, fresh=True)
-    assert 0 < len(screened.rows) < full.n_g
-    cost, d_cost, g, d_g = full._functions(x, gradient=True)
-    s_cost, s_d_cost, s_g, s_d_g = screened._functions(x, gradient=True)
+    screened.screen(x, fresh=True)
+    assert 0 < len(screened.limits.rows) < full.limits.n_g
+    cost, d_cost, g, d_g = full.functions.compute(x, gradient=True)
+    s_cost, s_d_cost, s_g, s_d_g = screened.functions.compute(x, gradient=True)
     assert s_cost == cost
     np.testing.assert_array_equal(s_d_cost, d_cost)
-    program = np.concatenate([screened.rows, np.arange(full.n_g, len(g))])
+    program = np.concatenate([screened.limits.rows, np.arange(full.limits.n_g, len(g))])
     np.testing.assert_array_equal(s_g[program], g[program])
     np.testing.assert_array_equal(s_d_g, d_g[program])
     assert np.isnan(np.delete(s_g, program)).all()
@@ -168,7 +168,7 @@ def test_whitening_is_the_metrics_cholesky_factor(cell):
     model = CaseModel.build(cell, Case(), control_points=20)
     rec = optimize_model(model_434, cycle_time=3.0)
     x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
-    free = TimingProblem(model, cycle_time=3.0)._free
+    free = TimingProblem(model, cycle_time=3.0).variables.free
     U, inverse = whitening(model, x, free)
     metric = control_point_metric(model, x)[np.ix_(free, free)]
     np.testing.assert_allclose(U.T @ U, metric, rtol=0, atol=1e-12 * np.abs(metric).max())
@@ -217,7 +217,7 @@ def test_no_small_step_from_the_free_forms_optimum_lowers_its_energy(cell, optim
     model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
     x = decision_vector(model, free.timing, free.robot_trajectory)
     problem = TimingProblem(model, cycle_time=3.0)
-    energy = problem.energy(x)
+    energy = problem.check.energy(x)
     index, _ = held_entries(model)
     moved = np.setdiff1d(np.arange(model.num_vars, len(x)), index)
     h = 1e-4 * np.max(np.abs(x[moved]))
@@ -227,8 +227,8 @@ def test_no_small_step_from_the_free_forms_optimum_lowers_its_energy(cell, optim
         d[moved] = rng.normal(size=moved.size)
         for y in (x + h * d / np.linalg.norm(d), x - h * d / np.linalg.norm(d)):
             y = project(model, y)
-            assert problem.exact_violation(y)[0] <= 0
-            changes.append((problem.energy(y) - energy) / energy)
+            assert problem.check.violation(y)[0] <= 0
+            changes.append((problem.check.energy(y) - energy) / energy)
     print(f"{name}: {energy:.5f} J, the lowest step changes E by {min(changes):.2e} (relative)")
     assert min(changes) > -1e-7
 
@@ -241,12 +241,12 @@ def test_a_kept_tangency_holds_its_whole_stretch(cell, optima):
     model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
     x = decision_vector(model, free.timing, free.robot_trajectory)
     problem = TimingProblem(model, cycle_time=3.0)
-    assert problem._keep_tangencies(x)
-    seg, joint, _, _, side = problem._kept
+    assert problem.keep_tangencies_at(x)
+    seg, joint, _, _, side = problem.tangencies.kept
     assert len(set(zip(seg.tolist(), joint.tolist(), strict=True))) == seg.size
     motion = fit_motion(model, x, clamp=True)
     nseg = motion.num_segments
-    near = TANGENT_BELOW * problem._exact_peaks(x).speed
+    near = TANGENT_BELOW * problem.check.peaks(x).speed
     s = np.linspace(0.0, 1.0, 201)
 
     def lowest(k: int, j: int, sign: float) -> float:
@@ -272,23 +272,23 @@ def test_the_tangency_watch_ends_a_run_on_what_keeping_keeps(cell, optima):
     model = CaseModel.build(cell, free.case, control_points=DEFAULT_CONTROL_POINTS)
     x = decision_vector(model, free.timing, free.robot_trajectory)
     problem = TimingProblem(model, cycle_time=3.0)
-    cheap, exact = problem._tangencies(x, exact=False), problem._tangencies(x, exact=True)
+    cheap, exact = problem.tangencies.find(x), problem.tangencies.find(x, problem.check.peaks(x).speed)
     assert cheap is not None and exact is not None
     for a, b in zip(cheap, exact, strict=True):
         np.testing.assert_array_equal(a, b)
-    problem._watch = _TangencyWatch()
+    watch = TangencyWatch()
     for _ in range(TANGENCY_WATCH_CHECKS - 1):
-        problem._check_tangencies(x)
-    assert problem._watch.x is None
-    with pytest.raises(_TangencyTouchedError):
-        problem._check_tangencies(x)
-    np.testing.assert_array_equal(problem._watch.x, x)
+        watch.check(x, problem.tangencies.find(x))
+    assert watch.x is None
+    with pytest.raises(TangencyTouchedError):
+        watch.check(x, problem.tangencies.find(x))
+    np.testing.assert_array_equal(watch.x, x)
     s434 = optima["redundant_regen"][0]
     start = fit(model, CaseModel.build(cell, free.case).vector(s434.timing), s434.robot_trajectory)
-    problem._watch = _TangencyWatch()
+    watch = TangencyWatch()
     for _ in range(2 * TANGENCY_WATCH_CHECKS):
-        problem._check_tangencies(start)
-    assert problem._watch.touched == {}
+        watch.check(start, problem.tangencies.find(start))
+    assert watch.touched == {}
 
 
 @pytest.mark.parametrize("name", CASES)

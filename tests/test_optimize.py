@@ -110,7 +110,7 @@ def test_no_small_feasible_perturbation_lowers_the_energy(optima, models, name):
             x = x0 + step * d / np.linalg.norm(d)
             if np.any(x[:nseg] < model.cell.config.numerics.min_segment_time_s):
                 continue
-            if problem.exact_violation(x)[0] > 0:
+            if problem.check.violation(x)[0] > 0:
                 continue
             tried += 1
             e = _energy(model, model.vector(model.timing(x)))
@@ -124,19 +124,19 @@ def test_gradients_handed_to_the_solver_match_central_differences(models, name):
     problem = TimingProblem(model, cycle_time=3.0)
     # A generic timing: the symmetric guesses tie peaks at both ends of a segment, where max() has no derivative.
     x = initial_guesses(model, 3.0)["chord"] * np.random.default_rng(5).uniform(0.9, 1.1, model.num_vars)
-    cost, d_cost, g, dg = problem.functions(x)
+    cost, d_cost, g, dg = problem.functions.at(x)
     eps = 1e-6
     fd_cost, fd_g = np.zeros_like(d_cost), np.zeros_like(dg)
     for k in range(x.size):
         xp, xm = x.copy(), x.copy()
         xp[k] += eps
         xm[k] -= eps
-        fp, fm = problem.functions(xp), problem.functions(xm)
+        fp, fm = problem.functions.at(xp), problem.functions.at(xm)
         fd_cost[k] = (fp[0] - fm[0]) / (2 * eps)
         fd_g[:, k] = (fp[2] - fm[2]) / (2 * eps)
     np.testing.assert_allclose(d_cost, fd_cost, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(dg, fd_g, rtol=1e-5, atol=1e-6)
-    value_cost, value_g = problem.values(x)  # the same values without any gradient
+    value_cost, value_g = problem.functions.values(x)  # the same values without any gradient
     np.testing.assert_allclose(value_cost, cost, rtol=1e-13)
     np.testing.assert_allclose(value_g, g, rtol=1e-12, atol=1e-14)
 
@@ -169,7 +169,7 @@ def test_a_limit_left_out_at_the_start_is_brought_back_where_it_binds(models):
     model = models["robot_regen"]
     problem = TimingProblem(model, cycle_time=2.2)
     x0 = initial_guesses(model, 6.0)["chord"]
-    assert np.max(problem.values(x0)[1][: problem.n_peaks]) < SCREEN
+    assert np.max(problem.functions.values(x0)[1][: problem.limits.n_peaks]) < SCREEN
     got = problem.solve(x0, "snopt", "chord@6s")
     reference = optimize_model(model, cycle_time=2.2)
     assert got.success and reference.success, got.detail

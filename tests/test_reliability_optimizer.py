@@ -79,8 +79,8 @@ def test_small_scara_synchronized_optima_at_fixed_cycle_times(small_scara):
                     d = rng.standard_normal(x.size)
                     d[:-1] -= d[:-1].mean()  # keep the cycle time
                     y = x + h * d / np.linalg.norm(d)
-                    if problem.exact_violation(y)[0] <= 0:
-                        lowest = min(lowest, problem.energy(y) / rec.energy_total_J - 1)
+                    if problem.check.violation(y)[0] <= 0:
+                        lowest = min(lowest, problem.check.energy(y) / rec.energy_total_J - 1)
             print(f"lowest relative change of E at 4 s: {lowest:.1e}")
             assert lowest > -1e-7  # measured -1.4e-8 (the stall, 4 restarts in: a point 1e-4 lower)
     ipopt = optimize(small_scara, case, cycle_time=4.5, solver="ipopt")
@@ -127,12 +127,15 @@ def test_kept_tangency_gradient_matches_central_differences(small_scara):
     model = CaseModel.build(small_scara, case)
     x = model.vector(optimize(small_scara, case, cycle_time=4.0).timing)
     problem = TimingProblem(model, cycle_time=4.0)
-    assert problem._keep_tangencies(x)
-    rows = slice(problem.n_g, None)
-    g, dg = problem.functions(x)[2][rows], problem.functions(x)[3][rows]
+    assert problem.keep_tangencies_at(x)
+    rows = slice(problem.limits.n_g, None)
+    g, dg = problem.functions.at(x)[2][rows], problem.functions.at(x)[3][rows]
     assert g.size == 1 and g[0] <= 0
     h = 1e-7
-    fd = [(problem.values(x + h * e)[1][rows] - problem.values(x - h * e)[1][rows]) / (2 * h) for e in np.eye(x.size)]
+    fd = [
+        (problem.functions.values(x + h * e)[1][rows] - problem.functions.values(x - h * e)[1][rows]) / (2 * h)
+        for e in np.eye(x.size)
+    ]
     np.testing.assert_allclose(dg, np.column_stack(fd), rtol=1e-5, atol=1e-9)
 
 
@@ -148,7 +151,7 @@ def test_small_scara_sweep_agrees_with_the_free_cycle_time_optimum(small_scara):
     assert abs(best_T - free.timing.cycle_time_s) <= 0.5
     model = CaseModel.build(small_scara, case)
     slowed = scale_to(model, model.vector(free.timing), best_T)
-    slowed_energy = TimingProblem(model, cycle_time=best_T).energy(slowed)
+    slowed_energy = TimingProblem(model, cycle_time=best_T).check.energy(slowed)
     assert free.energy_total_J <= best.energy_total_J <= slowed_energy * (1 + 1e-9)
 
 
@@ -254,10 +257,10 @@ def test_random_task_has_no_false_failure(cell, seed):
     for T in (T_star, 1.1 * T_star):
         problem = TimingProblem(model, cycle_time=T)
         proof = scale_to(model, x_star, T)
-        assert problem.exact_violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
+        assert problem.check.violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
         rec = optimize(task_cell, case, cycle_time=T)
         assert rec.success, f"{T:.4f} s: {rec.detail}"
-        assert rec.energy_total_J <= problem.energy(proof) * (1 + 1e-6)
+        assert rec.energy_total_J <= problem.check.energy(proof) * (1 + 1e-6)
     step = round(T_star / 4, 2)
     result = sweep(task_cell, case, SweepRange(round(T_star + step, 2), FREE_RANGE[0], step))
     assert result.shortest_feasible_s <= T_star, result.solutions[-1].detail

@@ -11,8 +11,9 @@ from drake_cell.case import Case
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.plant import Cell
 from drake_cell.errors import DrakeCellError
+from drake_cell.optimization.backends import backend
 from drake_cell.optimization.solution import Solution
-from drake_cell.optimization.timing_program import SOLVERS, TimingProblem
+from drake_cell.optimization.timing_program import TimingProblem
 from drake_cell.pipeline import freeform
 from drake_cell.pipeline.motion import fit_motion
 from drake_cell.timing import MAX_DURATION_S, Timing
@@ -183,8 +184,7 @@ def optimize(
     the 434, its shape, pass times and t_a optimised from the 434's optimum.
     """
     check_cycle_times(cycle_time, cycle_time_range)
-    if solver not in SOLVERS:
-        raise DrakeCellError(f"solver '{solver}': expected one of {', '.join(SOLVERS)}")
+    backend(solver)  # a wrong name is an error before any work
     model = CaseModel.build(cell, case, control_points=control_points_for(trajectory))
     x0 = None if starts is None else {k: model.vector(t) for k, t in starts.items()}
     if x0 is not None and model.control_points is not None:

@@ -34,8 +34,8 @@ from tqdm import tqdm
 from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.cycle_time_sweep import SweepRange, SweepResult
 from drake_cell.output import replaced_folder
+from drake_cell.paper import beyond434
 from drake_cell.paper.layout import DEFAULT_GRID, LayoutGrid, LayoutPlan, solve_column, write_layout
-from drake_cell.paper.published import beyond434
 from drake_cell.paper.report import write_outputs
 from drake_cell.paper.study import (
     CASES,
