@@ -31,7 +31,7 @@ from drake_cell.trajectories.bspline import DEFAULT_CONTROL_POINTS
 PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
 SLSQP_EVERY = 3  # one SLSQP solve after every third of ours (4 of 10): it takes ten times as long
-CASES = [Case(robot_only=r, regenerative=g) for r in (True, False) for g in (True, False)]
+CASES = [Case(robot_only=r, drives=d) for r in (True, False) for d in ("regenerative", "per-drive")]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
 BSPLINE_STARTS = 7
 ROUNDING = 1e-13  # relative: the neighbours of the free form's start

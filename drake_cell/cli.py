@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_cell import interrupt
-from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case
+from drake_cell.case import DRIVES, TABLE_FORMULAS, VIA_TIMINGS, Case, Drives
 from drake_cell.cell.plant import Cell
 from drake_cell.cell.presets import MODELS_DIR, PACKAGED_PRESETS, preset_path
 from drake_cell.errors import DrakeCellError
@@ -76,9 +76,9 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
 def case_from_args(args: argparse.Namespace) -> Case:
     if args.no_regen and args.drives not in (None, "per-drive"):
         raise DrakeCellError(f"--no-regen: means --drives per-drive, not --drives {args.drives}")
-    drives = args.drives or ("per-drive" if args.no_regen else "regenerative")
-    return Case.of_drives(
-        drives,
+    drives = Drives.of(args.drives) if args.drives else Drives.PER_DRIVE if args.no_regen else Drives.REGENERATIVE
+    return Case(
+        drives=drives,
         robot_only=args.robot_only,
         via_timing=args.via_timing,
         table_formula=args.table_formula,
@@ -286,7 +286,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="drake-cell", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="drake-cell", description=(__doc__ or "drake-cell").splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("evaluate", help="energy and peaks of one timing")

@@ -1,8 +1,22 @@
-"""The one exception type of drake-cell."""
+"""The exceptions of drake-cell: one base type, and the kinds a caller may want to tell apart.
+
+Every error caused by the input is a DrakeCellError (a ValueError) with a one-line message naming the field or
+the value and what was expected; the command line prints it on one line and exits with code 2. Catching
+DrakeCellError catches every kind below.
+"""
 
 
 class DrakeCellError(ValueError):
-    """Bad input, an unreachable task or an infeasible request, with a one-line message naming the field.
+    """Bad input, an unreachable task or an infeasible request, with a one-line message naming the field."""
 
-    The library raises it; the command line prints its message on one line and exits with code 2.
-    """
+
+class PresetError(DrakeCellError):
+    """A preset or its URDF that does not describe a cell drake-cell can model: a field, a value, a link, a joint."""
+
+
+class TaskError(DrakeCellError):
+    """A task the cell cannot do as asked: a via-point out of the robot's reach, an IK with no solution."""
+
+
+class InfeasibleError(DrakeCellError):
+    """A request that no motion meets: a cycle time too short for the drives' limits or the minimum segment time."""

@@ -13,6 +13,13 @@ from drake_cell.errors import DrakeCellError
 MIN_DURATION_S = 1e-3
 MAX_DURATION_S = 1e4
 
+
+def default_accel_time(cycle_time_s: float) -> float:
+    """The table's acceleration time t_a (s) when none is given: T / 3, the double-S's symmetric thirds
+    (accelerate, cruise, decelerate), which the paper finds energy-optimal under its via timing (Section 3.1)."""
+    return cycle_time_s / 3
+
+
 # The cycle times of the paper's Figs. 2 and 7, 2 s to 7 s: the default range of a cycle-time sweep (from its
 # long end down) and of the paper study's free-cycle-time search (s).
 PAPER_CYCLE_TIME_RANGE_S = (2.0, 7.0)
@@ -63,7 +70,7 @@ class Timing:
             )
         if robot_only:
             return Timing(self.segment_times_s)
-        ta = self.cycle_time_s / 3 if self.accel_time_s is None else self.accel_time_s
+        ta = default_accel_time(self.cycle_time_s) if self.accel_time_s is None else self.accel_time_s
         check_accel_time(self.cycle_time_s, ta)
         return Timing(self.segment_times_s, ta)
 
@@ -78,6 +85,31 @@ class Timing:
         if ta is not None and (isinstance(ta, bool) or not isinstance(ta, (int, float))):
             raise DrakeCellError(f"timing: expected 'accel_time_s' as a number or null, got {ta!r}")
         return cls(tuple(data["segment_times_s"]), ta)
+
+
+def _is_time(value) -> bool:
+    return (
+        isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool) and np.isfinite(value)
+    )
+
+
+def check_cycle_times(cycle_time: float | None, cycle_time_range: tuple[float, float] | None) -> None:
+    """DrakeCellError unless exactly one of a cycle time in (0, MAX_DURATION_S] s and a range (lower, upper) with
+    0 < lower < upper <= MAX_DURATION_S s is given (the one check of optimize's and the timing program's)."""
+    if (cycle_time is None) == (cycle_time_range is None):
+        raise DrakeCellError("optimize: give either cycle_time or cycle_time_range")
+    if cycle_time is not None and not (_is_time(cycle_time) and 0 < cycle_time <= MAX_DURATION_S):
+        raise DrakeCellError(
+            f"cycle time: expected a positive time of at most {MAX_DURATION_S:g} s, got {cycle_time!r}"
+        )
+    if cycle_time_range is not None:
+        if not (isinstance(cycle_time_range, (tuple, list)) and len(cycle_time_range) == 2):
+            raise DrakeCellError(f"cycle time range: expected two times (lower, upper) in s, got {cycle_time_range!r}")
+        lo, hi = cycle_time_range
+        if not (_is_time(lo) and _is_time(hi) and 0 < lo < hi <= MAX_DURATION_S):
+            raise DrakeCellError(
+                f"cycle time range: expected 0 < lower < upper <= {MAX_DURATION_S:g} s, got {lo!r}, {hi!r}"
+            )
 
 
 def check_accel_time(T: float, ta: float) -> None:

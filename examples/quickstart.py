@@ -10,7 +10,7 @@ import numpy as np
 from drake_cell import Case, Cell, optimize
 
 cell = Cell.from_yaml("paper_literal").with_changes(payload_kg=1.0)  # a packaged preset, changed in code
-case = Case(robot_only=False, regenerative=True)  # the redundant cell: robot + moving table
+case = Case(robot_only=False, drives="regenerative")  # the redundant cell: robot + moving table
 
 fixed = optimize(cell, case, cycle_time=3.0)
 free = optimize(cell, case, cycle_time_range=(2.0, 7.0))

@@ -24,8 +24,8 @@ from drake_cell.paper.beyond434 import compare_free_form
 CASES = {
     "robot alone, regenerative": Case(robot_only=True),
     "redundant, regenerative": Case(),
-    "robot alone, non-regenerative": Case(robot_only=True, regenerative=False),
-    "redundant, non-regenerative": Case(regenerative=False),
+    "robot alone, non-regenerative": Case(robot_only=True, drives="per-drive"),
+    "redundant, non-regenerative": Case(drives="per-drive"),
 }
 
 

@@ -14,6 +14,9 @@ from drake_cell.cell.config import CellConfig, load_config
 from drake_cell.cell.plant import Cell
 
 REPO = Path(__file__).resolve().parents[1]
+# A command's time limit in a test: a guard against a hang, never a speed limit (a loaded machine's `reproduce`
+# took over 300 s).
+HANG_S = 1200
 PRESET = REPO / "models" / "paper_literal.yaml"
 URDF = REPO / "models" / "scara_cell.urdf"
 

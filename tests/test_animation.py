@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import HANG_S
 
 from drake_cell.case import Case
 from drake_cell.cell.plant import Cell
@@ -35,9 +36,11 @@ from drake_cell.timing import Timing
 
 REPO = Path(__file__).resolve().parents[1]
 PRESET = REPO / "models" / "paper_literal.yaml"
-# Hand-picked timings, multiples of 1/30 s so that every via-point falls on a frame. The synchronized
-# cell's table must stay within reach of the pick via-points: it moves during the long middle segment.
-SEGMENTS = {"paper": [0.6] * 5, "synchronized": [0.2, 0.2, 2.0, 0.2, 0.2]}
+# Hand-picked timings, multiples of 1/30 s so that every via-point falls on a frame, within every limit of the
+# drives (an export refuses a motion beyond them). The synchronized cell's table must stay within reach of the
+# pick via-points: it moves during the long middle segment.
+SEGMENTS = {"paper": [0.8] * 5, "synchronized": [0.4, 0.4, 2.0, 0.4, 0.4]}
+BEYOND_LIMITS = [0.6] * 5  # the robot alone's j1 at 143 W against its 75 W
 ACCEL_TIME = 1.0
 
 
@@ -75,6 +78,15 @@ def optimum_json(robot_only: bool, via_timing: str = "paper", preset: dict | Non
         preset=cell.to_dict() if preset is None else preset,
     )
     return solution.to_json()
+
+
+def beyond_limits_json() -> dict:
+    """A motion beyond the drives' limits, wrapped as an optimal solution: what a forged or hand-edited file
+    would hand a controller."""
+    cell = paper_cell()
+    evaluation = evaluate(cell, Case(robot_only=True), Timing(tuple(BEYOND_LIMITS)))
+    data = optimum_json(True)
+    return {**data, "timing": evaluation.timing.to_json(), "evaluation": evaluation.to_json()}
 
 
 # ---- reading the page back --------------------------------------------------------------
@@ -306,7 +318,7 @@ def test_two_cli_exports_at_once_in_processes(tmp_path):
         for p in paths
     ]
     for proc in procs:
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=HANG_S)
         assert proc.returncode == 0, err
     for p in paths:
         assert animation_of(p.with_suffix(".html").read_text())["options"]["play"] is True
@@ -364,10 +376,15 @@ def _set(path: tuple, value):
         ("[1, 2]", "expected a JSON object"),
         (json.dumps({"case": {}}), "missing field"),
         (_edited(True, lambda d: d.pop("preset")), "'preset'"),
-        (_edited(True, _set(("preset",), "nowhere.yaml")), "'preset'"),
+        (_edited(True, _set(("preset",), "nowhere.yaml")), "solution.preset: expected the cell's preset as an object"),
         (_edited(True, _set(("preset", "urdf"), "nowhere.urdf")), "no such file"),
         (_edited(True, _set(("preset", "payload_kg"), -1.0)), "payload_kg"),
-        (_edited(True, _set(("status",), "failed")), "expected an optimal solution"),
+        (_edited(True, _set(("status",), "failed")), "expected an evaluation exactly when the status is optimal"),
+        (_edited(True, _set(("max_violation",), 1e9)), "an optimal solution violates no constraint"),
+        (_edited(True, _set(("evaluations",), float("inf"))), "solution.evaluations"),
+        (_edited(True, _set(("trajectory",), "bogus")), "solution.trajectory"),
+        (lambda: json.dumps(beyond_limits_json()), "exceeds a limit (peak motor power of j1: 143.4 W against 75)"),
+        (lambda: "[" * 200_000 + "]" * 200_000, "nested too deeply"),
         (_edited(True, _set(("case",), {"robot_alone": True})), "unknown key 'robot_alone'"),
         (_edited(True, _set(("timing", "segment_times_s"), [0.6, 0.6])), "segment times"),
         (_edited(True, _set(("evaluation", "segment_times_s"), [0.6, 0.6])), "is not that of its timing"),

@@ -23,10 +23,10 @@ URDF = REPO / "models" / "scara_cell.urdf"
 TIMING = Timing((0.4, 0.16, 1.84, 0.18, 0.41), 1.0)  # within reach with the synchronized via timing
 CASES = [
     Case(),
-    Case(regenerative=False),
+    Case(drives="per-drive"),
     Case(robot_only=True),
     Case(via_timing="synchronized"),
-    Case(regenerative=False, via_timing="synchronized"),
+    Case(drives="per-drive", via_timing="synchronized"),
 ]
 
 
@@ -174,10 +174,10 @@ def test_analytic_ik_puts_the_tool_frame_on_the_point_in_the_plants_kinematics(r
 
 
 @pytest.mark.parametrize("preset", ["paper_literal", "paper_calibrated", "scara_layout", "irb120_rail"])
-@pytest.mark.parametrize("regenerative", [True, False])
-def test_every_shipped_cell_passes_every_via_point_at_its_synchronized_optimum(preset, regenerative):
+@pytest.mark.parametrize("drives", ["regenerative", "per-drive"])
+def test_every_shipped_cell_passes_every_via_point_at_its_synchronized_optimum(preset, drives):
     cell = Cell.from_yaml(preset)
-    case = Case(via_timing="synchronized", regenerative=regenerative)
+    case = Case(via_timing="synchronized", drives=drives)
     solution = optimize(cell, case, cycle_time_range=(2.0, 7.0))
     assert solution.success, solution.detail
     model = CaseModel.build(cell, case)

@@ -140,3 +140,112 @@ def test_quickstart_example_runs_and_writes_the_trajectory_at_1_kHz(tmp_path):
     heavier = Cell.from_yaml("paper_literal").with_changes(payload_kg=1.0)
     solution = optimize(heavier, Case(), cycle_time=3.0)
     assert np.allclose(data[:, 1:], solution.robot_trajectory.vector_values(data[:, 0].tolist()).T, atol=1e-15)
+
+
+def _field(data: dict, path: tuple, value) -> dict:
+    """A copy of the JSON data with the entry at ``path`` set to value (or removed, for ...)."""
+    data = json.loads(json.dumps(data))
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    if value is ...:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return data
+
+
+@pytest.mark.parametrize(
+    "path, value, message",
+    [
+        (("status",), "great", "solution.status: expected one of optimal, infeasible, failed"),
+        (("status",), "failed", "solution.evaluation: expected an evaluation exactly when the status is optimal"),
+        (("evaluation",), None, "solution.evaluation: expected an evaluation exactly when the status is optimal"),
+        (("max_violation",), 1e9, "solution.max_violation: an optimal solution violates no constraint"),
+        (("max_violation",), None, "solution.max_violation: an optimal solution violates no constraint"),
+        (("max_violation",), -1.0, "solution.max_violation: expected a finite number >= 0"),
+        (("evaluations",), float("inf"), "solution.evaluations: expected a whole number >= 0"),  # 1e400 reads as inf
+        (("evaluations",), True, "solution.evaluations: expected a whole number >= 0"),
+        (("evaluations",), 2.5, "solution.evaluations: expected a whole number >= 0"),
+        (("solve_time_s",), "fast", "solution.solve_time_s: expected a finite number >= 0"),
+        (("trajectory",), "bogus", "solution.trajectory: expected one of 434, bspline"),
+        (("detail",), 3, "solution.detail: expected text"),
+        (("preset",), [1], "solution.preset: expected the cell's preset as an object"),
+        (("status",), ..., "solution: missing field 'status'"),
+        (("extra",), 1, "solution: unknown field 'extra'"),
+        (("case", "drives"), "solar", "drives 'solar'"),
+    ],
+)
+def test_solution_json_is_checked_field_by_field(solved, path, value, message):
+    """A solution file is an input like any other: each malformed field is a DrakeCellError naming it."""
+    with pytest.raises(DrakeCellError) as e:
+        Solution.from_json(_field(solved.to_json(), path, value))
+    assert str(e.value).startswith(message) and "\n" not in str(e.value), str(e.value)
+
+
+def test_a_failed_solution_round_trips_without_an_evaluation(cell):
+    failed = optimize(cell, Case(robot_only=True), cycle_time=0.8)
+    assert failed.status is not Status.OPTIMAL and failed.evaluation is None
+    assert Solution.from_json(json.loads(failed.dumps())).to_json() == failed.to_json()
+
+
+def test_error_kinds_can_be_told_apart_and_are_all_drake_cell_errors(cell):
+    from drake_cell.errors import InfeasibleError, PresetError
+
+    with pytest.raises(PresetError):
+        cell.with_changes(payload_kg=-1.0)
+    with pytest.raises(InfeasibleError, match="cycle time 0.1 s: expected at least"):
+        optimize(cell, Case(), cycle_time=0.1)
+    assert issubclass(PresetError, DrakeCellError) and issubclass(InfeasibleError, DrakeCellError)
+
+
+def test_an_unreachable_via_point_is_a_task_error(cell):
+    from drake_cell.errors import TaskError
+
+    far = [[5.0, 0.0, 0.3], *cell.config.task.via_points_m[1:]]
+    with pytest.raises(TaskError, match="out of the robot's reach"):
+        evaluate(cell.with_changes({"task.via_points_m": far}), Case(robot_only=True), Timing((0.6,) * 5))
+
+
+def test_no_motion_beyond_the_limits_is_exported_for_a_controller(cell, tmp_path, capsys):
+    """A hand-made timing beyond the drives' limits, evaluated (as analysis may), is refused by the export, and
+    a solution file forged from it by `drake-cell trajectory`: one line, exit code 2, nothing written."""
+    from drake_cell.cli import main
+    from drake_cell.render.export import trajectory_csv
+
+    beyond = evaluate(cell, Case(robot_only=True), Timing((0.6,) * 5))
+    assert beyond.limit_excess()[0] > 0.5  # j1's power: 143 W against 75 W
+    with pytest.raises(DrakeCellError, match="exceeds a limit \\(peak motor power of j1: 143.4 W against 75\\)"):
+        trajectory_csv(cell, beyond, 100.0)
+    real = optimize(cell, Case(robot_only=True), cycle_time=3.0)
+    forged = {**real.to_json(), "timing": beyond.timing.to_json(), "evaluation": beyond.to_json()}
+    path = tmp_path / "forged.json"
+    path.write_text(json.dumps(forged))
+    out = tmp_path / "t.csv"
+    assert main(["trajectory", str(path), "--rate", "1000", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "exceeds a limit (peak motor power of j1" in err, err
+    assert not out.exists()
+    path.write_text(real.dumps())
+    assert main(["trajectory", str(path), "--rate", "1000", "-o", str(out)]) == 0  # the real optimum goes
+    assert out.stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"cycle_time": "3"}, "cycle time: expected a positive time of at most 10000 s, got '3'"),
+        ({"cycle_time": True}, "cycle time: expected a positive time"),
+        ({"cycle_time": float("nan")}, "cycle time: expected a positive time"),
+        ({"cycle_time_range": (2.0,)}, "cycle time range: expected two times (lower, upper) in s, got (2.0,)"),
+        ({"cycle_time_range": (2.0, "7")}, "cycle time range: expected 0 < lower < upper"),
+        ({"cycle_time_range": (7.0, 2.0)}, "cycle time range: expected 0 < lower < upper"),
+        ({}, "optimize: give either cycle_time or cycle_time_range"),
+        ({"cycle_time": 3.0, "cycle_time_range": (2.0, 7.0)}, "optimize: give either cycle_time or cycle_time_range"),
+        ({"cycle_time": 3.0, "solver": "gurobi"}, "solver 'gurobi': expected one of snopt, ipopt"),
+    ],
+)
+def test_optimize_checks_its_arguments_with_one_line(cell, kwargs, message):
+    with pytest.raises(DrakeCellError) as e:
+        optimize(cell, Case(), **kwargs)
+    assert str(e.value).startswith(message) and "\n" not in str(e.value), str(e.value)

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import PRESET, REPO
+from conftest import HANG_S, PRESET, REPO
 from scipy.integrate import quad
 
 import drake_cell.cli as cli
@@ -112,7 +112,7 @@ def test_main_can_run_twice_in_one_process(capsys):
 def _drake_cell(*argv: str) -> subprocess.CompletedProcess:
     exe = REPO / ".venv" / "bin" / "drake-cell"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "drake_cell.cli"]
-    return subprocess.run(cmd + list(argv), capture_output=True, text=True, timeout=120, cwd=REPO)
+    return subprocess.run(cmd + list(argv), capture_output=True, text=True, timeout=HANG_S, cwd=REPO)
 
 
 @pytest.mark.parametrize(

@@ -190,14 +190,14 @@ def test_dynamics_without_the_base_symmetry_are_the_same(cfg, cell, rng):
     q, v, a, _ = random_states(rng, NUM_STATES)
     np.testing.assert_allclose(full.dynamics.tau(q, v, a), cell.dynamics.tau(q, v, a), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(
-        full.dynamics.jacobians(q, v, a), cell.dynamics.jacobians(q, v, a), rtol=1e-10, atol=1e-10
+        full.dynamics.tau_and_jacobians(q, v, a)[1], cell.dynamics.tau_and_jacobians(q, v, a)[1], rtol=1e-10, atol=1e-10
     )
 
 
 def test_compiled_jacobians_match_finite_differences(cell, hand, rng):
     q, v, a, _ = random_states(rng, NUM_STATES)
     dyn = cell.dynamics
-    J = dyn.jacobians(q, v, a)
+    J = dyn.tau_and_jacobians(q, v, a)[1]
     assert J.shape == (3, 3, 3, NUM_STATES)
     h = 1e-6
     for w in range(3):  # wrt q, v, a

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from drake_cell.case import Case
+from drake_cell.case import Case, Drives
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep_model
 from drake_cell.optimization.solve import optimize_model
@@ -26,7 +26,9 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 def models(cell):
     """Both configurations, regenerative and not (same motion model; only the energy differs)."""
     return {
-        (cfg, regen): CaseModel.build(cell, Case(robot_only=cfg == "robot_only", regenerative=regen))
+        (cfg, regen): CaseModel.build(
+            cell, Case(robot_only=cfg == "robot_only", drives=Drives.REGENERATIVE if regen else Drives.PER_DRIVE)
+        )
         for cfg in figures.CONFIGS
         for regen in (True, False)
     }
@@ -261,7 +263,7 @@ def _synthetic_layout(rng) -> LayoutResult:
     def optimum(e):
         return Optimum("unreachable") if np.isnan(e) else Optimum("optimal", float(e), 2.5)
 
-    plan = LayoutPlan("paper_calibrated", True, np.linspace(-1.0, 0.2, nx), np.linspace(-0.9, 0.3, ny),
+    plan = LayoutPlan("paper_calibrated", Drives.REGENERATIVE, np.linspace(-1.0, 0.2, nx), np.linspace(-0.9, 0.3, ny),
                       np.linspace(0.4, 1.0, nh), np.array([-0.19, -0.22, 0.0]), 0.8)  # fmt: skip
     return LayoutResult(
         plan,

@@ -54,7 +54,7 @@ from drake_cell.trajectories.double_s import table_power
 TARGETS = {
     "robot_regen": (Case(robot_only=True), 15.80),
     "redundant_regen": (Case(), 16.65),
-    "robot_non_regen": (Case(robot_only=True, regenerative=False), 20.50),
+    "robot_non_regen": (Case(robot_only=True, drives="per-drive"), 20.50),
 }
 
 
@@ -107,8 +107,8 @@ def test_structured_point_gradients_are_the_dense_ones(rng):
     "case",
     [
         Case(robot_only=True),
-        Case(via_timing="synchronized", regenerative=False),
-        Case.of_drives("shared-bus", via_timing="synchronized"),
+        Case(via_timing="synchronized", drives="per-drive"),
+        Case(drives="shared-bus", via_timing="synchronized"),
         Case(robot_only=True, position_limits=True),
     ],
     ids=["robot_regen", "synchronized_per_drive", "synchronized_shared_bus", "robot_position_limits"],
@@ -343,7 +343,7 @@ def test_a_free_form_is_evaluated_under_every_drive_mode(cell, optima, drives):
     """The redundant optimum's B-spline evaluated with each drive mode: its evaluation survives a JSON round trip
     whole, and evaluating the round trip's B-spline gives the same energy."""
     free = optima["redundant_regen"][1]
-    e = evaluate(cell, Case.of_drives(drives), free.timing, free.evaluation.bspline)
+    e = evaluate(cell, Case(drives=drives), free.timing, free.evaluation.bspline)
     back = type(e).from_json(json.loads(json.dumps(e.to_json())))
     assert back.to_json() == e.to_json()
     assert evaluate(cell, back.case, back.timing, back.bspline).energy_total_J == e.energy_total_J
@@ -353,7 +353,7 @@ def test_a_free_form_orders_the_drive_modes(cell, optima):
     """At one free-form motion the drives order as they must: regenerative <= shared bus <= per-drive + the table's
     braking energy (per-drive credits it by the signed Eq. 21; tests/test_shared_bus.py)."""
     free = optima["redundant_regen"][1]
-    evaluations = {d: evaluate(cell, Case.of_drives(d), free.timing, free.evaluation.bspline) for d in DRIVES}
+    evaluations = {d: evaluate(cell, Case(drives=d), free.timing, free.evaluation.bspline) for d in DRIVES}
     energies = {d: ev.energy_total_J for d, ev in evaluations.items()}
     t = np.linspace(0.0, free.timing.cycle_time_s, 100_001)
     per_drive = evaluations["per-drive"]

@@ -95,8 +95,10 @@ def test_the_public_api_is_unchanged():
 
     assert set(drake_cell.__all__) == {
         "Case", "Cell", "DrakeCellError", "Evaluation", "Peaks", "Solution", "Status", "SweepRange", "SweepResult",
-        "Timing", "__version__", "evaluate", "optimize", "sweep",
+        "Timing", "__version__", "evaluate", "optimize", "sweep",  # as in version 0.1.0
+        "Drives", "InfeasibleError", "PresetError", "TaskError",  # one vocabulary of drives; the error kinds
     }  # fmt: skip
+    assert set(drake_cell.__all__) == {*drake_cell._EXPORTS, "__version__"}  # every name lazily importable
     for name in drake_cell.__all__:
         assert getattr(drake_cell, name) is not None
     assert callable(drake_cell.optimize)  # the function, not the drake_cell.optimization subpackage

@@ -29,8 +29,8 @@ from drake_cell.pipeline.peaks import quantities
 CASES = {
     "robot_regen": Case(robot_only=True),
     "redundant_regen": Case(),
-    "redundant_non_regen": Case(regenerative=False),
-    "robot_non_regen": Case(robot_only=True, regenerative=False),
+    "redundant_non_regen": Case(drives="per-drive"),
+    "robot_non_regen": Case(robot_only=True, drives="per-drive"),
     "robot_regen_limits": Case(robot_only=True, position_limits=True),  # beyond the paper
 }
 

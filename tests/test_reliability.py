@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import PRESET, REPO
+from conftest import HANG_S, PRESET, REPO
 
 import drake_cell.cli as cli
 import drake_cell.interrupt
@@ -514,14 +514,14 @@ def test_a_closed_pipe_ends_quietly(json_flag):
     )  # fmt: skip
     p.stdout.close()
     err = p.stderr.read().decode()
-    assert p.wait(timeout=60) == 0 and err == ""
+    assert p.wait(timeout=HANG_S) == 0 and err == ""
 
 
 def test_a_closed_stdout_ends_quietly():
     """Started with no stdout at all (`drake-cell ... >&-`)."""
     r = subprocess.run(
         _command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"),
-        cwd=REPO, env=_env(), stderr=subprocess.PIPE, text=True, timeout=60, preexec_fn=lambda: os.close(1),
+        cwd=REPO, env=_env(), stderr=subprocess.PIPE, text=True, timeout=HANG_S, preexec_fn=lambda: os.close(1),
     )  # fmt: skip
     assert r.returncode == 0 and r.stderr == ""
 
@@ -530,7 +530,7 @@ def test_json_into_head_ends_quietly():
     command = shlex.join(_command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"))
     r = subprocess.run(
         ["bash", "-o", "pipefail", "-c", f"{command} | head -1"],
-        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=60,
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=HANG_S,
     )  # fmt: skip
     assert r.returncode == 0 and r.stdout == "{\n" and r.stderr == ""
 
@@ -548,7 +548,7 @@ def test_native_writes_to_stdout_stay_out_of_the_json(tmp_path):
         f"sys.argv = ['drake-cell', 'evaluate', 'paper_literal', '--segment-times', '{TIMES}', '--json']\n"
         "cli.run()\n"
     )
-    r = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=_env(), capture_output=True, timeout=60)
+    r = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=_env(), capture_output=True, timeout=HANG_S)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["cycle_time_s"] == pytest.approx(2.2)  # the JSON and nothing else
     assert b"XXX" not in r.stdout + r.stderr
@@ -559,7 +559,7 @@ def test_animate_prints_no_meshcat_log(tmp_path, capsys):
     (tmp_path / "opt.json").write_text(capsys.readouterr().out)
     r = subprocess.run(
         _command("animate", str(tmp_path / "opt.json"), "--fps", "5", "-o", str(tmp_path / "a.html")),
-        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=120,
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=HANG_S,
     )  # fmt: skip
     assert r.returncode == 0 and r.stderr == "" and r.stdout == f"written: {tmp_path / 'a.html'}\n"
 
@@ -576,7 +576,7 @@ def test_a_case_script_ends_with_the_folder_it_wrote(tmp_path):
     r = subprocess.run(
         [sys.executable, "optimizations/regen.py", "paper_literal", "--from", "3", "--to", "2.9", "--no-animation",
          "-o", str(tmp_path)],
-        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=300,
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=HANG_S,
     )  # fmt: skip
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert r.stdout.endswith(f"wrote {tmp_path / 'paper_literal' / 'regen'}\n")

@@ -33,7 +33,7 @@ def test_paper_robot_alone_non_regenerative_sweep_stops_at_the_feasibility_bound
     4e-7 as the timing moved) while optimize found optima down to 1.565 s. Now the sweep reaches 1.57 s and
     stops at 1.56 s infeasible, naming the j1 power, and a free-cycle-time search agrees: a feasible T in
     (1.56, 1.57], none at or below 1.56 s."""
-    case = Case(robot_only=True, regenerative=False)
+    case = Case(robot_only=True, drives="per-drive")
     result = sweep(cell, case, SweepRange(1.62, 1.5, 0.01))
     assert result.shortest_feasible_s == pytest.approx(1.57)
     last = result.solutions[-1]
@@ -160,11 +160,11 @@ R_IN, R_OUT = 0.15, 0.75  # the SCARA's annulus (0.1 to 0.8 m), 5 cm inside
 Z_RANGE = (0.0, 0.35)  # the quill's stroke (-0.05 to 0.4 m), inside
 CASES = [
     Case(robot_only=True),
-    Case(robot_only=True, regenerative=False),
+    Case(robot_only=True, drives="per-drive"),
     Case(),
-    Case(regenerative=False),
+    Case(drives="per-drive"),
     Case(via_timing="synchronized"),
-    Case(via_timing="synchronized", regenerative=False),
+    Case(via_timing="synchronized", drives="per-drive"),
 ]
 
 

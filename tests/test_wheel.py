@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import HANG_S
 from pydrake.common.yaml import yaml_load
 
 pytestmark = [pytest.mark.packaging, pytest.mark.slow]
@@ -28,9 +29,6 @@ pytestmark = [pytest.mark.packaging, pytest.mark.slow]
 REPO = Path(__file__).resolve().parents[1]
 DEPENDENCIES = ("pydrake", "numpy", "scipy", "matplotlib", "tqdm")  # the modules pyproject's dependencies give
 TIMES = "0.6,0.6,0.6,0.6,0.6"
-
-
-HANG_S = 1200  # a guard against a hang, not a speed test: a loaded machine's reproduce took over 300 s
 
 
 def _run(cmd: list, cwd: Path, timeout: float = HANG_S) -> subprocess.CompletedProcess:

@@ -26,18 +26,45 @@ FEASIBILITY_TOLERANCE = 1e-6
 
 @dc.dataclass(frozen=True)
 class Peaks:
-    """A value per robot joint (3,) of each bounded quantity of Eq. 22: motor torque and power, joint speed,
-    acceleration and jerk. The limits, and the peaks of a motion (largest absolute values over the cycle)."""
+    """A value per robot joint (num_joints,) of each bounded quantity of Eq. 22, in the order of
+    PEAK_QUANTITIES: joint speed, acceleration and jerk (the joint's units per s, s^2, s^3: rad or m), motor
+    torque (N m) and power (W). The limits, and the peaks of a motion (largest absolute values over the cycle)."""
 
-    motor_torque_Nm: np.ndarray
-    motor_power_W: np.ndarray
     speed: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
+    motor_torque_Nm: np.ndarray
+    motor_power_W: np.ndarray
 
     def stacked(self) -> np.ndarray:
-        """(5, 3) in the order of drake_cell.pipeline.peaks.QUANTITIES: speed, acceleration, jerk, torque, power."""
-        return np.stack([self.speed, self.acceleration, self.jerk, self.motor_torque_Nm, self.motor_power_W])
+        """(5, num_joints): the quantities in the order of PEAK_QUANTITIES."""
+        return np.stack([getattr(self, q.field) for q in PEAK_QUANTITIES])
+
+    @classmethod
+    def of_stacked(cls, values: np.ndarray) -> Peaks:
+        """The peaks of (5, num_joints) values in the order of PEAK_QUANTITIES."""
+        return cls(**{q.field: values[i] for i, q in enumerate(PEAK_QUANTITIES)})
+
+
+@dc.dataclass(frozen=True)
+class PeakQuantity:
+    """A bounded quantity of Eq. 22: its field of Peaks, its name in words, the unit of a motor's value (a
+    joint's is the joint's own)."""
+
+    field: str
+    words: str
+    unit: str
+
+
+# The bounded quantities in the one order of Peaks' fields, Peaks.stacked(), the program's limit rows and the
+# reports' names of a binding limit.
+PEAK_QUANTITIES = (
+    PeakQuantity("speed", "joint speed", ""),
+    PeakQuantity("acceleration", "joint acceleration", ""),
+    PeakQuantity("jerk", "joint jerk", ""),
+    PeakQuantity("motor_torque_Nm", "motor torque", "N m"),
+    PeakQuantity("motor_power_W", "motor power", "W"),
+)
 
 
 @dc.dataclass(frozen=True)
@@ -115,11 +142,11 @@ class CaseModel:
             solver_nodes=gauss_legendre(nodes_per_segment or cfg.numerics.solver_nodes_per_segment)[0],
             min_segment_time_s=cfg.numerics.min_segment_time_s,
             limits=Peaks(
-                motor_torque_Nm=drive.peak_torque[:, 0],
-                motor_power_W=drive.peak_power[:, 0],
                 speed=np.array([j.max_speed for j in lim]),
                 acceleration=np.array([j.max_acceleration for j in lim]),
                 jerk=np.array([j.max_jerk for j in lim]),
+                motor_torque_Nm=drive.peak_torque[:, 0],
+                motor_power_W=drive.peak_power[:, 0],
             ),
             position_limits=cell.position_limits,
             control_points=None if control_points is None else checked_control_points(control_points),
@@ -165,7 +192,10 @@ class CaseModel:
         """The timing vector x = (T_1..T_{N-1}[, t_a]) of a checked timing (t_a = T/3 unless given)."""
         t = timing.check(self.num_via, self.case.robot_only)
         T = np.asarray(t.segment_times_s)
-        return T if self.case.robot_only else np.append(T, t.accel_time_s)
+        if self.case.robot_only:
+            return T
+        assert t.accel_time_s is not None  # a checked timing of the moving table has its t_a
+        return np.append(T, t.accel_time_s)
 
     def timing(self, x: np.ndarray) -> Timing:
         """The typed timing of a timing (or decision) vector."""

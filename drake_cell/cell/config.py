@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
-from drake_cell.errors import DrakeCellError
+from drake_cell.errors import PresetError
 from drake_cell.timing import MAX_DURATION_S
 
 MAX_ROBOT_JOINTS = 7
@@ -155,33 +155,33 @@ def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
     origin = typing.get_origin(schema)
     if dc.is_dataclass(schema):
         if not isinstance(raw, dict):
-            raise DrakeCellError(f"{where or 'preset'}: expected a mapping, got {raw!r}")
+            raise PresetError(f"{where or 'preset'}: expected a mapping, got {raw!r}")
         hints = typing.get_type_hints(schema)
         fields = [f for f in dc.fields(schema) if not f.metadata.get("internal")]
         names = {f.name for f in fields}
         unknown = sorted(set(raw) - names)
         if unknown:
-            raise DrakeCellError(f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})")
+            raise PresetError(f"{where or 'preset'}: unknown key '{unknown[0]}' (expected one of {sorted(names)})")
         for f in fields:
             path = f"{where}.{f.name}" if where else f.name
             if f.name not in raw:
-                raise DrakeCellError(f"{path}: missing field")
+                raise PresetError(f"{path}: missing field")
             _check_raw(raw[f.name], hints[f.name], path)
     elif origin is list:
         if not isinstance(raw, list):
-            raise DrakeCellError(f"{where}: expected a list, got {raw!r}")
+            raise PresetError(f"{where}: expected a list, got {raw!r}")
         (item,) = typing.get_args(schema)
         for i, r in enumerate(raw):
             _check_raw(r, item, f"{where}[{i}]")
     elif schema is float:
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            raise DrakeCellError(f"{where}: expected a number, got {raw!r}")
+            raise PresetError(f"{where}: expected a number, got {raw!r}")
     elif schema is int:
         if isinstance(raw, bool) or not isinstance(raw, int):
-            raise DrakeCellError(f"{where}: expected an integer, got {raw!r}")
+            raise PresetError(f"{where}: expected an integer, got {raw!r}")
     elif schema is str:
         if not isinstance(raw, str):
-            raise DrakeCellError(f"{where}: expected a string, got {raw!r}")
+            raise PresetError(f"{where}: expected a string, got {raw!r}")
 
 
 def _check_values(obj: typing.Any, where: str) -> None:
@@ -196,60 +196,58 @@ def _check_values(obj: typing.Any, where: str) -> None:
                 _check_values(v, f"{path}[{i}]")
         elif isinstance(value, (int, float)) and not f.metadata.get("internal"):
             if not math.isfinite(value):
-                raise DrakeCellError(f"{path}: expected a finite number, got {value}")
+                raise PresetError(f"{path}: expected a finite number, got {value}")
             check = f.metadata.get("check")
             if check == "positive" and not value > 0:
-                raise DrakeCellError(f"{path}: expected a positive value, got {value}")
+                raise PresetError(f"{path}: expected a positive value, got {value}")
             if check == "nonnegative" and not value >= 0:
-                raise DrakeCellError(f"{path}: expected a value >= 0, got {value}")
+                raise PresetError(f"{path}: expected a value >= 0, got {value}")
             lower, upper = f.metadata.get("range", (-math.inf, math.inf))
             if not lower <= value <= upper:
-                raise DrakeCellError(f"{path}: expected a value from {lower:g} to {upper:g}, got {value:g}")
+                raise PresetError(f"{path}: expected a value from {lower:g} to {upper:g}, got {value:g}")
 
 
 def _check_cell(cfg: CellConfig) -> None:
     vias = cfg.task.via_points_m
     if len(vias) < 2:
-        raise DrakeCellError(f"task.via_points_m: expected at least 2 via-points, got {len(vias)}")
+        raise PresetError(f"task.via_points_m: expected at least 2 via-points, got {len(vias)}")
     for i, p in enumerate(vias):
         if len(p) != 3 or not all(math.isfinite(c) for c in p):
-            raise DrakeCellError(f"task.via_points_m[{i}]: expected 3 finite coordinates [x, y, z], got {p}")
+            raise PresetError(f"task.via_points_m[{i}]: expected 3 finite coordinates [x, y, z], got {p}")
     offset = cfg.linear_unit.workpiece_offset_m
     if len(offset) != 3 or not all(math.isfinite(c) for c in offset):
-        raise DrakeCellError(f"linear_unit.workpiece_offset_m: expected 3 finite coordinates [x, y, z], got {offset}")
+        raise PresetError(f"linear_unit.workpiece_offset_m: expected 3 finite coordinates [x, y, z], got {offset}")
     task = cfg.task
     if len(task.via_point_frames) != len(vias):
-        raise DrakeCellError(
+        raise PresetError(
             f"task.via_point_frames: expected one frame per via-point ({len(vias)}), got {len(task.via_point_frames)}"
         )
     for i, f in enumerate(task.via_point_frames):
         if f not in VIA_POINT_FRAMES:
-            raise DrakeCellError(
-                f"task.via_point_frames[{i}]: expected one of {', '.join(VIA_POINT_FRAMES)}, got '{f}'"
-            )
+            raise PresetError(f"task.via_point_frames[{i}]: expected one of {', '.join(VIA_POINT_FRAMES)}, got '{f}'")
     if not 0 <= task.via_points_at_table_start <= len(vias):
-        raise DrakeCellError(
+        raise PresetError(
             f"task.via_points_at_table_start: expected 0 to {len(vias)}, got {task.via_points_at_table_start}"
         )
     if task.elbow_sign not in (-1.0, 1.0):
-        raise DrakeCellError(f"task.elbow_sign: expected +1 or -1 (the elbow's branch), got {task.elbow_sign}")
+        raise PresetError(f"task.elbow_sign: expected +1 or -1 (the elbow's branch), got {task.elbow_sign}")
     if task.tool_rpy and len(task.tool_rpy) != 3:
-        raise DrakeCellError(f"task.tool_rpy: expected [] or [roll, pitch, yaw] in rad, got {task.tool_rpy}")
+        raise PresetError(f"task.tool_rpy: expected [] or [roll, pitch, yaw] in rad, got {task.tool_rpy}")
     if cfg.robot.ik_seed and len(cfg.robot.ik_seed) != len(cfg.motors):
-        raise DrakeCellError(
+        raise PresetError(
             f"robot.ik_seed: expected [] or one position per drive ({len(cfg.motors)}), got {len(cfg.robot.ik_seed)}"
         )
     if not 1 <= len(cfg.motors) <= MAX_ROBOT_JOINTS:
-        raise DrakeCellError(f"motors: expected 1 to {MAX_ROBOT_JOINTS} robot drives, got {len(cfg.motors)}")
+        raise PresetError(f"motors: expected 1 to {MAX_ROBOT_JOINTS} robot drives, got {len(cfg.motors)}")
     names = [m.joint for m in cfg.motors]
     if len(set(names)) != len(names):
-        raise DrakeCellError(f"motors: expected each joint once, got {names}")
+        raise PresetError(f"motors: expected each joint once, got {names}")
     limits = [j.joint for j in cfg.joint_limits]
     if len(limits) != len(names):
-        raise DrakeCellError(f"joint_limits: expected one entry per entry of motors ({len(names)}), got {len(limits)}")
+        raise PresetError(f"joint_limits: expected one entry per entry of motors ({len(names)}), got {len(limits)}")
     for i, (a, b) in enumerate(zip(names, limits, strict=True)):
         if a != b:
-            raise DrakeCellError(f"joint_limits[{i}].joint: {b!r} is not motors[{i}].joint {a!r} (the same order)")
+            raise PresetError(f"joint_limits[{i}].joint: {b!r} is not motors[{i}].joint {a!r} (the same order)")
 
 
 def config_to_dict(cfg: CellConfig) -> dict:
@@ -269,7 +267,7 @@ def config_from_dict(data: typing.Any, base_dir: str | Path = ".") -> CellConfig
     """A validated preset from plain data (what its YAML file holds; numpy numbers and arrays are taken as
     numbers and lists); a relative URDF is found from base_dir.
 
-    Raises DrakeCellError naming the first bad field: missing, unknown, of the wrong type, or not physical.
+    Raises PresetError naming the first bad field: missing, unknown, of the wrong type, or not physical.
     """
     data = _python(data)
     _check_raw(data, CellConfig, "")
@@ -278,7 +276,7 @@ def config_from_dict(data: typing.Any, base_dir: str | Path = ".") -> CellConfig
     _check_values(cfg, "")
     _check_cell(cfg)
     if not cfg.urdf_path.is_file():
-        raise DrakeCellError(f"urdf: no such file {cfg.urdf_path}")
+        raise PresetError(f"urdf: no such file {cfg.urdf_path}")
     return cfg
 
 
@@ -294,14 +292,14 @@ def _python(value: typing.Any) -> typing.Any:
 
 
 def load_config(path: str | Path) -> CellConfig:
-    """Loads and validates a preset YAML; raises DrakeCellError naming the bad field."""
+    """Loads and validates a preset YAML; raises PresetError naming the bad field."""
     path = Path(path)
     if not path.is_file():
-        raise DrakeCellError(f"{path}: no such preset file")
+        raise PresetError(f"{path}: no such preset file")
     try:
         raw = yaml_load(filename=str(path))
     except Exception as e:  # the YAML parser's own message
-        raise DrakeCellError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+        raise PresetError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
     return config_from_dict(raw, path.parent)
 
 
@@ -339,7 +337,7 @@ def _steps(path: str) -> list[str | int]:
         steps.append(name)
         for i in indices:
             if not i.isdigit():
-                raise DrakeCellError(f"{path}: expected an index such as motors[0], got '[{i}]'")
+                raise PresetError(f"{path}: expected an index such as motors[0], got '[{i}]'")
             steps.append(int(i))
     return steps
 
@@ -347,10 +345,10 @@ def _steps(path: str) -> list[str | int]:
 def _child(node: typing.Any, step: str | int, path: str) -> typing.Any:
     if isinstance(step, int):
         if not isinstance(node, list) or not 0 <= step < len(node):
-            raise DrakeCellError(f"{path}: no item [{step}] here")
+            raise PresetError(f"{path}: no item [{step}] here")
         return node[step]
     if not isinstance(node, dict) or step not in node:
-        raise DrakeCellError(
+        raise PresetError(
             f"{path}: no field '{step}' (expected one of {sorted(node) if isinstance(node, dict) else []})"
         )
     return node[step]

@@ -87,6 +87,7 @@ def motor_samples(
     power = voltage * current
     if d_tau_joint is None:
         return MotorSamples(torque, current, voltage, power)
+    assert d_qd is not None  # given with d_tau_joint
     per_current = (2 * drive.resistance * current + emf) / drive.torque_constant  # dP / dI / k_t
     d_power = (per_current / n) * d_tau_joint
     d_power += (per_current * slope + drive.emf_slope * current) * d_qd

@@ -17,6 +17,7 @@ with c1 from the first axis to the second and c2 from the second axis to the too
 from __future__ import annotations
 
 import dataclasses as dc
+from collections.abc import Sequence
 
 import numpy as np
 from pydrake.math import RotationMatrix
@@ -26,14 +27,15 @@ from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, PrismaticJ
 from pydrake.solvers import Solve
 from pydrake.systems.framework import Context
 
-from drake_cell.errors import DrakeCellError
+from drake_cell.errors import PresetError, TaskError
 
 PARALLEL_TOLERANCE = 1e-9  # |sin| of the angle between axes that count as parallel
 
 
 def joint_axis_W(plant: MultibodyPlant, context: Context, joint: Joint) -> np.ndarray:
     """A 1-dof joint's axis in the world at the context's positions (unit vector)."""
-    axis_F = joint.revolute_axis() if isinstance(joint, RevoluteJoint) else joint.translation_axis()
+    # a 1-dof joint that is not revolute is a PrismaticJoint
+    axis_F = joint.revolute_axis() if isinstance(joint, RevoluteJoint) else joint.translation_axis()  # pyright: ignore[reportAttributeAccessIssue]
     R_WF = plant.CalcRelativeTransform(context, plant.world_frame(), joint.frame_on_parent()).rotation()
     return R_WF @ np.asarray(axis_F, dtype=float)
 
@@ -80,7 +82,8 @@ class ScaraKinematics:
         p_WT = plant.CalcRelativeTransform(context, world, tool).translation()
         signs = np.array([float(np.sign(R_WS[:, 2] @ joint_axis_W(plant, context, j))) for j in joints])
         R_SW = R_WS.T
-        return cls(p_WO, R_WS, R_SW @ (p_W2 - p_WO), R_SW @ (p_WT - p_W2), signs, float(elbow_sign))
+        # pydrake's stubs type translation() as ndarray[float64[3, 1]], which numpy's stubs read as a shape
+        return cls(p_WO, R_WS, R_SW @ (p_W2 - p_WO), R_SW @ (p_WT - p_W2), signs, float(elbow_sign))  # pyright: ignore[reportArgumentType, reportOperatorIssue]
 
     @property
     def link_lengths(self) -> np.ndarray:
@@ -121,14 +124,14 @@ class ScaraKinematics:
     def inverse(self, p_W: np.ndarray, label: str = "point", clamp: bool = False) -> np.ndarray:
         """Joint positions (n, 3) putting the tool at p_W (n, 3), on the elbow branch.
 
-        Raises DrakeCellError naming the first point out of reach and by how many millimetres; with
+        Raises TaskError naming the first point out of reach and by how many millimetres; with
         ``clamp`` (inside the solver, which constrains the reach) the elbow is clamped instead."""
         p_W = np.atleast_2d(np.asarray(p_W, dtype=float))
         L1, L2 = self.link_lengths
         excess, _ = self.reach_excess(p_W)
         if not clamp and np.any(excess > 0):
             k = int(np.argmax(excess > 0))
-            raise DrakeCellError(
+            raise TaskError(
                 f"{label} {k + 1} at {np.round(p_W[k], 4).tolist()} m is out of the robot's reach "
                 f"by {1e3 * excess[k]:.1f} mm"
             )
@@ -188,11 +191,13 @@ class SerialKinematics:
     is the chain's length beyond it (an outer bound: a point inside it the arm cannot reach is an IK error).
     """
 
-    def __init__(self, plant: MultibodyPlant, joints: list[Joint], tool: Frame, R_WTool, seed: np.ndarray):
+    def __init__(
+        self, plant: MultibodyPlant, joints: list[Joint], tool: Frame, R_WTool, seed: np.ndarray | Sequence[float]
+    ):
         nj = len(joints)
         if nj != (3 if R_WTool is None else 6):
             need = "a tool orientation (task.tool_rpy) and 6 joints" if nj == 6 else "3 joints, or 6 with task.tool_rpy"
-            raise DrakeCellError(f"motors: a {nj}-joint chain's IK is not square here (expected {need})")
+            raise PresetError(f"motors: a {nj}-joint chain's IK is not square here (expected {need})")
         self.plant, self.joints, self.tool, self.R_WTool = plant, joints, tool, R_WTool
         self.context = plant.CreateDefaultContext()
         self.q_index = np.array([j.position_start() for j in joints])
@@ -208,15 +213,21 @@ class SerialKinematics:
     def _set(self, q: np.ndarray) -> None:
         full = np.zeros(self.plant.num_positions())
         full[self.q_index] = q
-        self.plant.SetPositions(self.context, full)
+        self.plant.SetPositions(self.context, full)  # pyright: ignore[reportArgumentType]  # pydrake stub: ndarray[float64]
 
     def _error_and_jacobian(self, q: np.ndarray, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tool's pose error (position; then orientation as a rotation vector in W) and its Jacobian."""
         self._set(q)
         plant, world = self.plant, self.plant.world_frame()
         X = plant.CalcRelativeTransform(self.context, world, self.tool)
+        # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
         J = plant.CalcJacobianSpatialVelocity(
-            self.context, JacobianWrtVariable.kQDot, self.tool, np.zeros(3), world, world
+            self.context,
+            JacobianWrtVariable.kQDot,
+            self.tool,
+            np.zeros(3),  # pyright: ignore[reportArgumentType]
+            world,
+            world,
         )[:, self.q_index]  # rows: angular, then translational
         err = X.translation() - p_W
         if self.R_WTool is None:
@@ -238,7 +249,7 @@ class SerialKinematics:
         """Drake's InverseKinematics for one point, from a seed, the joints nearest to it on the limits."""
         ik = InverseKinematics(self.plant, with_joint_limits=True)
         world = self.plant.world_frame()
-        ik.AddPositionConstraint(self.tool, np.zeros(3), world, p_W, p_W)
+        ik.AddPositionConstraint(self.tool, np.zeros(3), world, p_W, p_W)  # pyright: ignore[reportArgumentType]  # pydrake stub: ndarray[float64]
         if self.R_WTool is not None:
             ik.AddOrientationConstraint(world, self.R_WTool, self.tool, RotationMatrix(), 0.0)
         q = ik.q()
@@ -248,14 +259,15 @@ class SerialKinematics:
         prog = ik.get_mutable_prog()
         if others.size:
             prog.AddBoundingBoxConstraint(0.0, 0.0, q[others])
-        prog.AddQuadraticErrorCost(np.eye(len(self.q_index)), seed, q[self.q_index])
-        result = Solve(prog, full_seed)
+        # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
+        prog.AddQuadraticErrorCost(np.eye(len(self.q_index)), seed, q[self.q_index])  # pyright: ignore[reportCallIssue, reportArgumentType]
+        result = Solve(prog, full_seed)  # pyright: ignore[reportArgumentType]
         return np.asarray(result.GetSolution(q))[self.q_index]
 
     def inverse(self, p_W: np.ndarray, label: str = "point", clamp: bool = False) -> np.ndarray:
         """Joint positions (n, nj) putting the tool at p_W (n, 3) (with the task's orientation), each point
         started from the last solution for it, or from the previous point's (the first from the preset's
-        ik_seed) by Drake's InverseKinematics. DrakeCellError on a point it cannot reach, unless ``clamp``."""
+        ik_seed) by Drake's InverseKinematics. TaskError on a point it cannot reach, unless ``clamp``."""
         p_W = np.atleast_2d(np.asarray(p_W, dtype=float))
         last = self._last.get(len(p_W))
         out = np.empty((len(p_W), len(self.joints)))
@@ -267,7 +279,7 @@ class SerialKinematics:
                 q, residual = self._newton(self._drake_ik(previous, p), p)
             if residual > 1e-9 and not clamp:
                 what = "position and orientation" if self.R_WTool is not None else "position"
-                raise DrakeCellError(
+                raise TaskError(
                     f"{label} {k + 1} at {np.round(p, 4).tolist()} m is out of the robot's reach "
                     f"(the IK's {what} error stays {1e3 * residual:.1f} mm or mrad)"
                 )

@@ -39,7 +39,7 @@ from pydrake.systems.framework import Context
 from drake_cell.cell.config import CellConfig, config_from_dict, config_to_dict, load_config, validated, with_changes
 from drake_cell.cell.kinematics import ScaraKinematics, SerialKinematics, is_scara, joint_axis_W
 from drake_cell.cell.presets import preset_path
-from drake_cell.errors import DrakeCellError
+from drake_cell.errors import PresetError, TaskError
 from drake_cell.numerics.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
 
 
@@ -54,19 +54,15 @@ class RobotDynamics:
     tau: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
     tau_and_jacobians: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
-    def jacobians(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """d tau/dq, d tau/dv, d tau/da, stacked (3, nj, nj, n)."""
-        return self.tau_and_jacobians(q, v, a)[1]
-
 
 def check_urdf(urdf: Path) -> None:
     """What Drake's parser would take with a warning or a crash: a non-finite number in any attribute (it reads
     "nan" and "inf"), a negative mass or an impossible inertia of a link, a joint's lower limit above its upper.
-    DrakeCellError naming the element otherwise."""
+    PresetError naming the element otherwise."""
     try:
         root = ET.parse(urdf).getroot()
     except ET.ParseError as e:
-        raise DrakeCellError(f"{urdf.name}: not valid XML ({e})") from None
+        raise PresetError(f"{urdf.name}: not valid XML ({e})") from None
     for element in root.iter():
         for key, value in element.attrib.items():
             for token in value.split():
@@ -76,33 +72,33 @@ def check_urdf(urdf: Path) -> None:
                     continue
                 if not math.isfinite(number):
                     owner = element.get("name") or element.tag
-                    raise DrakeCellError(
+                    raise PresetError(
                         f"{urdf.name}: <{element.tag}> {owner!r}: {key}={value!r}, expected finite numbers"
                     )
     for link in root.iter("link"):
         name, mass, inertia = link.get("name"), link.find("inertial/mass"), link.find("inertial/inertia")
         m = _number(mass, "value", 0.0)
         if m is not None and m < 0:
-            raise DrakeCellError(f"link {name!r}: expected a mass >= 0, got {m:g} kg")
+            raise PresetError(f"link {name!r}: expected a mass >= 0, got {m:g} kg")
         if inertia is not None:
             moments = [_number(inertia, k, 0.0) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")]
             if None not in moments and not RotationalInertia(*moments).CouldBePhysicallyValid():
-                raise DrakeCellError(
+                raise PresetError(
                     f"link {name!r}: its inertia (ixx, iyy, izz, ixy, ixz, iyz) = {moments} is not physically valid"
                 )
             if m == 0 and None not in moments and any(moments):
-                raise DrakeCellError(f"link {name!r}: expected a positive mass with its non-zero inertia, got 0 kg")
+                raise PresetError(f"link {name!r}: expected a positive mass with its non-zero inertia, got 0 kg")
     if not root.get("name"):
-        raise DrakeCellError(f"{urdf.name}: expected a name for the <robot>")
+        raise PresetError(f"{urdf.name}: expected a name for the <robot>")
     for joint in root.findall("joint"):
         limit = joint.find("limit")
         lo, hi = _number(limit, "lower", -math.inf), _number(limit, "upper", math.inf)
         if lo is not None and hi is not None and lo > hi:
-            raise DrakeCellError(f"joint {joint.get('name')!r}: its lower limit {lo:g} is above its upper limit {hi:g}")
+            raise PresetError(f"joint {joint.get('name')!r}: its lower limit {lo:g} is above its upper limit {hi:g}")
         for key in ("velocity", "effort"):
             value = _number(limit, key, 0.0)
             if value is not None and value < 0:
-                raise DrakeCellError(f"joint {joint.get('name')!r}: expected a limit {key} >= 0, got {value:g}")
+                raise PresetError(f"joint {joint.get('name')!r}: expected a limit {key} >= 0, got {value:g}")
 
 
 def _number(element, attribute: str, default: float) -> float | None:
@@ -121,13 +117,14 @@ def build_plant(cfg: CellConfig) -> tuple[MultibodyPlant, Context]:
     check_urdf(cfg.urdf_path)
     plant = MultibodyPlant(time_step=0.0)
     try:
-        Parser(plant).AddModels(str(cfg.urdf_path))
-        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.gravity_m_per_s2])
+        # pydrake's stubs: AddModels(os.PathLike), though it takes a str; arrays as ndarray[float64[...]] (a shape)
+        Parser(plant).AddModels(str(cfg.urdf_path))  # pyright: ignore[reportArgumentType]
+        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.gravity_m_per_s2])  # pyright: ignore[reportArgumentType]
         plant.Finalize()
     except (RuntimeError, ValueError, SystemExit) as e:  # Drake's parser and plant say what, on their first line
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         message = message.replace(f"{cfg.urdf_path}:", "line ").replace(": error: ", ": ")
-        raise DrakeCellError(f"{cfg.urdf_path.name}: {message}") from None
+        raise PresetError(f"{cfg.urdf_path.name}: {message}") from None
     return plant, plant.CreateDefaultContext()
 
 
@@ -145,38 +142,36 @@ class Roles:
 def _joint(plant: MultibodyPlant, name: str, field: str) -> Joint:
     if not plant.HasJointNamed(name):
         names = sorted(plant.get_joint(i).name() for i in plant.GetJointIndices())
-        raise DrakeCellError(f"{field}: no joint named {name!r} in the URDF (its joints: {', '.join(names)})")
+        raise PresetError(f"{field}: no joint named {name!r} in the URDF (its joints: {', '.join(names)})")
     joint = plant.GetJointByName(name)
     if joint.num_positions() != 1 or not isinstance(joint, (RevoluteJoint, PrismaticJoint)):
-        raise DrakeCellError(f"{field}: joint {name!r} is {joint.type_name()}, expected a revolute or prismatic joint")
+        raise PresetError(f"{field}: joint {name!r} is {joint.type_name()}, expected a revolute or prismatic joint")
     return joint
 
 
 def _frame(plant: MultibodyPlant, name: str, field: str) -> Frame:
     if not plant.HasFrameNamed(name):
-        raise DrakeCellError(f"{field}: no link or frame named {name!r} in the URDF")
+        raise PresetError(f"{field}: no link or frame named {name!r} in the URDF")
     return plant.GetFrameByName(name)
 
 
 def resolve_roles(plant: MultibodyPlant, cfg: CellConfig) -> Roles:
     """The parts the preset names, checked to fit their roles: a serial chain of 1-dof robot joints on a base
     fixed in the world, the tool frame on its last link, a prismatic rail on the world carrying the workpiece
-    frame. DrakeCellError naming the joint, link or frame and what was expected otherwise."""
+    frame. PresetError naming the joint, link or frame and what was expected otherwise."""
     joints = tuple(_joint(plant, m.joint, f"motors[{i}].joint") for i, m in enumerate(cfg.motors))
     lu = cfg.linear_unit
     table = _joint(plant, lu.joint, "linear_unit.joint")
     if not isinstance(table, PrismaticJoint):
-        raise DrakeCellError(
-            f"linear_unit.joint: joint {lu.joint!r} is {table.type_name()}, expected prismatic (a rail)"
-        )
+        raise PresetError(f"linear_unit.joint: joint {lu.joint!r} is {table.type_name()}, expected prismatic (a rail)")
     if table in joints:
-        raise DrakeCellError(f"linear_unit.joint: joint {lu.joint!r} is also a robot drive in motors")
+        raise PresetError(f"linear_unit.joint: joint {lu.joint!r} is also a robot drive in motors")
     fixed = set(b.index() for b in plant.GetBodiesWeldedTo(plant.world_body()))
     if table.parent_body().index() not in fixed:
-        raise DrakeCellError(f"linear_unit.joint: the rail {lu.joint!r} must hang from a link fixed in the world")
+        raise PresetError(f"linear_unit.joint: the rail {lu.joint!r} must hang from a link fixed in the world")
     base = joints[0].parent_body()
     if base.index() not in fixed:
-        raise DrakeCellError(
+        raise PresetError(
             f"motors[0].joint: the robot's first joint {joints[0].name()!r} must sit on a link fixed in the world "
             f"(it sits on {base.name()!r})"
         )
@@ -184,21 +179,21 @@ def resolve_roles(plant: MultibodyPlant, cfg: CellConfig) -> Roles:
         link = joints[i - 1].child_body()
         on = set(b.index() for b in plant.GetBodiesWeldedTo(link))
         if joints[i].parent_body().index() not in on:
-            raise DrakeCellError(
+            raise PresetError(
                 f"motors[{i}].joint: {joints[i].name()!r} does not follow {joints[i - 1].name()!r} in the chain "
                 f"(expected it on {link.name()!r})"
             )
     tool = _frame(plant, cfg.robot.tool_frame, "robot.tool_frame")
     last = joints[-1].child_body()
     if tool.body().index() not in set(b.index() for b in plant.GetBodiesWeldedTo(last)):
-        raise DrakeCellError(
+        raise PresetError(
             f"robot.tool_frame: {tool.name()!r} is on {tool.body().name()!r}, expected the robot's last link "
             f"{last.name()!r} (or a link welded to it)"
         )
     workpiece = _frame(plant, lu.workpiece_frame, "linear_unit.workpiece_frame")
     carried = table.child_body()
     if workpiece.body().index() not in set(b.index() for b in plant.GetBodiesWeldedTo(carried)):
-        raise DrakeCellError(
+        raise PresetError(
             f"linear_unit.workpiece_frame: {workpiece.name()!r} is on {workpiece.body().name()!r}, expected the table "
             f"{carried.name()!r} that {lu.joint!r} moves"
         )
@@ -214,42 +209,40 @@ def check_mechanics(plant: MultibodyPlant, roles: Roles, cfg: CellConfig) -> Non
         if body.index() in fixed:
             continue
         if not body.default_mass() >= 0:
-            raise DrakeCellError(f"link {body.name()!r}: expected a mass >= 0, got {body.default_mass():g} kg")
+            raise PresetError(f"link {body.name()!r}: expected a mass >= 0, got {body.default_mass():g} kg")
         inertia = body.default_spatial_inertia()
         if not np.all(np.isfinite(inertia.CopyToFullMatrix6())):  # a centre of mass far enough out overflows
             com = ", ".join(f"{v:g}" for v in inertia.get_com())
-            raise DrakeCellError(
+            raise PresetError(
                 f"link {body.name()!r}: its inertia about its frame is not finite (centre of mass at ({com}) m)"
             )
         if not inertia.IsPhysicallyValid():
-            raise DrakeCellError(f"link {body.name()!r}: its inertia is not physically valid (triangle inequality)")
+            raise PresetError(f"link {body.name()!r}: its inertia is not physically valid (triangle inequality)")
         group = plant.GetBodiesWeldedTo(body)  # a massless link (a flange, a frame) welded to a massive one is fine
         if not sum(b.default_mass() for b in group) > 0:
-            raise DrakeCellError(f"link {body.name()!r}: expected a positive mass (it and the links welded to it)")
+            raise PresetError(f"link {body.name()!r}: expected a positive mass (it and the links welded to it)")
     actuators = {
         plant.get_joint_actuator(i).joint().name(): plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()
     }
     for i, joint in enumerate(roles.robot_joints):
         if joint.name() not in actuators:
-            raise DrakeCellError(
-                f"motors[{i}].joint: joint {joint.name()!r} has no transmission (actuator) in the URDF"
-            )
+            raise PresetError(f"motors[{i}].joint: joint {joint.name()!r} has no transmission (actuator) in the URDF")
         act = actuators[joint.name()]
         if not act.default_gear_ratio() > 0:
-            raise DrakeCellError(
+            raise PresetError(
                 f"joint {joint.name()!r}: expected a positive drake:gear_ratio, got {act.default_gear_ratio():g}"
             )
         if not act.default_rotor_inertia() >= 0:
-            raise DrakeCellError(
+            raise PresetError(
                 f"joint {joint.name()!r}: expected a drake:rotor_inertia >= 0, got {act.default_rotor_inertia():g}"
             )
     for joint in (*roles.robot_joints, roles.table_joint):
         lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
         if not lo <= hi:
-            raise DrakeCellError(f"joint {joint.name()!r}: its lower limit {lo:g} is above its upper limit {hi:g}")
+            raise PresetError(f"joint {joint.name()!r}: its lower limit {lo:g} is above its upper limit {hi:g}")
     lo, hi = roles.table_joint.position_lower_limits()[0], roles.table_joint.position_upper_limits()[0]
     if not (lo <= 0.0 and cfg.linear_unit.stroke_m <= hi):
-        raise DrakeCellError(
+        raise PresetError(
             f"linear_unit.stroke_m: the table's travel 0 .. {cfg.linear_unit.stroke_m:g} m leaves the rail "
             f"{roles.table_joint.name()!r}'s limits {lo:g} .. {hi:g} m"
         )
@@ -279,8 +272,9 @@ def apply_preset_parameters(plant: MultibodyPlant, context: Context, roles: Role
         I_com = M.Shift(p_com).CalcRotationalInertia()
         moments, products = I_com.get_moments(), I_com.get_products()
         k = dist.inertia_scale
-        I_new = RotationalInertia(*(k * moments), *(k * products))
-        M_new = SpatialInertia.MakeFromCentralInertia(M.get_mass(), p_com + dist.com_shift_fraction * p_LJ, I_new)
+        # pydrake's stubs type these vectors as ndarray[float64[3, 1]], which numpy's stubs read as a shape
+        I_new = RotationalInertia(*(k * moments), *(k * products))  # pyright: ignore[reportOperatorIssue]
+        M_new = SpatialInertia.MakeFromCentralInertia(M.get_mass(), p_com + dist.com_shift_fraction * p_LJ, I_new)  # pyright: ignore[reportOperatorIssue]
         link.SetSpatialInertiaInBodyFrame(context, M_new)
 
 
@@ -329,7 +323,8 @@ class Cell:
         )
         world = plant.world_frame()
         home = plant.CreateDefaultContext()  # every joint at 0: the rail's start
-        X_offset = RigidTransform(np.asarray(cfg.linear_unit.workpiece_offset_m, dtype=float))
+        # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
+        X_offset = RigidTransform(np.asarray(cfg.linear_unit.workpiece_offset_m, dtype=float))  # pyright: ignore[reportCallIssue, reportArgumentType]
         # The workpiece frame T in its table link L, and in the world with the table at the rail's start.
         self.X_LT = roles.workpiece_frame.GetFixedPoseInBodyFrame() @ X_offset
         self.X_WT0 = plant.CalcRelativeTransform(home, world, roles.workpiece_frame) @ X_offset
@@ -383,12 +378,13 @@ class Cell:
         cfg = self._config
         if is_scara(self.plant, self.robot_joints):
             return ScaraKinematics.from_plant(self.plant, self.robot_joints, self.roles.tool_frame, cfg.task.elbow_sign)
-        R = RotationMatrix(RollPitchYaw(cfg.task.tool_rpy)) if cfg.task.tool_rpy else None
+        # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
+        R = RotationMatrix(RollPitchYaw(cfg.task.tool_rpy)) if cfg.task.tool_rpy else None  # pyright: ignore[reportCallIssue, reportArgumentType]
         seed = cfg.robot.ik_seed or np.zeros(len(self.robot_joints))
         return SerialKinematics(self.plant, self.robot_joints, self.roles.tool_frame, R, seed)
 
     def check_task_heights(self) -> None:
-        """For a SCARA-type chain, every via-point's height within the vertical joint's range; DrakeCellError
+        """For a SCARA-type chain, every via-point's height within the vertical joint's range; TaskError
         naming the first one that is not (the height does not depend on where the table is, its rail being
         horizontal). Any other chain's joint limits are constraints of its numerical IK."""
         cfg, k = self._config, self.kinematics
@@ -403,7 +399,7 @@ class Cell:
         bad = np.nonzero((q3 < lo - 1e-12) | (q3 > hi + 1e-12))[0]
         if bad.size:
             i = int(bad[0])
-            raise DrakeCellError(
+            raise TaskError(
                 f"task.via_points_m[{i}]: its height needs {joint.name()} = {q3[i]:.4g} m, beyond the joint's range "
                 f"{lo:g} .. {hi:g} m"
             )
@@ -417,7 +413,7 @@ class Cell:
         out = np.empty((len(q), 3))
         for k, q_k in enumerate(np.asarray(q, dtype=float)):
             q_full[self.robot_q_index] = q_k
-            plant.SetPositions(context, q_full)
+            plant.SetPositions(context, q_full)  # pyright: ignore[reportArgumentType]  # pydrake stub: ndarray[float64]
             out[k] = plant.CalcRelativeTransform(context, world, tool).translation()
         return out
 

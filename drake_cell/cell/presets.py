@@ -10,7 +10,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from drake_cell.errors import DrakeCellError
+from drake_cell.errors import PresetError
 
 URDF_NAME = "scara_cell.urdf"
 
@@ -28,7 +28,7 @@ def _models_dir() -> Path:
         return checkout / "models"
     # An installed wheel. drake_cell.models has no __init__.py: files() is a MultiplexedPath, whose
     # joinpath gives a real file's Path.
-    return Path(resources.files("drake_cell.models").joinpath(URDF_NAME)).parent
+    return Path(resources.files("drake_cell.models").joinpath(URDF_NAME)).parent  # pyright: ignore[reportArgumentType]
 
 
 MODELS_DIR = _models_dir()
@@ -37,7 +37,7 @@ PACKAGED_PRESETS = tuple(sorted(p.stem for p in MODELS_DIR.glob("*.yaml")))
 
 def preset_path(name_or_path: str | Path) -> Path:
     """A preset file: the user's own YAML at that path, else the packaged preset of that name
-    ("paper_literal" or "paper_literal.yaml"); DrakeCellError naming what was expected otherwise."""
+    ("paper_literal" or "paper_literal.yaml"); PresetError naming what was expected otherwise."""
     path = Path(name_or_path)
     if path.is_file():
         return path
@@ -45,7 +45,7 @@ def preset_path(name_or_path: str | Path) -> Path:
         packaged = MODELS_DIR / (path.name if path.suffix == ".yaml" else f"{path.name}.yaml")
         if packaged.is_file():
             return packaged
-    raise DrakeCellError(
+    raise PresetError(
         f"{name_or_path}: no such preset file, nor a packaged preset "
         f"(expected a preset YAML's path or one of {', '.join(PACKAGED_PRESETS)})"
     )

@@ -68,7 +68,10 @@ class PiecewiseSpline:
     @property
     def num_vars(self) -> int:
         """The length of the decision vector the gradients are taken with respect to."""
-        return self.d_durations.shape[0] if self.slots is None else self.slots.num_vars
+        if self.slots is None:
+            assert self.d_durations is not None  # read only of a spline with gradients
+            return self.d_durations.shape[0]
+        return self.slots.num_vars
 
     def values_at(self, basis: np.ndarray, seg: np.ndarray) -> np.ndarray:
         """basis[n] @ coeffs[seg[n]], (orders, nj, n), of bases (n, orders, num_coeffs) at points of the segments
@@ -90,6 +93,7 @@ class PiecewiseSpline:
     @cached_property
     def _point_gradient_coefficients(self) -> np.ndarray:
         """Per segment, the coefficients of at_points' gradients over [basis, d basis], (nseg, 2 nc, nvar nj)."""
+        assert self.d_coeffs is not None and self.d_durations is not None  # at_points reads it with gradients only
         nvar, nseg, nc, nj = self.d_coeffs.shape
         through_T = -(self.coeffs / self.durations[:, None, None])[:, :, None, :] * self.d_durations.T[:, None, :, None]
         by_coeffs = self.d_coeffs.transpose(1, 2, 0, 3)  # (nseg, nc, nvar, nj)
@@ -112,6 +116,7 @@ class PiecewiseSpline:
 
     def dense_d_durations(self) -> np.ndarray:
         """d T / dx over the variables (nvar, nseg), slots or not."""
+        assert self.d_durations is not None  # read only of a spline with gradients
         if self.slots is None:
             return self.d_durations
         out = np.zeros((self.slots.num_vars, len(self.durations)))
@@ -121,6 +126,7 @@ class PiecewiseSpline:
     def duration_gradient(self, seg: np.ndarray, values: np.ndarray) -> np.ndarray:
         """d/dx of sum_n T_seg[n] values[:, n] through the durations, values (m, n) at points of the segments
         ``seg`` held fixed: (num_vars, m). Summed segment by segment first: a duration is one per segment."""
+        assert self.d_durations is not None  # read only of a spline with gradients
         m, nseg = values.shape[0], len(self.durations)
         bins = (np.arange(m)[:, None] * nseg + seg[None, :]).ravel()
         per_segment = np.bincount(bins, weights=values.ravel(), minlength=m * nseg).reshape(m, nseg)
@@ -148,10 +154,3 @@ def locate(breaks: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t = np.clip(np.asarray(t, dtype=float), breaks[0], breaks[-1])
     seg = np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, len(breaks) - 2)
     return seg, (t - breaks[seg]) / (breaks[seg + 1] - breaks[seg])
-
-
-def evaluate_at(spline: PiecewiseSpline, t: np.ndarray, order: int) -> np.ndarray:
-    """d^order q / dt^order at absolute times t: (len(t), nj)."""
-    seg, s = locate(spline.breaks, t)
-    basis = derivative_basis(s, order, spline.coeffs.shape[1])  # (nc, n)
-    return np.einsum("kn,nkj->nj", basis, spline.coeffs[seg]) / spline.durations[seg, None] ** order

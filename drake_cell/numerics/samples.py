@@ -85,6 +85,7 @@ class MotorSamples:
         """The motor torque's gradient (nvar, 3, n) (Eq. 1; the Coulomb term's is 0 wherever it exists)."""
         if self.d_link_torque is None:
             return None
+        assert self.torque_factors is not None and self.d_speed is not None  # set with d_link_torque
         gear, slope = self.torque_factors
         return self.d_link_torque / gear + slope * self.d_speed
 
@@ -110,7 +111,10 @@ class Samples:
     @property
     def num_vars(self) -> int:
         """The length of the decision vector the gradients are taken with respect to."""
-        return self.d_q.shape[1] if self.slots is None else self.slots.num_vars
+        if self.slots is None:
+            assert self.d_q is not None  # read only of samples with gradients
+            return self.d_q.shape[1]
+        return self.slots.num_vars
 
     def take(self, idx) -> Samples:
         """The samples at positions ``idx`` (a slice or an index array) of the n points."""

@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Sequence
 from itertools import pairwise
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -128,7 +128,7 @@ class _Writer:
             return repr(float(e.Evaluate()))
         if kind == ExpressionKind.Var:
             return self.names[next(iter(e.GetVariables())).get_id()]
-        _, args = e.Unapply()
+        _, args = e.Unapply()  # pyright: ignore[reportGeneralTypeIssues]  # (function, args); the stub says object
         parts = [self.emit(a) if isinstance(a, Expression) else repr(float(a)) for a in args]
         key = (kind, *parts)
         if key not in self.memo:
@@ -188,7 +188,7 @@ class _DerivativeWriter(_Writer):
         return lines
 
 
-def _argument_names(arguments: Sequence[Sequence[Variable]]) -> dict[int, str]:
+def _argument_names(arguments: Sequence[Sequence[Variable] | np.ndarray]) -> dict[int, str]:
     """Variable id -> its code: the i-th variable of group g is ``a<g>[i]``."""
     return {var.get_id(): f"a{g}[{i}]" for g, group in enumerate(arguments) for i, var in enumerate(group)}
 
@@ -215,7 +215,7 @@ def _freeing(body: list[str], returns: str) -> list[str]:
     return lines
 
 
-def _function(num_args: int, body: list[str], returns: str) -> tuple[Callable[..., np.ndarray], str]:
+def _function(num_args: int, body: list[str], returns: str) -> tuple[Callable[..., Any], str]:
     """Compiles ``def f(a0, a1, ...)``: the samples' shape S, the body, the return."""
     args = [f"a{g}" for g in range(num_args)]
     src = "\n".join(
@@ -242,7 +242,7 @@ def _stacked(outputs: list[str], shape: tuple[int, ...]) -> tuple[list[str], str
 
 
 def compile_expressions(
-    exprs: np.ndarray, arguments: Sequence[Sequence[Variable]]
+    exprs: np.ndarray, arguments: Sequence[Sequence[Variable] | np.ndarray]
 ) -> tuple[Callable[..., np.ndarray], str]:
     """Compiles an array of expressions into ``f(*args) -> array``.
 
@@ -258,7 +258,7 @@ def compile_expressions(
 
 
 def compile_with_derivatives(
-    exprs: np.ndarray, arguments: Sequence[Sequence[Variable]]
+    exprs: np.ndarray, arguments: Sequence[Sequence[Variable] | np.ndarray]
 ) -> tuple[Callable[..., tuple[np.ndarray, np.ndarray]], str]:
     """Compiles an array of expressions and their derivatives into ``f(*args) -> (values, jacobians)``, in one
     pass of forward-mode derivatives over the generated code.
@@ -288,7 +288,7 @@ def symbolic_inverse_dynamics(
     as expressions tau (nj,) in new variables (q, v, a), each (nj,): the context's parameters, the plant converted
     to the symbolic scalar type. ``first_angle_zero`` sets the first joint's position to 0 (for a joint about
     gravity, on which the dynamics do not depend: about half the operations)."""
-    plant_sym = plant.ToSymbolic()
+    plant_sym: Any = plant.ToSymbolic()  # a MultibodyPlant_[Expression] (its stub says a System_[Expression])
     context_sym = plant_sym.CreateDefaultContext()
     context_sym.SetTimeStateAndParametersFrom(context)
     nj = len(joints)
@@ -305,4 +305,4 @@ def symbolic_inverse_dynamics(
     forces = MultibodyForces_[Expression](plant_sym)
     plant_sym.CalcForceElementsContribution(context_sym, forces)  # gravity
     tau = plant_sym.CalcInverseDynamics(context_sym, a_full, forces)[iv]
-    return tau, (q, v, a)
+    return tau, (q, v, a)  # pyright: ignore[reportReturnType]  # MakeVectorVariable's stub: ndarray[object[m, 1]]

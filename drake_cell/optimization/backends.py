@@ -86,7 +86,7 @@ class Snopt(Backend):
         return s, options
 
     def stop(self, result: MathematicalProgramResult) -> Stop:
-        info = result.get_solver_details().info
+        info = result.get_solver_details().info  # pyright: ignore[reportAttributeAccessIssue]  # SNOPT's details
         name = result.get_solution_result().name
         said = f" ({SNOPT_STALLED[info]})" if info in SNOPT_STALLED else ""
         return Stop(info in SNOPT_STALLED, info == SNOPT_ITERATION_LIMIT, name + said)

@@ -50,7 +50,7 @@ class SweepResult:
 
     def best(self) -> tuple[float, Solution] | None:
         f = self.feasible
-        return min(f, key=lambda p: p[1].evaluation.energy_total_J) if f else None
+        return min(f, key=lambda p: p[1].energy_total_J) if f else None
 
 
 MAX_SWEEP_POINTS = 10_000  # a sweep longer than this is a mistake in its range or step
@@ -127,7 +127,7 @@ def sweep_model(
         if not rec.success:
             break
         previous = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
-        bar.set_postfix(E=f"{rec.evaluation.energy_total_J:.3f} J")
+        bar.set_postfix(E=f"{rec.energy_total_J:.3f} J")
     bar.close()
     return SweepResult(tuple(solutions), tuple(times))
 

@@ -11,20 +11,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel, Peaks
+from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, PEAK_QUANTITIES, CaseModel, Peaks
 from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.tangencies import KeptTangencies
 from drake_cell.pipeline import freeform
 from drake_cell.pipeline.energy import cell_energy
 from drake_cell.pipeline.evaluation import exact_peaks
 from drake_cell.pipeline.motion import fit_motion
-from drake_cell.pipeline.peaks import QUANTITIES
 from drake_cell.pipeline.ranges import position_excess
 
 LOWERING_STEP_S = 1e-4  # the kink test's step along each timing direction (s)
 LOWERING_GAIN = 1e-8  # a step lowers E if by more than this (relative)
-PEAK_FIELDS = ("speed", "acceleration", "jerk", "motor_torque_Nm", "motor_power_W")  # Peaks' fields, QUANTITIES' order
-PEAK_UNITS = ("", "", "", "N m", "W")
 
 
 class ExactCheck:
@@ -92,11 +89,11 @@ class ExactCheck:
             peaks = self.peaks(x)
         except DrakeCellError as e:
             return np.inf, str(e)
-        for q, (field, unit) in enumerate(zip(PEAK_FIELDS, PEAK_UNITS, strict=True)):
-            ratio = getattr(peaks, field) / self.bounds[q] - 1.0
+        for q, quantity in enumerate(PEAK_QUANTITIES):
+            ratio = getattr(peaks, quantity.field) / self.bounds[q] - 1.0
             j = int(np.argmax(ratio))
-            value = getattr(peaks, field)[j]
-            label = f"peak {QUANTITIES[q]} of {names[j]}: {value:.4g} {unit} against {self.bounds[q, j]:g}"
+            value = getattr(peaks, quantity.field)[j]
+            label = f"peak {quantity.words} of {names[j]}: {value:.4g} {quantity.unit} against {self.bounds[q, j]:g}"
             viol[label] = float(ratio[j])
         worst = max(viol, key=viol.__getitem__)
         if viol[worst] <= FEASIBILITY_TOLERANCE:  # all met: name the limit nearest to its bound

@@ -94,4 +94,4 @@ class ProgramFunctions:
         g = np.concatenate([v for v, _ in parts])
         if not gradient:
             return energy.total, None, g, None
-        return energy.total, energy.d_total, g, np.concatenate([d.T for _, d in parts])
+        return energy.total, energy.d_total, g, np.concatenate([d.T for _, d in parts])  # pyright: ignore[reportOptionalMemberAccess]  # each d is set here

@@ -15,6 +15,7 @@ from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, Peaks
 from drake_cell.errors import DrakeCellError
 from drake_cell.pipeline.evaluation import Evaluation
 from drake_cell.timing import Timing
+from drake_cell.trajectories.bspline import TRAJECTORIES
 from drake_cell.trajectories.double_s import DoubleSTrajectory
 
 
@@ -124,33 +125,90 @@ class Solution:
 
     @classmethod
     def from_json(cls, data: dict) -> Solution:
-        """The Solution of to_json()'s data; DrakeCellError naming what is missing or malformed."""
+        """The Solution of to_json()'s data, every field checked (its type, finite numbers, a status consistent
+        with its evaluation); DrakeCellError naming the field that is missing or malformed."""
         if not isinstance(data, dict):
             raise DrakeCellError(f"solution: expected a JSON object, got {type(data).__name__}")
+        unknown = sorted(set(data) - set(FIELDS))
+        if unknown:
+            raise DrakeCellError(f"solution: unknown field '{unknown[0]}' (expected {', '.join(FIELDS)})")
+        missing = [k for k in FIELDS if k not in data and k not in OPTIONAL_FIELDS]
+        if missing:
+            raise DrakeCellError(f"solution: missing field '{missing[0]}'")
+        try:
+            status = Status(data["status"])
+        except ValueError:
+            raise DrakeCellError(
+                f"solution.status: expected one of {', '.join(s.value for s in Status)}, got {data['status']!r}"
+            ) from None
+        violation = data["max_violation"]
+        if violation is not None:
+            violation = _number(violation, "max_violation")
+        trajectory = data.get("trajectory", "434")
+        if trajectory not in TRAJECTORIES:
+            raise DrakeCellError(f"solution.trajectory: expected one of {', '.join(TRAJECTORIES)}, got {trajectory!r}")
+        evaluations = data["evaluations"]
+        if isinstance(evaluations, bool) or not isinstance(evaluations, int) or evaluations < 0:
+            raise DrakeCellError(f"solution.evaluations: expected a whole number >= 0, got {evaluations!r}")
+        preset = data.get("preset")
+        if preset is not None and not isinstance(preset, dict):
+            raise DrakeCellError(
+                f"solution.preset: expected the cell's preset as an object, got {type(preset).__name__}"
+            )
+        if (status is Status.OPTIMAL) != (data["evaluation"] is not None):
+            raise DrakeCellError(
+                f"solution.evaluation: expected an evaluation exactly when the status is optimal (status "
+                f"'{status.value}', evaluation {'present' if data['evaluation'] is not None else 'null'})"
+            )
+        if status is Status.OPTIMAL and (violation is None or violation > FEASIBILITY_TOLERANCE):
+            raise DrakeCellError(
+                f"solution.max_violation: an optimal solution violates no constraint (at most "
+                f"{FEASIBILITY_TOLERANCE:g}), got {violation!r}"
+            )
         try:
             evaluation = None if data["evaluation"] is None else Evaluation.from_json(data["evaluation"])
             return cls(
-                status=Status(data["status"]),
-                detail=str(data["detail"]),
-                binding=str(data["binding"]),
-                max_violation=math.inf if data["max_violation"] is None else float(data["max_violation"]),
-                solver=str(data["solver"]),
-                evaluations=int(data["evaluations"]),
-                solve_time_s=float(data["solve_time_s"]),
-                start=str(data["start"]),
+                status=status,
+                detail=_text(data["detail"], "detail"),
+                binding=_text(data["binding"], "binding"),
+                max_violation=math.inf if violation is None else violation,
+                solver=_text(data["solver"], "solver"),
+                evaluations=evaluations,
+                solve_time_s=_number(data["solve_time_s"], "solve_time_s"),
+                start=_text(data["start"], "start"),
                 case=Case.from_json(data["case"]),
                 timing=Timing.from_json(data["timing"]),
                 evaluation=evaluation,
-                preset=data.get("preset"),
-                trajectory=str(data.get("trajectory", "434")),
+                preset=preset,
+                trajectory=trajectory,
             )
-        except KeyError as e:
-            raise DrakeCellError(f"solution: missing field {e}") from None
-        except (TypeError, ValueError) as e:
-            raise DrakeCellError(f"solution: malformed ({str(e).splitlines()[0]})") from None
+        except (KeyError, TypeError, ValueError, IndexError, OverflowError, RecursionError) as e:
+            if isinstance(e, DrakeCellError):
+                raise
+            raise DrakeCellError(f"solution: malformed ({(str(e).splitlines() or [type(e).__name__])[0]})") from None
 
     def __reduce__(self):  # pickled (to and from a process pool) through its exact JSON form
         return (Solution.from_json, (self.to_json(),))
+
+
+FIELDS = (
+    "status", "detail", "binding", "max_violation", "solver", "evaluations", "solve_time_s", "start", "case",
+    "timing", "evaluation", "preset", "trajectory",
+)  # fmt: skip
+OPTIONAL_FIELDS = ("preset", "trajectory")  # written since 0.1.0; an older file's trajectory is the 434
+
+
+def _text(value, field: str) -> str:
+    if not isinstance(value, str):
+        raise DrakeCellError(f"solution.{field}: expected text, got {type(value).__name__}")
+    return value
+
+
+def _number(value, field: str) -> float:
+    """A finite number >= 0 (JSON's numbers; neither a boolean nor inf, which 1e400 reads as)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise DrakeCellError(f"solution.{field}: expected a finite number >= 0, got {value!r}")
+    return float(value)
 
 
 def _check_finite(value, where: str) -> None:

@@ -7,16 +7,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from drake_cell.case import Case
+from drake_cell.case import Case, Drives
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.plant import Cell
-from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.backends import backend
 from drake_cell.optimization.solution import Solution
 from drake_cell.optimization.timing_program import TimingProblem
 from drake_cell.pipeline import freeform
 from drake_cell.pipeline.motion import fit_motion
-from drake_cell.timing import MAX_DURATION_S, Timing
+from drake_cell.timing import Timing, check_cycle_times, default_accel_time
 from drake_cell.trajectories.bspline import control_points_for
 
 FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time solve starts
@@ -30,7 +29,9 @@ def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray
     """
     nseg = model.num_segments
     x_mid = model.vector(
-        Timing(tuple(np.full(nseg, cycle_time / nseg)), None if model.case.robot_only else cycle_time / 3)
+        Timing(
+            tuple(np.full(nseg, cycle_time / nseg)), None if model.case.robot_only else default_accel_time(cycle_time)
+        )
     )
     p_W, _ = model.plan.world_positions(x_mid)
     d = np.linalg.norm(np.diff(p_W, axis=0), axis=1)
@@ -39,7 +40,7 @@ def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray
         w = np.maximum(w, 1e-9)
         T = np.maximum(cycle_time * w / w.sum(), model.min_segment_time_s)
         T *= cycle_time / T.sum()
-        out[name] = T if model.case.robot_only else np.append(T, cycle_time / 3)
+        out[name] = T if model.case.robot_only else np.append(T, default_accel_time(cycle_time))
     return out
 
 
@@ -66,7 +67,7 @@ def best_solution(solutions: list[Solution]) -> Solution:
     """The optimal solution of least energy, or, when none is optimal, the one nearest to feasibility."""
     good = [s for s in solutions if s.success]
     if good:
-        return min(good, key=lambda s: s.evaluation.energy_total_J)
+        return min(good, key=lambda s: s.energy_total_J)
     return min(solutions, key=lambda s: s.max_violation)
 
 
@@ -97,6 +98,7 @@ def default_starts(model: CaseModel, cycle_time: float | None, cycle_time_range:
     """The chord and centripetal guesses at the cycle time, or spread over the range for a free cycle time."""
     if cycle_time is not None:
         return initial_guesses(model, cycle_time)
+    assert cycle_time_range is not None  # given when the cycle time is free
     lo, hi = cycle_time_range
     starts = {}
     for T in np.linspace(lo, hi, FREE_CYCLE_STARTS + 2)[1:-1]:
@@ -125,7 +127,7 @@ def optimize_model(
         if model.control_points is not None:
             starts = free_form_starts(model, cycle_time, cycle_time_range, solver, starts)
             if not model.case.regenerative:
-                regen = dc.replace(model, case=dc.replace(model.case, regenerative=True, shared_bus=False))
+                regen = dc.replace(model, case=dc.replace(model.case, drives=Drives.REGENERATIVE))
                 rec = optimize_model(regen, cycle_time, cycle_time_range, solver, keep_tangencies=False)
                 if rec.success:
                     x = freeform.decision_vector(model, rec.timing, rec.robot_trajectory)
@@ -149,21 +151,6 @@ def free_form_starts(
     x = model_434.vector(rec.timing)
     spline = fit_motion(model_434, x, clamp=True).spline
     return {f"434 {rec.status.value} from {rec.start}": freeform.fit(model, x, spline.to_piecewise_polynomial())}
-
-
-def check_cycle_times(cycle_time: float | None, cycle_time_range: tuple[float, float] | None) -> None:
-    """DrakeCellError unless exactly one of a cycle time in (0, MAX_DURATION_S] and a range 0 < lo < hi <=
-    MAX_DURATION_S is given."""
-    if (cycle_time is None) == (cycle_time_range is None):
-        raise DrakeCellError("optimize: give either cycle_time or cycle_time_range")
-    if cycle_time is not None and not (np.isfinite(cycle_time) and 0 < cycle_time <= MAX_DURATION_S):
-        raise DrakeCellError(f"cycle time: expected a positive time of at most {MAX_DURATION_S:g} s, got {cycle_time}")
-    if cycle_time_range is not None:
-        lo, hi = cycle_time_range
-        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi <= MAX_DURATION_S):
-            raise DrakeCellError(
-                f"cycle time range: expected 0 < lower < upper <= {MAX_DURATION_S:g} s, got {lo}, {hi}"
-            )
 
 
 def optimize(

@@ -93,6 +93,7 @@ class KeptTangencies:
         side = np.sign(jerk)  # +1: a minimum of qd, kept >= 0
         if peak_speed is None:
             peak_speed = np.abs(joint_samples(motion, *every_segment(len(ext), np.array([0.0]))).q[1]).max(axis=1)
+            assert peak_speed is not None  # typed Any, so pyright keeps the declared ndarray | None
             np.maximum.at(peak_speed, joint, np.abs(qd))
         near = TANGENT_BELOW * peak_speed[joint]
         ends = joint_samples(motion, np.concatenate([seg, seg]), np.concatenate([a, b])).q[1]

@@ -36,7 +36,7 @@ from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from drake_cell import interrupt
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
-from drake_cell.errors import DrakeCellError
+from drake_cell.errors import InfeasibleError
 from drake_cell.optimization.backends import Backend, backend
 from drake_cell.optimization.exact_check import ExactCheck
 from drake_cell.optimization.functions import ProgramFunctions
@@ -51,6 +51,7 @@ from drake_cell.optimization.tangencies import (
 from drake_cell.optimization.variables import SolverVariables
 from drake_cell.pipeline import freeform
 from drake_cell.pipeline.evaluation import evaluate_vector
+from drake_cell.timing import check_cycle_times
 
 INFEASIBLE_OUTCOMES = ("kInfeasibleConstraints", "kInfeasibleOrUnbounded")
 RESTARTS = 4  # from a lower point next to where the solver stalled, or on from where it stopped short
@@ -94,8 +95,7 @@ class TimingProblem:
     ):
         """``keep_tangencies=False``: where the solver stalls on a velocity touching zero, it does not restart with
         the velocity kept on its side (the non-regenerative free form's start, solve.optimize_model)."""
-        if (cycle_time is None) == (cycle_time_range is None):
-            raise DrakeCellError("give either a cycle time or a cycle-time range")
+        check_cycle_times(cycle_time, cycle_time_range)
         self.model = model
         self.cycle_time, self.cycle_time_range = cycle_time, cycle_time_range
         self.nseg = model.num_segments
@@ -103,7 +103,7 @@ class TimingProblem:
         t_min = model.min_segment_time_s
         T_lo = cycle_time if cycle_time is not None else cycle_time_range[0]  # type: ignore[index]
         if T_lo < self.nseg * t_min:
-            raise DrakeCellError(
+            raise InfeasibleError(
                 f"cycle time {T_lo:g} s: expected at least {self.nseg} x the minimum segment "
                 f"time {t_min:g} s = {self.nseg * t_min:g} s"
             )
@@ -129,32 +129,38 @@ class TimingProblem:
                 return np.atleast_1d(out[0] if cost else self.limits.of_program(out[2]))
             out = self.functions.at(self.variables.decision(ExtractValue(z).ravel()))
             grad = self.variables.gradient(out[1] if cost else out[3], z)
+            # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
             if cost:
-                return AutoDiffXd(out[0], grad)
-            return InitializeAutoDiff(self.limits.of_program(out[2]), grad)
+                return AutoDiffXd(out[0], grad)  # pyright: ignore[reportArgumentType]
+            return InitializeAutoDiff(self.limits.of_program(out[2]), grad)  # pyright: ignore[reportCallIssue, reportArgumentType]
 
         return f
 
     def _build(self) -> tuple[MathematicalProgram, np.ndarray]:
         """The program's variables, its linear constraints (durations, cycle time, t_a) and its cost."""
+        # pydrake's stubs type arrays as ndarray[float64[...]] or ndarray[object[...]], which numpy's stubs read as
+        # shapes, and the linear constraints' matrices as csc_matrix only (they take dense arrays and lists too)
         prog = MathematicalProgram()
         x = prog.NewContinuousVariables(self.variables.count, "x")
         t_min = self.model.min_segment_time_s
         Ti = x[: self.nseg]
         prog.AddBoundingBoxConstraint(t_min, np.inf, Ti)
         if self.cycle_time is not None:
-            prog.AddLinearEqualityConstraint(np.ones((1, self.nseg)), [self.cycle_time], Ti)
+            prog.AddLinearEqualityConstraint(np.ones((1, self.nseg)), [self.cycle_time], Ti)  # pyright: ignore[reportCallIssue, reportArgumentType]
         else:
             lo, hi = self.cycle_time_range  # type: ignore[misc]
-            prog.AddLinearConstraint(np.ones((1, self.nseg)), [lo], [hi], Ti)
+            prog.AddLinearConstraint(np.ones((1, self.nseg)), [lo], [hi], Ti)  # pyright: ignore[reportCallIssue, reportArgumentType]
         if self.model.plan.table_moves:  # t_min <= t_a <= T / 2
             ta = x[self.nseg : self.nseg + 1]
             prog.AddBoundingBoxConstraint(t_min, np.inf, ta)
-            prog.AddLinearConstraint(
-                np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :], [-np.inf], [0.0], x[: self.nseg + 1]
+            prog.AddLinearConstraint(  # pyright: ignore[reportCallIssue]
+                np.append(-0.5 * np.ones(self.nseg), 1.0)[None, :],  # pyright: ignore[reportArgumentType]
+                [-np.inf],  # pyright: ignore[reportArgumentType]
+                [0.0],  # pyright: ignore[reportArgumentType]
+                x[: self.nseg + 1],
             )
         prog.AddCost(self._wrap(True), vars=x)
-        return prog, x
+        return prog, x  # pyright: ignore[reportReturnType]
 
     def _bind(self) -> None:
         """(Re)binds the program's constraints as one: the limit rows it holds under their current bounds, the
@@ -165,7 +171,7 @@ class TimingProblem:
         n_rows, n_kept = len(self.limits.rows), len(self.tangencies)
         lower = np.concatenate([np.full(n_rows, -np.inf), np.zeros(self.n_eq), np.full(n_kept, -np.inf)])
         upper = np.concatenate([self.limits.bounds, np.zeros(self.n_eq), np.full(n_kept, -TANGENT_MARGIN)])
-        self.constraints = self.prog.AddConstraint(self._wrap(False), lower, upper, vars=self.vars)
+        self.constraints = self.prog.AddConstraint(self._wrap(False), lower, upper, vars=self.vars)  # pyright: ignore[reportArgumentType]  # pydrake stub: ndarray[float64]
         self.functions.forget()  # the Jacobian's rows changed
 
     def screen(self, x: np.ndarray, fresh: bool) -> bool:

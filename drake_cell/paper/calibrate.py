@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from drake_cell.case import TableFormula
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.config import CellConfig, get_field
 from drake_cell.cell.plant import Cell
@@ -75,19 +76,21 @@ class Fit:
         }  # fmt: skip
 
 
-def headline_optima(cell: Cell, starts: dict | None = None, table_formula: str = "corrected") -> tuple[dict, dict]:
+def headline_optima(
+    cell: Cell, starts: dict | None = None, table_formula: TableFormula = "corrected"
+) -> tuple[dict, dict]:
     """The four free-cycle-time optima of a cell, {(case, config): Solution}, and their case models; a warm
     start per optimum from ``starts`` (timing vectors) is tried too, and the lower of the two kept."""
     out = {}
-    for case, regenerative in CASES.items():
+    for case, drives in CASES.items():
         for config in CONFIGS:
-            model = CaseModel.build(cell, case_of(config, regenerative, table_formula))
+            model = CaseModel.build(cell, case_of(config, drives, table_formula))
             rec = optimize_model(model, cycle_time_range=CYCLE_TIME_RANGE)
             if starts and (case, config) in starts:
                 warm = optimize_model(
                     model, cycle_time_range=CYCLE_TIME_RANGE, starts={"previous": starts[(case, config)]}
                 )
-                if warm.success and (not rec.success or warm.evaluation.energy_total_J < rec.evaluation.energy_total_J):
+                if warm.success and (not rec.success or warm.energy_total_J < rec.energy_total_J):
                     rec = warm
             out[(case, config)] = (model, rec)
     return {k: rec for k, (_, rec) in out.items()}, {k: m for k, (m, _) in out.items()}

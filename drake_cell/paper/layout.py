@@ -16,10 +16,11 @@ import io
 import re
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
-from drake_cell.case import Case
+from drake_cell.case import Case, Drives
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.plant import Cell
 from drake_cell.cell.via_plan import ViaPlan
@@ -92,7 +93,7 @@ def might_reach(plan: ViaPlan, shifts_W: np.ndarray, stroke_m: float) -> np.ndar
     )  # (n, samples, N, 3)
     excess, _ = plan.kinematics.reach_excess(p.reshape(-1, 3))
     ok = excess.reshape(p.shape[:3]) <= 0
-    return ok[:, 0, 0] & ok[:, -1, -1] & ok[:, :, 1:-1].any(axis=1).all(axis=1)
+    return ok[:, 0, 0] & ok[:, -1, -1] & ok[:, :, 1:-1].any(axis=1).all(axis=1)  # pyright: ignore[reportArgumentType]  # any: (n, N - 2)
 
 
 def reachable_box(cell: Cell, strokes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -149,11 +150,12 @@ def least_energy(
     s = best_of_starts(problem, starts, solved=first)
     if not s.success:
         return Optimum(s.status.value), None
+    assert s.evaluation is not None  # a successful solve
     return Optimum(s.status.value, s.evaluation.energy_total_J, s.evaluation.cycle_time_s), model.vector(s.timing)
 
 
 def solve_column(
-    preset: str, regenerative: bool, x: float, ys: np.ndarray, strokes: np.ndarray, rng: SweepRange
+    preset: str, drives: Drives, x: float, ys: np.ndarray, strokes: np.ndarray | list[float], rng: SweepRange
 ) -> tuple[list[list[Optimum]], list[Optimum]]:
     """The redundant cell's optima at the placements (x, y) for each y and stroke, (ny, nh), and the robot
     alone's, (ny,) (a unit of work for a process pool). A placement's neighbours (least_energy) are the last
@@ -165,9 +167,7 @@ def solve_column(
     for y in ys:
         row, left = [], None
         for h, H in enumerate(strokes):
-            model = CaseModel.build(
-                placed_cell(cell, (x, y), H), Case(regenerative=regenerative, via_timing="synchronized")
-            )
+            model = CaseModel.build(placed_cell(cell, (x, y), H), Case(drives=drives, via_timing="synchronized"))
             if not might_reach(model.plan, np.zeros((1, 3)), H)[0]:
                 row.append(Optimum(UNREACHABLE))
                 continue
@@ -180,7 +180,7 @@ def solve_column(
         try:  # the robot alone's via-points are fixed: out of reach is found by building its model
             alone = CaseModel.build(
                 placed_cell(cell, (x, y), cell.config.linear_unit.stroke_m),
-                Case(robot_only=True, regenerative=regenerative),
+                Case(robot_only=True, drives=drives),
             )
         except DrakeCellError:
             robot.append(Optimum(UNREACHABLE))
@@ -198,7 +198,7 @@ class LayoutPlan:
     preset's own offset and stroke."""
 
     preset: str
-    regenerative: bool
+    drives: Drives
     x_m: np.ndarray
     y_m: np.ndarray
     stroke_m: np.ndarray
@@ -206,7 +206,7 @@ class LayoutPlan:
     preset_stroke_m: float
 
     @classmethod
-    def of(cls, preset: str, regenerative: bool, grid: LayoutGrid) -> LayoutPlan:
+    def of(cls, preset: str, drives: Drives, grid: LayoutGrid) -> LayoutPlan:
         """The grid over the reachable offsets of a preset (its cell built here, once)."""
         cell = Cell.from_yaml(preset)
         strokes = grid.strokes(cell)
@@ -214,7 +214,7 @@ class LayoutPlan:
         lu = cell.config.linear_unit
         return cls(
             preset,
-            regenerative,
+            drives,
             np.linspace(x0, x1, grid.nx),
             np.linspace(y0, y1, grid.ny),
             strokes,
@@ -222,17 +222,17 @@ class LayoutPlan:
             lu.stroke_m,
         )
 
-    def units(self) -> list[tuple]:
+    def units(self) -> Sequence[tuple[str, Drives, float, np.ndarray, np.ndarray | list[float]]]:
         """The arguments of :func:`solve_column` (but the sweep range) of each column, then of the preset's own
         layout."""
         own = (
             self.preset,
-            self.regenerative,
+            self.drives,
             self.preset_offset_m[0],
             self.preset_offset_m[1:2],
             [self.preset_stroke_m],
         )
-        return [(self.preset, self.regenerative, x, self.y_m, self.stroke_m) for x in self.x_m] + [own]
+        return [(self.preset, self.drives, x, self.y_m, self.stroke_m) for x in self.x_m] + [own]
 
     def result(self, columns: list) -> LayoutResult:
         """The study from the results of :meth:`units`, in order."""
@@ -268,11 +268,11 @@ class LayoutResult:
 
     def best(self) -> tuple[int, int, int] | None:
         """The grid indices (i, j, k) of the redundant cell's least energy (None if no optimum)."""
-        return _argmin(self.energy_J())
+        return cast("tuple[int, int, int] | None", _argmin(self.energy_J()))  # energy_J is (nx, ny, nh)
 
     def best_robot_only(self) -> tuple[int, int] | None:
         """The grid indices (i, j) of the robot alone's least energy (None if no optimum)."""
-        return _argmin(self.robot_only_energy_J())
+        return cast("tuple[int, int] | None", _argmin(self.robot_only_energy_J()))  # (nx, ny)
 
     def status_counts(self) -> dict[str, int]:
         """How many of the redundant cell's grid points ended in each status."""

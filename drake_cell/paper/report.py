@@ -9,6 +9,7 @@ from __future__ import annotations
 import html
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 from drake_cell.cell.config import get_field, load_config
@@ -21,7 +22,6 @@ from drake_cell.paper.published import PAPER_OPTIMA
 from drake_cell.paper.study import CASES, CONFIGS, CaseResult
 
 CONFIG_NAMES = {"robot_only": "robot alone", "redundant": "redundant cell"}
-CASE_NAMES = {"regen": "regenerative", "non_regen": "non-regenerative"}
 FIGURES = (
     ("energy_vs_cycle_time.png", "Energy against cycle time (Fig. 2 / 7)"),
     ("joint_speed.png", "Joint speeds of the optima (Fig. 3 / 8)"),
@@ -76,7 +76,10 @@ def _num(v: float | None, digits: int) -> str:
     return "n/a" if v is None else f"{v:.{digits}f}"
 
 
-VARIANTS = {"printed_eq21": " (printed Eq. 21)", "synchronized": " (synchronized)"}  # redundant-cell rows
+VARIANTS: dict[str | None, str] = {
+    "printed_eq21": " (printed Eq. 21)",
+    "synchronized": " (synchronized)",
+}  # redundant-cell rows
 
 
 def headline_rows(summary: dict, preset: str, variant: str | None = None) -> list[str]:
@@ -94,7 +97,7 @@ def headline_rows(summary: dict, preset: str, variant: str | None = None) -> lis
         s = numbers[case][config]
         label = f"{preset}{VARIANTS.get(variant, '')}"
         rows.append(
-            f"| {label} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
+            f"| {label} | {CASES[case].words} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
             f"{_pct(s['energy_J'], E)} | {T:g} | {_num(s['cycle_time_s'], 3)} | {_pct(s['cycle_time_s'], T)} |"
         )
     return rows
@@ -138,8 +141,8 @@ def write_outputs(
         claims[p] = _claims({c: results[(p, c)] for c in CASES})
         summary.setdefault("claims", {})[p] = _claims_json(claims[p])
         summary[p]["paper_timing_via_miss_mm"] = {c: _misses(results[(p, c)]) for c in CASES}
-        sync = {c: results[(p, c)].synchronized for c in CASES}
-        if all(r is not None for r in sync.values()):
+        sync = {c: r for c in CASES if (r := results[(p, c)].synchronized) is not None}
+        if len(sync) == len(CASES):
             summary[p]["synchronized"] = {c: {"redundant": _entry(r.optima["redundant"])} for c, r in sync.items()}
             summary[p]["synchronized_via_miss_mm"] = {c: _misses(r) for c, r in sync.items()}
             synchronized_claims[p] = _claims(sync)
@@ -172,7 +175,7 @@ def layout_summary(layout: LayoutResult) -> dict:
     plan = layout.plan
     out = {
         "preset": Path(plan.preset).stem,
-        "drives": "regenerative" if plan.regenerative else "per-drive",
+        "drives": plan.drives.value,
         "via_timing": "synchronized",
         "x_m": plan.x_m.tolist(),
         "y_m": plan.y_m.tolist(),
@@ -234,7 +237,7 @@ def joint_range_rows(summary: dict, preset: str) -> list[str]:
                 f"**{_mm(a)} .. {_mm(b)} ({d:.3f} {u} beyond)**" if d > 0 else f"{_mm(a)} .. {_mm(b)}"
                 for a, b, d, u in zip(lo, hi, beyond, JOINT_UNITS, strict=True)
             ]
-            rows.append(f"| {preset} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | " + " | ".join(cells) + " |")
+            rows.append(f"| {preset} | {CASES[case].words} | {CONFIG_NAMES[config]} | " + " | ".join(cells) + " |")
     return rows
 
 
@@ -246,7 +249,7 @@ def within_limits_rows(summary: dict, preset: str) -> list[str]:
             s = summary[preset][case][config]
             w = s["within_position_limits"]
             rows.append(
-                f"| {preset} | {CASE_NAMES[case]} | {CONFIG_NAMES[config]} | {_num(s['energy_J'], 2)} | "
+                f"| {preset} | {CASES[case].words} | {CONFIG_NAMES[config]} | {_num(s['energy_J'], 2)} | "
                 f"{_num(s['cycle_time_s'], 3)} | {_num(w['energy_J'], 2)} | {_num(w['cycle_time_s'], 3)} | "
                 f"{_pct(w['energy_J'], s['energy_J']) if s['energy_J'] else 'n/a'} |"
             )
@@ -256,7 +259,7 @@ def within_limits_rows(summary: dict, preset: str) -> list[str]:
 MET_MM = 0.5  # a via-point the tool passes within this distance counts as met
 
 
-def _listing(numbers: list[int]) -> str:
+def _listing(numbers: Sequence[object]) -> str:
     """1, 2 and 3."""
     words = [str(k) for k in numbers]
     return " and ".join([", ".join(words[:-1]), words[-1]]) if len(words) > 1 else "".join(words)
@@ -292,7 +295,7 @@ def via_miss_section(summary: dict, presets: list[str]) -> list[str]:
         if sync:
             s = summary[p]["synchronized_via_miss_mm"][c]
             extra = " | n/a |" if s is None else f" | {max(s):.2g} |"
-        lines.append(f"| {p} | {CASE_NAMES[c]} | {cells}" + (extra or " |"))
+        lines.append(f"| {p} | {CASES[c].words} | {cells}" + (extra or " |"))
     misses = [summary[p]["paper_timing_via_miss_mm"][c] for p, c in rows]
     met = [k + 1 for k in range(n) if all(m[k] <= MET_MM for m in misses)]
     missed = [k + 1 for k in range(n) if k + 1 not in met]
@@ -312,7 +315,7 @@ def via_miss_section(summary: dict, presets: list[str]) -> list[str]:
     if sync:
         energy = {p: {c: summary[p][c]["redundant"]["energy_J"] for c in CASES} for p in presets}
         synced = {p: {c: summary[p]["synchronized"][c]["redundant"]["energy_J"] for c in CASES} for p in presets}
-        costs = [f"{p}, {CASE_NAMES[c]}: {_pct(synced[p][c], energy[p][c])}" for p, c in rows]
+        costs = [f"{p}, {CASES[c].words}: {_pct(synced[p][c], energy[p][c])}" for p, c in rows]
         largest = max(max(summary[p]["synchronized_via_miss_mm"][c] or [0.0]) for p, c in rows)
         text += (
             f" The synchronized via timing passes every via-point (largest miss {largest:.2g} mm), for this much "
@@ -468,7 +471,7 @@ def report_markdown(
     for p in presets:
         for c in CASES:
             r = summary[p][c]["redundant"].get("accel_ratio")
-            lines.append(f"- {p}, {CASE_NAMES[c]}: t_a / T = {_num(r, 4)}")
+            lines.append(f"- {p}, {CASES[c].words}: t_a / T = {_num(r, 4)}")
     lines += via_miss_section(summary, presets)
     lines += drives_section(summary, presets)
     limits = next(
@@ -574,7 +577,7 @@ def report_markdown(
     lines += ["", "## Figures", ""]
     for p in presets:
         for c in CASES:
-            lines += [f"### {p}, {CASE_NAMES[c]} drives", ""]
+            lines += [f"### {p}, {CASES[c].words} drives", ""]
             lines += [f"![{t}]({p}/{c}/{f})" for f, t in FIGURES]
             lines += ["", f"Animation: [{p}/{c}/animation.html]({p}/{c}/animation.html)", ""]
     return "\n".join(lines) + "\n"
@@ -594,7 +597,7 @@ def index_html(results: dict, presets: list[str], layout: bool = False, shared_b
             base = f"{p}/{c}"
             figs = " ".join(f'<a href="{base}/{f}">{html.escape(t.split(" (")[0])}</a>' for f, t in FIGURES)
             items.append(
-                f'<li>{p}, {CASE_NAMES[c]}: <a href="{base}/animation.html">animation</a>, '
+                f'<li>{p}, {CASES[c].words}: <a href="{base}/animation.html">animation</a>, '
                 f'<a href="{base}/sweep.csv">sweep.csv</a>; figures: {figs}</li>'
             )
         if p in shared_bus:

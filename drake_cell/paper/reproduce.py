@@ -31,6 +31,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from drake_cell.case import ViaTiming
 from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.cycle_time_sweep import SweepRange, SweepResult
 from drake_cell.output import replaced_folder
@@ -74,13 +75,17 @@ def reproduce(
     if not (isinstance(workers, int) and workers >= 1):
         raise DrakeCellError(f"workers: expected at least 1, got {workers}")
     t0 = time.perf_counter()
-    cases = sorted(CASES, key=lambda c: CASES[c])  # non-regenerative first
+    cases = sorted(CASES, key=lambda c: CASES[c].regenerative)  # non-regenerative first
     with replaced_folder(out, "summary.json") as new, _pool(workers) as pool:
         # the robot alone's table stands still: its sweep is the same with either via timing
-        lines = [(g, "paper") for g in CONFIGS] + ([] if paper_only else [("redundant", "synchronized")])
+        lines: list[tuple[str, ViaTiming]] = [(g, "paper") for g in CONFIGS]
+        if not paper_only:
+            lines.append(("redundant", "synchronized"))
         pending = {}
         if not paper_only:  # Beyond the 434 (drake_cell.paper.beyond434): its comparisons are the longest units of all
-            comparisons = sorted(beyond434.units(presets).items(), key=lambda u: CASES[u[0][1]])  # non-regen first
+            comparisons = sorted(
+                beyond434.units(presets).items(), key=lambda u: CASES[u[0][1]].regenerative
+            )  # non-regen first
             pending.update({pool.submit(beyond434.comparison_unit, *a): ("beyond", k) for k, a in comparisons})
         pending.update({
             pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng, "snopt", v): ("sweep", p, c, g, v)
@@ -122,6 +127,7 @@ def reproduce(
                         beyond[key[0]] = value
                     elif kind == "layout":
                         layout_columns[key[0]] = value
+                        assert plan is not None  # layout units are submitted with their plan
                         if len(layout_columns) == len(plan.units()):
                             layout = plan.result([layout_columns[i] for i in range(len(layout_columns))])
                             write_layout(layout, new / "layout")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_cell.case import Case
+from drake_cell.case import Case, Drives, TableFormula, ViaTiming
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.plant import Cell
 from drake_cell.optimization.cycle_time_sweep import SweepRange, SweepResult, sweep_model, write_sweep_csv
@@ -28,20 +28,20 @@ from drake_cell.pipeline.evaluation import profiles
 from drake_cell.timing import Timing
 
 CONFIGS = ("robot_only", "redundant")
-CASES = {"regen": True, "non_regen": False}
+CASES = {d.folder: d for d in (Drives.REGENERATIVE, Drives.PER_DRIVE)}  # the paper's two kinds, by study name
 
 
 def case_of(
     config: str,
-    regenerative: bool,
-    table_formula: str = "corrected",
+    drives: Drives,
+    table_formula: TableFormula = "corrected",
     position_limits: bool = False,
-    via_timing: str = "paper",
+    via_timing: ViaTiming = "paper",
 ) -> Case:
     """The case of a configuration (the paper's via timing unless given)."""
     return Case(
         robot_only=config == "robot_only",
-        regenerative=regenerative,
+        drives=drives,
         via_timing=via_timing,
         table_formula=table_formula,
         position_limits=position_limits,
@@ -49,10 +49,10 @@ def case_of(
 
 
 def run_sweep(
-    preset: str, config: str, regenerative: bool, rng: SweepRange, solver: str = "snopt", via_timing: str = "paper"
+    preset: str, config: str, drives: Drives, rng: SweepRange, solver: str = "snopt", via_timing: ViaTiming = "paper"
 ) -> SweepResult:
     """The sweep of one configuration (a unit of work for a process pool)."""
-    model = CaseModel.build(Cell.from_yaml(preset), case_of(config, regenerative, via_timing=via_timing))
+    model = CaseModel.build(Cell.from_yaml(preset), case_of(config, drives, via_timing=via_timing))
     return sweep_model(model, rng, solver, progress=False)
 
 
@@ -62,7 +62,7 @@ def free_optimum(model: CaseModel, swept: SweepResult | None, rng: SweepRange, s
     if swept is None or swept.best() is None:
         return optimize_model(model, cycle_time_range=T_range, solver=solver)
     feasible = swept.feasible
-    k = int(np.argmin([r.evaluation.energy_total_J for _, r in feasible]))
+    k = int(np.argmin([r.energy_total_J for _, r in feasible]))
     starts = {
         f"sweep T = {feasible[i][0]:g} s": model.vector(feasible[i][1].timing)
         for i in range(max(0, k - 1), min(len(feasible), k + 2))
@@ -72,8 +72,10 @@ def free_optimum(model: CaseModel, swept: SweepResult | None, rng: SweepRange, s
 
 def table_regenerated_J(model: CaseModel, solution: Solution, samples: int = 20001) -> float:
     """The energy the table feeds back over the cycle: the integral of min(P_LU, 0) (Eq. 7), trapezoid rule."""
-    t = np.linspace(0.0, solution.evaluation.cycle_time_s, samples)
-    P = profiles(model, solution.evaluation, t)["table_power"]
+    e = solution.evaluation
+    assert e is not None, solution.detail  # an optimum's
+    t = np.linspace(0.0, e.cycle_time_s, samples)
+    P = profiles(model, e, t)["table_power"]
     return float(-np.trapezoid(np.minimum(P, 0.0), t))
 
 
@@ -81,6 +83,7 @@ def via_misses_mm(model: CaseModel, solution: Solution) -> np.ndarray:
     """How far (mm) the tool frame's origin is from each via-point at that via-point's time, in the frame the
     via-point is given in (the workpiece frame rides on the table), by the plant's forward kinematics."""
     e, cell = solution.evaluation, model.cell
+    assert e is not None, solution.detail  # an optimum's
     t = e.timing.via_times_s
     q4 = np.zeros(len(t)) if e.table_trajectory is None else e.table_trajectory.motion.evaluate(t)
     p_W = cell.tool_positions(e.via_q)
@@ -122,12 +125,12 @@ def solve_case(
 ) -> CaseResult:
     """The free-cycle-time optima of a case from its sweeps, with and without the position limits; with the
     redundant cell's sweep for the synchronized via timing, its optimum too."""
-    regenerative = CASES[case]
+    drives = CASES[case]
     cell = Cell.from_yaml(preset)
-    models = {c: CaseModel.build(cell, case_of(c, regenerative)) for c in CONFIGS}
+    models = {c: CaseModel.build(cell, case_of(c, drives)) for c in CONFIGS}
     optima = {c: free_optimum(models[c], sweeps[c], rng) for c in CONFIGS}
     within = {
-        c: free_optimum(CaseModel.build(cell, case_of(c, regenerative, position_limits=True)), sweeps[c], rng)
+        c: free_optimum(CaseModel.build(cell, case_of(c, drives, position_limits=True)), sweeps[c], rng)
         for c in CONFIGS
     }
     result = CaseResult(
@@ -135,7 +138,7 @@ def solve_case(
     )
     if synchronized_sweep is None:
         return result
-    model = CaseModel.build(cell, case_of("redundant", regenerative, via_timing="synchronized"))
+    model = CaseModel.build(cell, case_of("redundant", drives, via_timing="synchronized"))
     red = free_optimum(model, synchronized_sweep, rng)
     sync = CaseResult(
         preset,
@@ -164,7 +167,7 @@ def run_shared_bus(
     Its starts are ``starts`` (the other kinds of drive's optima: the constraints of Eq. 22 do not involve the
     drives, so their timings are feasible here, the per-drive one with less energy on the bus but for the
     table's braking) and the chord and centripetal guesses over the range."""
-    model = CaseModel.build(Cell.from_yaml(preset), Case.of_drives("shared-bus", robot_only=config == "robot_only"))
+    model = CaseModel.build(Cell.from_yaml(preset), Case(drives=Drives.SHARED_BUS, robot_only=config == "robot_only"))
     T_range = (rng.t_to, rng.t_from)
     x0 = {f"{name} optimum": model.vector(t) for name, t in starts.items()} | default_starts(model, None, T_range)
     solution = optimize_model(model, cycle_time_range=T_range, solver=solver, starts=x0)
@@ -177,7 +180,7 @@ def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:
     """Every file of a case from its results: the CSV, the optima's JSON, the figures, the animation."""
     from drake_cell.render import figures
 
-    regenerative = CASES[result.case]
+    drives = CASES[result.case]
     cell = Cell.from_yaml(result.preset)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_sweep_csv({c: result.sweeps[c] for c in CONFIGS}, out_dir / "sweep.csv")
@@ -188,11 +191,9 @@ def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:
         sync = result.synchronized.optima["redundant"]
         write_atomic(out_dir / "optimum_redundant_synchronized.json", sync.dumps() + "\n")
     pairs = {
-        c: (CaseModel.build(cell, case_of(c, regenerative)), result.optima[c])
-        for c in CONFIGS
-        if result.optima[c].success
+        c: (CaseModel.build(cell, case_of(c, drives)), result.optima[c]) for c in CONFIGS if result.optima[c].success
     }
-    label = f"{Path(result.preset).stem}, {'regenerative' if regenerative else 'non-regenerative'} drives"
+    label = f"{Path(result.preset).stem}, {drives.words} drives"
     figures.plot_energy_vs_cycle_time(
         result.sweeps, out_dir / "energy_vs_cycle_time.png", f"Energy against T ({label})", result.optima
     )
@@ -201,11 +202,17 @@ def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:
         pairs, "acceleration", out_dir / "joint_acceleration.png", f"Joint acceleration at the optima ({label})"
     )
     figures.plot_path(pairs, out_dir / "path.png", f"End-effector path, workpiece frame ({label})")
-    figures.plot_motor_power(pairs, out_dir / "motor_power.png", f"Motor power at the optima ({label})", regenerative)
+    figures.plot_motor_power(
+        pairs, out_dir / "motor_power.png", f"Motor power at the optima ({label})", drives.regenerative
+    )
     if animate and len(pairs) == 2:
         from drake_cell.render.animate import export_animation
 
-        motions = [(cell, result.optima[c].evaluation) for c in CONFIGS]
+        motions = []
+        for c in CONFIGS:
+            e = result.optima[c].evaluation
+            assert e is not None  # both optimal: pairs holds two
+            motions.append((cell, e))
         export_animation(motions, out_dir / "animation.html", ["robot alone", "redundant cell"])
     return out_dir
 
@@ -214,8 +221,8 @@ def run_case(
     preset: str, case: str, out_root: Path, rng: SweepRange = SweepRange(), animate: bool = True
 ) -> CaseResult:
     """One case, sequentially: both sweeps, both optima, all files, in <out_root>/<preset>/<case>/."""
-    regenerative = CASES[case]
-    sweeps = {c: run_sweep(preset, c, regenerative, rng) for c in CONFIGS}
+    drives = CASES[case]
+    sweeps = {c: run_sweep(preset, c, drives, rng) for c in CONFIGS}
     result = solve_case(preset, case, sweeps, rng)
     write_case(result, Path(out_root) / Path(preset).stem / case, animate)
     return result

@@ -74,8 +74,11 @@ def cell_energy(model: CaseModel, motion: Motion, extra: tuple[np.ndarray, np.nd
     return CellEnergy(E_m, float(tab[0]), dE_m, d_tab, extra_samples)
 
 
-def table_power_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndarray):
+def table_power_at(
+    model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The table's power (Eq. 7) at the points (seg, s), and its gradient (nvar, n) if the motion has them."""
+    assert motion.table is not None  # read of a moving table only
     t, dt = absolute_times(motion, seg, s)
     P, dP = table_power_partials(model.linear_unit, motion.table, t)
     if dt is None:
@@ -89,6 +92,7 @@ def table_power_at(model: CaseModel, motion: Motion, seg: np.ndarray, s: np.ndar
 def _table_phase_cuts(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """Where the table's acceleration phase ends and its deceleration begins, as points (segment, s)."""
     table = motion.table
+    assert table is not None  # read of a moving table only
     return locate(motion.spline.breaks, np.array([table.accel_time, table.duration - table.accel_time]))
 
 
@@ -145,21 +149,24 @@ def _robot_energy(model: CaseModel, motion: Motion, extra_seg: np.ndarray, extra
         drawn = (P > 0).astype(float)
     wT = w * sp.durations[seg]
     E = (P * drawn) @ wT
-    table_part = None if not bus else (float((P_tab[:n] * drawn[0]) @ wT), None)
+    table_part = None if not bus else (float((P_tab[:n] * drawn[0]) @ wT), None)  # pyright: ignore[reportIndexIssue]  # drawn: an array on the bus
     if not motion.has_gradient:
         return E, None, table_part, extra
     at, nodes = every.take(slice(n, n + m)), every.take(slice(0, n))
+    assert nodes.motor.d_power is not None  # the motion has gradients
     # regenerative: drawn is 1.0, and the gradient (variables x motors x nodes) is not copied to multiply by it
     d_drawn = nodes.motor.d_power if drives == "regenerative" else nodes.motor.d_power * drawn
     dE = weighted_sum(d_drawn, wT, nodes.slots)  # (nvar, nj)
     dE += sp.duration_gradient(seg, P * drawn * w)  # d/dx of the factor T_seg
     if bus:
+        assert d_tab is not None and table_part is not None and isinstance(drawn, np.ndarray)  # set on the bus
         dE_tab = (d_tab[:, :n] * drawn[0]) @ wT
         dE_tab += sp.duration_gradient(seg, (P_tab[:n] * drawn[0] * w)[None])[:, 0]
         table_part = (table_part[0], dE_tab)
     if m:  # the cuts at qd_j = 0 move, and P_j jumps there (exact sign)
         k = np.arange(m)
         slope = at.q[2][root_joint, k] * sp.durations[root_seg]  # d qd / ds at the root
+        assert at.d_q is not None  # the motion has gradients
         ds_dx = dense(-at.d_q[1][:, root_joint, k] / slope, at.slots)  # (nvar, m)
         tau_c = at.motor.torque[root_joint, k]  # sign(0) = 0: the torque without the Coulomb term
         d = model.drive

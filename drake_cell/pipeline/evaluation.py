@@ -9,7 +9,7 @@ import numpy as np
 from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from drake_cell.case import Case
-from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel, Peaks
+from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, PEAK_QUANTITIES, CaseModel, Peaks
 from drake_cell.cell.drives import motor_samples
 from drake_cell.cell.plant import Cell
 from drake_cell.pipeline import freeform
@@ -19,7 +19,7 @@ from drake_cell.pipeline.peaks import segment_peaks
 from drake_cell.pipeline.ranges import joint_range
 from drake_cell.timing import Timing
 from drake_cell.trajectories.bspline import to_drake
-from drake_cell.trajectories.double_s import DoubleS, DoubleSTrajectory, table_power
+from drake_cell.trajectories.double_s import DoubleSTrajectory, table_power
 from drake_cell.trajectories.serialize import (
     double_s_from_json,
     double_s_to_json,
@@ -27,7 +27,7 @@ from drake_cell.trajectories.serialize import (
     robot_trajectory_to_json,
 )
 
-PEAK_FIELDS = ("motor_torque_Nm", "motor_power_W", "speed", "acceleration", "jerk")
+PEAK_FIELDS = tuple(q.field for q in PEAK_QUANTITIES)
 
 
 @dc.dataclass(frozen=True)
@@ -91,6 +91,17 @@ class Evaluation:
         span = self.position_limits[1] - self.position_limits[0]
         return np.where(excess > FEASIBILITY_TOLERANCE * span, excess, 0.0)
 
+    def limit_excess(self) -> tuple[float, str]:
+        """The largest relative excess of a peak over its limit (<= 0: every peak within its drive's and joint's
+        limits), and that limit in words: what a motion must meet before it goes to a controller."""
+        peaks, limits = self.peaks.stacked(), self.limits.stacked()
+        ratio = peaks / limits - 1.0
+        q, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        quantity = PEAK_QUANTITIES[q]
+        unit = f" {quantity.unit}" if quantity.unit else ""
+        words = f"peak {quantity.words} of {self.joint_names[j]}: {peaks[q, j]:.4g}{unit} against {limits[q, j]:g}"
+        return float(ratio[q, j]), words
+
     def to_json(self) -> dict:
         """Plain data that :meth:`from_json` turns back into an equal Evaluation (floats exact)."""
         table = self.table_trajectory
@@ -152,8 +163,8 @@ def check_grid(model: CaseModel) -> np.ndarray:
 def exact_peaks(model: CaseModel, motion: Motion) -> Peaks:
     """Peak absolute values over the cycle with the exact model: on the check grid, refined between nodes."""
     peak, _ = segment_peaks(model, motion.without_gradient(), check_grid(model))
-    top = np.abs(peak).max(axis=-1)  # (5, 3)
-    return Peaks(motor_torque_Nm=top[3], motor_power_W=top[4], speed=top[0], acceleration=top[1], jerk=top[2])
+    top = np.abs(peak).max(axis=-1)  # (5, num_joints)
+    return Peaks.of_stacked(top)
 
 
 def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None) -> Evaluation:
@@ -225,8 +236,3 @@ def profiles(model: CaseModel, evaluation: Evaluation, t: np.ndarray) -> dict[st
         "q4dd": q4[2],
         "table_power": P4,
     }
-
-
-def double_s_of(evaluation: Evaluation) -> DoubleS | None:
-    """The table's double-S motion of an evaluation (None for the robot alone)."""
-    return None if evaluation.table_trajectory is None else evaluation.table_trajectory.motion

@@ -10,8 +10,8 @@ q(t_k) = q_target_k(x), the target following the table with the synchronized via
 from __future__ import annotations
 
 import numpy as np
-from pydrake.trajectories import Trajectory
-from scipy.linalg.lapack import dpbtrf, dtbtrs
+from pydrake.trajectories import BsplineTrajectory, Trajectory
+from scipy.linalg.lapack import dpbtrf, dtbtrs  # pyright: ignore[reportAttributeAccessIssue]  # from the compiled _flapack
 
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.errors import DrakeCellError
@@ -24,13 +24,14 @@ from drake_cell.trajectories.bspline import DEGREE, REST_POINTS, basis_matrix, f
 VIA_POINT_SCALE_M = 1e-3  # a via-point's miss counts relative to this: FEASIBILITY_TOLERANCE (1e-6) is 1 nm
 
 
-def decision_vector(model: CaseModel, timing: Timing, robot_trajectory: Trajectory) -> np.ndarray:
+def decision_vector(model: CaseModel, timing: Timing, robot_trajectory: Trajectory | None) -> np.ndarray:
     """The decision vector of a timing and, for the free form, of its B-spline (DrakeCellError unless that is
     the model's: K control points on clamped uniform knots over the timing's [0, T], held at the end
     via-points)."""
     x = model.vector(timing)
     if model.control_points is None:
         return x
+    assert isinstance(robot_trajectory, BsplineTrajectory)  # a free-form model's trajectory
     P, T = from_drake(robot_trajectory)
     if len(P) != model.control_points or not np.isclose(T, timing.cycle_time_s, rtol=1e-12, atol=0.0):
         raise DrakeCellError(
@@ -46,6 +47,7 @@ def decision_vector(model: CaseModel, timing: Timing, robot_trajectory: Trajecto
 
 def split(model: CaseModel, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The timing vector and the control points (K, nj) of a decision vector."""
+    assert model.control_points is not None  # a free-form model
     nv = model.num_vars
     return x[:nv], x[nv:].reshape(model.control_points, model.num_joints)
 
@@ -66,6 +68,7 @@ def end_points(model: CaseModel) -> np.ndarray:
 
 def fixed_mask(model: CaseModel) -> np.ndarray:
     """Which control points are held at the ends (K,)."""
+    assert model.control_points is not None  # a free-form model
     K = model.control_points
     held = np.zeros(K, dtype=bool)
     held[:REST_POINTS] = held[K - REST_POINTS :] = True
@@ -75,6 +78,7 @@ def fixed_mask(model: CaseModel) -> np.ndarray:
 def held_entries(model: CaseModel) -> tuple[np.ndarray, np.ndarray]:
     """The decision vector's entries of the held control points, and their values (the end via-points)."""
     ends = end_points(model)
+    assert model.control_points is not None  # a free-form model
     K, nj = model.control_points, model.num_joints
     P = np.zeros((K, nj))
     P[:REST_POINTS], P[K - REST_POINTS :] = ends[0], ends[1]
@@ -86,6 +90,7 @@ def via_errors(
     model: CaseModel, x: np.ndarray, gradient: bool = False, clamp: bool = False
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """q(t_k) - q_target_k of the interior via-points (N - 2, nj), and its gradient (nvar, N - 2, nj) if asked."""
+    assert model.control_points is not None  # a free-form model
     timing, P = split(model, x)
     K, nseg = model.control_points, model.num_segments
     u = pass_fractions(model, x)[1:-1]
@@ -94,6 +99,7 @@ def via_errors(
     err = B @ P - target[1:-1]
     if not gradient:
         return err, None
+    assert d_target is not None  # asked for
     d = np.zeros((len(x), *err.shape))
     # u_k = t_k / T: du_k / dT_i = ([i < k] - u_k) / T for the durations i = 0 .. N - 2
     k = np.arange(1, nseg)
@@ -109,6 +115,7 @@ def via_errors(
 def via_point_misses(model: CaseModel, x: np.ndarray) -> np.ndarray:
     """How far (m) the tool passes from each via-point (N,): the plant's forward kinematics of q(t_k) against
     the via-point where the via plan puts it at t_k."""
+    assert model.control_points is not None  # a free-form model
     timing, P = split(model, x)
     q = basis_matrix(model.control_points, pass_fractions(model, x)) @ P
     p_W, _ = model.plan.world_positions(timing)
@@ -122,6 +129,7 @@ def control_point_metric(model: CaseModel, x: np.ndarray) -> np.ndarray:
     motion = fit_motion(model, x, gradient=True, clamp=True)
     _, (seg, s, w) = velocity_pieces(model, motion.spline)
     sm = samples_at(model, motion, seg, s)
+    assert sm.motor.d_torque is not None  # fitted with gradients
     d_tau = dense(sm.motor.d_torque, sm.slots)  # (nvar, nj, n)
     d = model.drive
     weight = (2 * d.resistance / d.torque_constant**2) * (w * motion.spline.durations[seg])[None, :]  # (nj, n)
@@ -155,6 +163,7 @@ def whitening(model: CaseModel, x: np.ndarray, free: np.ndarray) -> tuple[np.nda
 def fit(model: CaseModel, timing: np.ndarray, trajectory: Trajectory, samples_per_interval: int = 8) -> np.ndarray:
     """The decision vector of the B-spline nearest to ``trajectory`` (least squares on a uniform grid), through
     the via-points exactly at the pass times of ``timing`` (a warm start from a 434 optimum, or another K's)."""
+    assert model.control_points is not None  # a free-form model
     K = model.control_points
     T = float(np.sum(timing[: model.num_segments]))
     u = np.linspace(0.0, 1.0, samples_per_interval * (K - 5) + 1)
@@ -164,6 +173,7 @@ def fit(model: CaseModel, timing: np.ndarray, trajectory: Trajectory, samples_pe
 
 def project(model: CaseModel, x: np.ndarray) -> np.ndarray:
     """x with the least change of its free control points that passes every via-point exactly (to rounding)."""
+    assert model.control_points is not None  # a free-form model
     timing, P = split(model, x)
     return _constrained_fit(model, timing, np.eye(model.control_points), P)
 
@@ -171,6 +181,7 @@ def project(model: CaseModel, x: np.ndarray) -> np.ndarray:
 def _constrained_fit(model: CaseModel, timing: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """argmin |A P - b| over the free control points, the held ones at the end via-points, subject to the
     interior via equalities at the pass times of ``timing`` (one KKT solve for all joints)."""
+    assert model.control_points is not None  # a free-form model
     K, nj = model.control_points, model.num_joints
     held = fixed_mask(model)
     x = np.concatenate([timing, np.zeros(nj * K)])

@@ -69,7 +69,7 @@ def fit_motion(model: CaseModel, x: np.ndarray, gradient: bool = False, clamp: b
 def every_segment(segments: int | np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points (segment, s) of normalised times s ((K,) shared, or (nseg, K)), segment by segment, on every one of
     ``segments`` segments, or on the segments ``segments`` (an index array)."""
-    seg = np.arange(segments) if np.ndim(segments) == 0 else np.asarray(segments)
+    seg = np.arange(segments) if np.ndim(segments) == 0 else np.asarray(segments)  # pyright: ignore[reportCallIssue, reportArgumentType]  # a count where 0-d
     s = np.asarray(s, dtype=float)
     per = s.shape[-1]
     return np.repeat(seg, per), np.broadcast_to(s, (seg.size, per)).ravel()

@@ -32,6 +32,7 @@ def quantities(sm: Samples) -> tuple[np.ndarray, np.ndarray | None]:
     f = np.stack([sm.q[1], sm.q[2], sm.q[3], sm.motor.torque, sm.motor.power])
     if sm.d_q is None:
         return f, None
+    assert sm.motor.d_torque is not None and sm.motor.d_power is not None  # sampled with gradients
     return f, np.stack([sm.d_q[1], sm.d_q[2], sm.d_q[3], sm.motor.d_torque, sm.motor.d_power], axis=1)
 
 
@@ -74,6 +75,7 @@ class PeakNodes:
         side = np.sign(y[:, 1])
         peak[r] = side * top
         if d_peak is not None:  # d|y_i| = sign(y_i) dy_i
+            assert df is not None  # d_peak is read from it
             d_peak[:, r] = side * np.einsum("mi,vmi->vm", weight * np.sign(y), df[:, q[r, None], j[r, None], cols])
         if d_peak is not None and sm.slots is not None:  # slots per point: the first p are the peaks' grid nodes
             d_peak = dense(d_peak, sm.slots.at(k))

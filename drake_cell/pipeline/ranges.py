@@ -37,6 +37,7 @@ def position_extremes(model: CaseModel, motion: Motion) -> tuple[np.ndarray, np.
     ext = ext.reshape(2, nj, nseg)
     if not motion.has_gradient:
         return ext, None
+    assert sm.d_q is not None  # sampled with the motion's gradients
     d = sm.d_q[0][:, c_joint[pick], c_idx[pick]].reshape(-1, 2 * nj * nseg)  # (nvar, 2 x nj nseg)
     d = dense(d, None if sm.slots is None else sm.slots.at(c_idx[pick].ravel()))
     return ext, d.reshape(-1, 2, nj, nseg)

@@ -50,7 +50,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from drake_cell.cell.case_model import CaseModel
+from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.plant import Cell
 from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.solution import Solution
@@ -89,7 +89,7 @@ VIEW = View()
 
 
 @dc.dataclass(frozen=True)
-class Motion:
+class SampledMotion:
     """One optimum's motion at the animation's frame times, and what is drawn with it.
 
     ``q`` (K, 3) robot joints and ``q4`` (K,) the table, at the frame times (held at
@@ -131,6 +131,9 @@ class Recording:
 # ---- the optimum -----------------------------------------------------------------------
 MAX_FRAMES = 20_000  # frames of one page: at 30 fps about 11 minutes of cycle (each frame is a scene update)
 MAX_FPS = 240.0  # frames per second of trajectory time: beyond any display's refresh rate
+# An optimum JSON's size: the free form's with 60 control points a joint is 14 kB (the paper cell, T = 3 s); a
+# file a thousand times larger is no optimum this tool wrote, and is refused before it is read.
+MAX_OPTIMUM_BYTES = 16_000_000
 MAX_CYCLE_S = 600.0  # a page shows at most 10 minutes of cycle (its path alone is 100 points a second)
 
 
@@ -143,12 +146,21 @@ def check_frame_rate(fps: float) -> float:
 
 def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
     """The cell and the evaluated motion of an optimum JSON (``drake-cell optimize --json``); DrakeCellError
-    unless it is a well-formed optimal solution whose preset can be rebuilt."""
+    unless it is a well-formed optimal solution whose preset can be rebuilt, whose motion is the one its timing
+    gives on that cell (re-evaluated here: an edited file cannot show one motion under another's numbers), and
+    that motion within every limit of the drives and joints: nothing beyond them goes to a controller."""
     path = Path(path)
     try:
+        if path.is_file() and path.stat().st_size > MAX_OPTIMUM_BYTES:
+            raise DrakeCellError(
+                f"{path}: {path.stat().st_size / 1e6:.3g} MB, expected an optimum JSON of at most "
+                f"{MAX_OPTIMUM_BYTES / 1e6:g} MB"
+            )
         data = json.loads(path.read_text())
     except FileNotFoundError:
         raise DrakeCellError(f"{path}: no such optimum file") from None
+    except RecursionError:
+        raise DrakeCellError(f"{path}: not a valid optimum JSON (nested too deeply)") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise DrakeCellError(f"{path}: not a valid optimum JSON ({str(e).splitlines()[0]})") from None
     solution = Solution.from_json(data)
@@ -157,8 +169,6 @@ def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
     if not isinstance(solution.preset, dict):
         raise DrakeCellError(f"{path}: expected the cell's preset in 'preset', got {solution.preset!r}")
     cell = Cell.from_dict(solution.preset, path.parent)
-    # The motion shown is the one its timing gives on its cell, re-evaluated: an edited file cannot
-    # show one motion under another's numbers.
     stored = solution.evaluation
     evaluation = evaluate(cell, solution.case, solution.timing, stored.bspline)
     if stored.timing != evaluation.timing or not math.isclose(
@@ -167,6 +177,16 @@ def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
         raise DrakeCellError(
             f"{path}: its evaluation ({stored.energy_total_J:.6g} J, T = {stored.cycle_time_s:g} s) is not that of its "
             f"timing on its preset ({evaluation.energy_total_J:.6g} J, T = {evaluation.cycle_time_s:g} s)"
+        )
+    excess, limit = evaluation.limit_excess()
+    if excess > FEASIBILITY_TOLERANCE:
+        raise DrakeCellError(f"{path}: its motion exceeds a limit ({limit}): not an optimum to export")
+    outside = evaluation.outside_position_limits
+    if solution.case.position_limits and np.any(outside > 0):
+        j = int(np.argmax(outside))
+        raise DrakeCellError(
+            f"{path}: its motion takes {evaluation.joint_names[j]} {outside[j]:.3g} beyond the URDF's position "
+            "limits, which its case keeps: not an optimum to export"
         )
     return cell, evaluation
 
@@ -177,14 +197,14 @@ def default_label(evaluation: Evaluation) -> str:
     return f"{text}  {evaluation.energy_total_J:.1f} J  T={evaluation.cycle_time_s:.2f} s"
 
 
-def sample_motion(cell: Cell, evaluation: Evaluation, frame_times: np.ndarray, label: str) -> Motion:
+def sample_motion(cell: Cell, evaluation: Evaluation, frame_times: np.ndarray, label: str) -> SampledMotion:
     """The motion at the frame times (held at the cycle's end), via-points and path in the table frame."""
     T = evaluation.cycle_time_s
     model = CaseModel.build(cell, evaluation.case)
     frames = profiles(model, evaluation, np.clip(frame_times, 0.0, T))
     dense = profiles(model, evaluation, np.linspace(0.0, T, max(2, math.ceil(T * PATH_SAMPLES_PER_S) + 1)))
     p_TE = cell.in_workpiece_frame(cell.tool_positions(dense["q"]), dense["q4"])
-    return Motion(
+    return SampledMotion(
         label=label,
         cycle_time_s=T,
         q=frames["q"],
@@ -205,7 +225,9 @@ def frame_times(cycle_times: Sequence[float], fps: float) -> np.ndarray:
     return np.arange(n) / fps
 
 
-def motions_of(optima: Sequence[tuple[Cell, Evaluation]], labels: Sequence[str] | None, fps: float) -> list[Motion]:
+def motions_of(
+    optima: Sequence[tuple[Cell, Evaluation]], labels: Sequence[str] | None, fps: float
+) -> list[SampledMotion]:
     """Every optimum's motion on one common set of frame times; checked before anything is allocated."""
     if not optima:
         raise DrakeCellError("animate: expected at least one optimum")
@@ -308,32 +330,34 @@ def label_mesh(text: str, height_m: float = 0.12) -> Mesh:
     mesh.mesh_file = MemoryFile(obj, ".obj", "label.obj")
     mesh.supporting_files = {
         "label.mtl": MemoryFile(mtl, ".mtl", "label.mtl"),
-        "label.png": MemoryFile(png.getvalue(), ".png", "label.png"),
+        # pydrake's stub: a str; its contents are bytes (a std::string), as contents() gives
+        "label.png": MemoryFile(png.getvalue(), ".png", "label.png"),  # pyright: ignore[reportArgumentType]
     }
     return Mesh(mesh)
 
 
-def add_cell(plant: MultibodyPlant, motion: Motion, index: int) -> ModelInstanceIndex:
+def add_cell(plant: MultibodyPlant, motion: SampledMotion, index: int) -> ModelInstanceIndex:
     """Adds one copy of the cell at index * CELL_SPACING_M along world Y, with its via-points, path, label."""
     parser = Parser(plant, f"cell{index}")
     (instance,) = parser.AddModelsFromString(mounted_urdf(motion.urdf_path), "urdf")
-    X_WM = RigidTransform([0.0, index * CELL_SPACING_M, 0.0])
+    # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
+    X_WM = RigidTransform([0.0, index * CELL_SPACING_M, 0.0])  # pyright: ignore[reportCallIssue, reportArgumentType]
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(MOUNT, instance), X_WM)
     table: RigidBody = plant.GetBodyByName(motion.table_link, instance)
     X_LT = motion.X_LT
     for k, p_TV in enumerate(motion.p_TV):
         X_LV = X_LT @ RigidTransform(p_TV)
-        plant.RegisterVisualGeometry(table, X_LV, Sphere(VIA_RADIUS_M), f"via_point_{k + 1}", VIA_RGBA)
+        plant.RegisterVisualGeometry(table, X_LV, Sphere(VIA_RADIUS_M), f"via_point_{k + 1}", VIA_RGBA)  # pyright: ignore[reportArgumentType]
     path = InMemoryMesh()
     path.mesh_file = MemoryFile(tube_obj(motion.p_TE, PATH_RADIUS_M), ".obj", "ee_path.obj")
-    plant.RegisterVisualGeometry(table, X_LT, Mesh(path), "ee_path", PATH_RGBA)
+    plant.RegisterVisualGeometry(table, X_LT, Mesh(path), "ee_path", PATH_RGBA)  # pyright: ignore[reportArgumentType]
     mount = plant.GetBodyByName(MOUNT, instance)
-    X_MLabel = RigidTransform(RotationMatrix.MakeZRotation(VIEW.label_yaw), VIEW.p_MLabel)
-    plant.RegisterVisualGeometry(mount, X_MLabel, label_mesh(motion.label), "label", np.ones(4))
+    X_MLabel = RigidTransform(RotationMatrix.MakeZRotation(VIEW.label_yaw), VIEW.p_MLabel)  # pyright: ignore[reportCallIssue, reportArgumentType]
+    plant.RegisterVisualGeometry(mount, X_MLabel, label_mesh(motion.label), "label", np.ones(4))  # pyright: ignore[reportArgumentType]
     return instance
 
 
-def build_scene(motions: Sequence[Motion], meshcat: Meshcat | None) -> Scene:
+def build_scene(motions: Sequence[SampledMotion], meshcat: Meshcat | None) -> Scene:
     """One plant with a copy of the cell per motion, visualised in ``meshcat`` (if given)."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
@@ -346,7 +370,7 @@ def build_scene(motions: Sequence[Motion], meshcat: Meshcat | None) -> Scene:
     return Scene(builder.Build(), plant, instances)
 
 
-def scene_positions(scene: Scene, motions: Sequence[Motion]) -> np.ndarray:
+def scene_positions(scene: Scene, motions: Sequence[SampledMotion]) -> np.ndarray:
     """The plant's positions (K, nq) at every frame: each copy's j1..j3 from q, its j4 from q4."""
     plant = scene.plant
     q = np.zeros((len(motions[0].q4), plant.num_positions()))
@@ -358,7 +382,7 @@ def scene_positions(scene: Scene, motions: Sequence[Motion]) -> np.ndarray:
 
 
 # ---- recording and export ---------------------------------------------------------------
-def record(scene: Scene, motions: Sequence[Motion], meshcat: Meshcat, fps: float) -> Recording:
+def record(scene: Scene, motions: Sequence[SampledMotion], meshcat: Meshcat, fps: float) -> Recording:
     """Publishes every frame into a looping Meshcat recording at ``fps`` frames per second."""
     q = scene_positions(scene, motions)
     context = scene.diagram.CreateDefaultContext()
@@ -388,12 +412,13 @@ def new_meshcat() -> Meshcat:
 def set_view(meshcat: Meshcat, num_cells: int) -> None:
     """Aims the camera at the middle of the row of copies; lowers the grid below the cells, hides the axes."""
     p_WTarget = np.add(VIEW.p_MTarget, [0.0, (num_cells - 1) * CELL_SPACING_M / 2, 0.0])
-    meshcat.SetCameraPose(p_WTarget + VIEW.p_TargetCamera, p_WTarget)
-    meshcat.SetTransform("/Grid", RigidTransform([0.0, 0.0, FLOOR_Z_M]))
+    # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
+    meshcat.SetCameraPose(p_WTarget + VIEW.p_TargetCamera, p_WTarget)  # pyright: ignore[reportArgumentType]
+    meshcat.SetTransform("/Grid", RigidTransform([0.0, 0.0, FLOOR_Z_M]))  # pyright: ignore[reportCallIssue, reportArgumentType]
     meshcat.SetProperty("/Axes", "visible", False)  # its red x axis would pass for the robot's orange
 
 
-def render_html(motions: Sequence[Motion], fps: float = 30.0) -> tuple[str, Recording]:
+def render_html(motions: Sequence[SampledMotion], fps: float = 30.0) -> tuple[str, Recording]:
     """The static HTML of the recorded scene, and what was recorded; the server is shut down after."""
     meshcat = new_meshcat()
     diagrams: list[weakref.ref] = []
@@ -413,7 +438,7 @@ def render_html(motions: Sequence[Motion], fps: float = 30.0) -> tuple[str, Reco
 
 
 def _recorded_page(
-    motions: Sequence[Motion], meshcat: Meshcat, fps: float, diagrams: list[weakref.ref]
+    motions: Sequence[SampledMotion], meshcat: Meshcat, fps: float, diagrams: list[weakref.ref]
 ) -> tuple[str, Recording]:
     """Builds the scene, records it and returns the static HTML; the diagram stays local to this call."""
     scene = build_scene(motions, meshcat)

@@ -15,6 +15,7 @@ import math
 import numpy as np
 from pydrake.multibody.tree import RevoluteJoint
 
+from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE
 from drake_cell.cell.plant import Cell
 from drake_cell.errors import DrakeCellError
 from drake_cell.pipeline.evaluation import Evaluation, joint_profiles
@@ -42,7 +43,11 @@ def sample_times(cycle_time: float, rate_hz: float) -> np.ndarray:
 
 def trajectory_table(cell: Cell, evaluation: Evaluation, rate_hz: float) -> tuple[list[str], np.ndarray]:
     """The header (joint names and units) and the rows (n, 1 + 3 (nj + 1)): time, then position, velocity and
-    acceleration of every robot joint, then of the table (at rest at 0 for the robot alone)."""
+    acceleration of every robot joint, then of the table (at rest at 0 for the robot alone). DrakeCellError
+    where the motion exceeds a limit of the drives or joints: a controller gets no motion its drives cannot make."""
+    excess, limit = evaluation.limit_excess()
+    if excess > FEASIBILITY_TOLERANCE:
+        raise DrakeCellError(f"trajectory: the motion exceeds a limit ({limit}); nothing beyond the limits is exported")
     t = sample_times(evaluation.cycle_time_s, check_rate(rate_hz))
     prof = joint_profiles(evaluation, t)
     joints = [*cell.robot_joints, cell.table_joint]

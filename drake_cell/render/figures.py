@@ -14,6 +14,7 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -34,7 +35,7 @@ DPI = 110
 SAMPLES = 600
 CONFIGS = ("redundant", "robot_only")  # drawing order: the redundant cell first, under the dashes
 FAMILIES = ("434", "bspline")  # or the trajectory families of one configuration overlaid (beyond the 434)
-STYLE = {
+STYLE: dict[str, dict[str, Any]] = {  # Line2D's keyword arguments
     "redundant": {"color": "C0", "linestyle": "-", "label": "redundant cell"},
     "robot_only": {"color": "C1", "linestyle": "--", "label": "robot alone"},
     "434": {"color": "C2", "linestyle": "-", "label": "434 spline"},
@@ -61,8 +62,11 @@ def save_png(fig: Figure, path: str | Path) -> Path:
     return write_atomic(path, buf.getvalue())
 
 
-def _new_figure(width: float, height: float, nrows: int = 1, ncols: int = 1, top: float = 0.45, **kw):
-    """A figure with fixed margins in inches (a layout engine would double the render time)."""
+def _new_figure(
+    width: float, height: float, nrows: int = 1, ncols: int = 1, top: float = 0.45, **kw
+) -> tuple[Figure, Any]:
+    """A figure with fixed margins in inches (a layout engine would double the render time); its Axes, or an
+    array of them (as plt.subplots)."""
     fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), **kw)
     fig.subplots_adjust(
         left=0.85 / width, right=1 - 0.2 / width, bottom=0.5 / height, top=1 - top / height, hspace=0.32, wspace=0.2
@@ -89,7 +93,7 @@ def _top_legend(fig, handles, y_in: float = 0.42) -> None:
     )
 
 
-def _present(optima: Optima) -> list[str]:
+def _present(optima: Mapping[str, object]) -> list[str]:
     order = FAMILIES if set(optima) & set(FAMILIES) else CONFIGS
     keys = [k for k in order if k in optima]
     unknown = set(optima) - set(order)
@@ -108,10 +112,11 @@ def _cycle(rec: Solution) -> float:
 
 def via_times(rec: Solution) -> np.ndarray:
     """The times (s) at which the robot's spline passes its via-points: 0, T_1, T_1 + T_2, ..., T."""
+    assert rec.evaluation is not None  # a successful record
     return np.concatenate([[0.0], np.cumsum(rec.evaluation.segment_times_s)])
 
 
-def sample_times(rec: Solution, with_vias: bool = False) -> np.ndarray:
+def plot_times(rec: Solution, with_vias: bool = False) -> np.ndarray:
     """SAMPLES uniform times over the record's own cycle [0, T] (and, if asked, its via-point times)."""
     t = np.linspace(0.0, _cycle(rec), SAMPLES)
     return np.union1d(t, via_times(rec)) if with_vias else t
@@ -119,6 +124,7 @@ def sample_times(rec: Solution, with_vias: bool = False) -> np.ndarray:
 
 def path_in_table_frame(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
     """p_TE (n, 3): the tool frame's origin in the workpiece frame T, by the plant's forward kinematics."""
+    assert rec.evaluation is not None  # a successful record
     prof = profiles(model, rec.evaluation, t)
     return model.cell.in_workpiece_frame(model.cell.tool_positions(prof["q"]), prof["q4"])
 
@@ -130,6 +136,7 @@ def via_points_in_table_frame(model: CaseModel) -> np.ndarray:
 
 def power_profiles(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
     """Electric power (n, 4) of motors 1-3 (Eq. 4) and of the linear unit (Eq. 7; zero for the robot alone)."""
+    assert rec.evaluation is not None  # a successful record
     prof = profiles(model, rec.evaluation, t)
     return np.column_stack([prof["motor_power"], prof["table_power"]])
 
@@ -159,11 +166,11 @@ def energy_vs_cycle_time_figure(
         if not pts:
             continue
         T = np.array([p[0] for p in pts])
-        E = np.array([p[1].evaluation.energy_total_J for p in pts])
+        E = np.array([p[1].energy_total_J for p in pts])
         order = np.argsort(T)
         ax.plot(T[order], E[order], lw=1.8, marker=".", ms=4, gid=f"energy:{k}", **STYLE[k])
         if free is not None and k in free and free[k].success:
-            marks[k] = (free[k].evaluation.cycle_time_s, free[k].evaluation.energy_total_J, 3)
+            marks[k] = (_cycle(free[k]), free[k].energy_total_J, 3)
         else:
             i = int(np.argmin(E))
             marks[k] = (T[i], E[i], 2)
@@ -209,13 +216,15 @@ def joint_profiles_figure(optima: Optima, quantity: str, title: str) -> Figure:
     fig, axes = _new_figure(7.0, 1.85 * n + 1.0, n, 1, top=0.75, sharex=True)
     for k in keys:
         model, rec = optima[k]
-        t = sample_times(rec)
+        t = plot_times(rec)
+        assert rec.evaluation is not None  # sample_times checked it
         prof = profiles(model, rec.evaluation, t)
         for j in range(3):
             axes[j].plot(t, prof[robot_key][:, j], lw=1.6, gid=f"{quantity}:{k}:{j + 1}", **STYLE[k])
         if with_table and k == "redundant":
             axes[3].plot(t, prof[table_key], lw=1.6, gid=f"{quantity}:{k}:4", **STYLE[k])
             T, ta = _cycle(rec), rec.evaluation.accel_time_s
+            assert ta is not None  # the redundant cell's table moves
             for tv, name in ((ta, "$t_a$"), (T - ta, "$T - t_a$")):
                 axes[3].axvline(tv, color="0.3", ls=":", lw=1.1)
                 axes[3].annotate(
@@ -270,10 +279,11 @@ def path_figure(optima: Optima, title: str) -> Figure:
     p_T = None
     for k in keys:
         model, rec = optima[k]
-        p = path_in_table_frame(model, rec, sample_times(rec, with_vias=True))
+        p = path_in_table_frame(model, rec, plot_times(rec, with_vias=True))
         top.plot(p[:, 0], p[:, 1], lw=1.7, gid=f"path:{k}:xy", **STYLE[k])
         side.plot(p[:, 0], p[:, 2], lw=1.7, gid=f"path:{k}:xz", **STYLE[k])
         p_T = via_points_in_table_frame(model)
+    assert p_T is not None  # _present gave at least one key
     _label_vias(top, p_T[:, [0, 1]], 6)
     _label_vias(side, p_T[:, [0, 2]], 6)
     top.set_aspect("equal", adjustable="datalim")
@@ -308,7 +318,7 @@ def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure
     burnt: dict[str, np.ndarray] = {}
     for k in keys:
         model, rec = optima[k]
-        t = sample_times(rec)
+        t = plot_times(rec)
         P = power_profiles(model, rec, t)
         for j in range(4):
             axes[j].plot(t, P[:, j], lw=1.5, zorder=3, gid=f"power:{k}:{j + 1}", **STYLE[k])
@@ -397,7 +407,7 @@ def layout_figure(result) -> Figure:
         Patch(facecolor=UNSOLVED_COLOR, label="no optimum (out of reach, infeasible or failed)"),
     ]
     _top_legend(fig, handles)
-    drives = "regenerative" if plan.regenerative else "non-regenerative"
+    drives = plan.drives.words
     fig.suptitle(
         f"Least energy over the layout, synchronized via timing ({Path(plan.preset).stem}, {drives} drives)",
         y=1 - 0.1 / fig.get_figheight(),

@@ -96,6 +96,7 @@ class BsplinePieces(PiecewiseSpline):
         values = self.values_at(basis, seg)
         if self.d_durations is None:
             return values, None
+        assert self.intervals is not None and self.slots is not None  # set with the gradients (to_piecewise)
         n, orders, _ = basis.shape
         nj = self.coeffs.shape[2]
         local = (basis @ self.intervals[seg]).transpose(1, 2, 0)  # (orders, 6, n)

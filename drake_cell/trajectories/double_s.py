@@ -41,7 +41,7 @@ class DoubleS:
             return v0 / 2 * w * np.sin(w * u)
         return v0 / 2 * w**2 * np.cos(w * u)
 
-    def evaluate(self, t: np.ndarray, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: np.ndarray | float, order: int = 0) -> np.ndarray:
         """Position (order 0), velocity, acceleration or jerk (order 3) at times t, clamped to [0, T]."""
         T, ta, H, v0 = self.duration, self.accel_time, self.stroke, self.cruise_speed
         t = np.clip(np.asarray(t, dtype=float), 0.0, T)

@@ -38,8 +38,10 @@ def piecewise_polynomial_from_json(data: dict) -> PiecewisePolynomial:
             and all(c.ndim == 1 and c.size >= 1 and np.all(np.isfinite(c)) for seg in segments for c in seg)
         ):
             raise ValueError("increasing finite breaks, one segment of finite coefficients between each two")
-        polys = [np.array([[Polynomial(c)] for c in seg]) for seg in segments]
-        return PiecewisePolynomial(polys, breaks.tolist())
+        # pydrake's stubs type arrays as ndarray[float64[...]] (a shape, to numpy) and list this constructor's
+        # matrices as list[ndarray[object[m, n]]] (an object shape)
+        polys = [np.array([[Polynomial(c)] for c in seg]) for seg in segments]  # pyright: ignore[reportCallIssue, reportArgumentType]
+        return PiecewisePolynomial(polys, breaks.tolist())  # pyright: ignore[reportCallIssue, reportArgumentType]
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise DrakeCellError(f"robot_trajectory: expected breaks and coefficients ({e})") from None
 
