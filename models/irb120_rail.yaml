@@ -36,7 +36,7 @@ linear_unit:
   workpiece_offset_m: [0.0, 0.0, 0.0]      # the URDF's own placement
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
-  resistance_ohm: 3.0                     # assumed: as paper_literal (DESIGN.md)
+  resistance_ohm: 3.0                     # assumed: as paper_literal (docs/design.md)
   back_emf_Vs_per_m: 3.1                  # paper Table 2
   force_constant_N_per_A: 3.12            # paper Table 2
   stroke_m: 0.4                           # assumed: the X distance from pick to place below

@@ -1,15 +1,15 @@
-# The paper's cell, read literally (Boscariol & Richiedei 2019; DESIGN.md,
+# The paper's cell, read literally (Boscariol & Richiedei 2019; docs/design.md,
 # "The paper preset"). The mechanics (link masses, lengths, inertias, gear
 # ratios, rotor inertias, the table's moving mass) are in the URDF named below.
 # Units are in the field names; each value's source is on its line.
 name: paper_literal
 urdf: scara_cell.urdf
-gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md frames)
-payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
+gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (docs/design.md frames)
+payload_kg: 0.0                 # assumed: the paper names no payload (docs/design.md)
 robot:
-  tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
+  tool_frame: link3             # assumed: the quill's origin is the end-effector E (docs/design.md frames)
   ik_seed: []                   # the SCARA's IK is analytic
-link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
+link_mass_distribution:         # relative to the URDF's uniform slender rods (docs/design.md)
   com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
   inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
 
@@ -49,14 +49,14 @@ joint_limits:
 
 linear_unit:
   joint: j4
-  workpiece_frame: table                  # assumed: the table frame T = the world frame at q4 = 0 (DESIGN.md)
+  workpiece_frame: table                  # assumed: the table frame T = the world frame at q4 = 0 (docs/design.md)
   workpiece_offset_m: [0.0, 0.0, 0.0]      # the URDF's own placement
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
-  resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (DESIGN.md)
+  resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (docs/design.md)
   back_emf_Vs_per_m: 3.1                  # paper Table 2
   force_constant_N_per_A: 3.12            # paper Table 2
-  stroke_m: 0.8                           # assumed: the X distance from pick to place, paper Table 3 (DESIGN.md)
+  stroke_m: 0.8                           # assumed: the X distance from pick to place, paper Table 3 (docs/design.md)
 
 task:
   via_points_m:                           # in the table frame T, paper Table 3
@@ -67,8 +67,8 @@ task:
     - [-0.2, 0.4, 0.2]
     - [-0.2, 0.4, 0.0]
   via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]  # paper Table 3: table frame
-  via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (DESIGN.md)
-  elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
+  via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (docs/design.md)
+  elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (docs/design.md)
   tool_rpy: []                            # a SCARA's tool keeps its orientation
 
 numerics:

@@ -8,7 +8,7 @@
   top of its base. Everything else, and every number's source, as in
   scara_cell.urdf; the layout numbers are assumed: a plausible cell, not the paper's.
 
-  Frames (DESIGN.md): world W = robot base, z up. j1 turns about z at the origin,
+  Frames (docs/design.md): world W = robot base, z up. j1 turns about z at the origin,
   j2 about z at 0.45 m along link 1, j3 slides along +z at 0.35 m along link 2, and
   the end-effector E is the origin of link3, so p_WE.z = q3. The table frame T
   coincides with W when q4 = 0.
@@ -83,7 +83,7 @@
   </joint>
 
   <!-- Link 3 (quill): 2 kg (paper Table 1). assumed: COM on the j3 axis,
-       Izz = 1e-4 kg m^2 (DESIGN.md); Ixx = Iyy = 1e-4 kg m^2. Its origin is
+       Izz = 1e-4 kg m^2 (docs/design.md); Ixx = Iyy = 1e-4 kg m^2. Its origin is
        the end-effector E; the visual shaft rises from E. -->
   <link name="link3">
     <inertial>

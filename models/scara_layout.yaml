@@ -1,14 +1,14 @@
 # The paper's SCARA and linear unit in a real layout (drake-cell's shipped cell): the rail along world Y,
 # turned by an rpy in the URDF, and the workpiece frame offset from the robot base (scara_layout.urdf).
-# Electrics, limits, task and numerics as the paper read literally (paper_literal.yaml, DESIGN.md).
+# Electrics, limits, task and numerics as the paper read literally (paper_literal.yaml, docs/design.md).
 name: scara_layout
 urdf: scara_layout.urdf
-gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (DESIGN.md frames)
-payload_kg: 0.0                 # assumed: the paper names no payload (DESIGN.md)
+gravity_m_per_s2: 9.81          # assumed: standard gravity along -z (docs/design.md frames)
+payload_kg: 0.0                 # assumed: the paper names no payload (docs/design.md)
 robot:
-  tool_frame: link3             # assumed: the quill's origin is the end-effector E (DESIGN.md frames)
+  tool_frame: link3             # assumed: the quill's origin is the end-effector E (docs/design.md frames)
   ik_seed: []                   # the SCARA's IK is analytic
-link_mass_distribution:         # relative to the URDF's uniform slender rods (DESIGN.md)
+link_mass_distribution:         # relative to the URDF's uniform slender rods (docs/design.md)
   com_shift_fraction: 0.0       # assumed: COM at mid-link, as in the URDF
   inertia_scale: 1.0            # assumed: I_zz = m L^2 / 12 about the COM, as in the URDF
 
@@ -52,10 +52,10 @@ linear_unit:
   workpiece_offset_m: [0.0, 0.0, 0.0]      # the URDF's own placement
   viscous_friction_Ns_per_m: 0.001        # paper Table 2
   coulomb_friction_N: 0.02                # paper Table 2
-  resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (DESIGN.md)
+  resistance_ohm: 3.0                     # assumed: not given; as the SCARA's j1, j2 motors (docs/design.md)
   back_emf_Vs_per_m: 3.1                  # paper Table 2
   force_constant_N_per_A: 3.12            # paper Table 2
-  stroke_m: 0.8                           # assumed: the X distance from pick to place, paper Table 3 (DESIGN.md)
+  stroke_m: 0.8                           # assumed: the X distance from pick to place, paper Table 3 (docs/design.md)
 
 task:
   via_points_m:                           # in the table frame T, paper Table 3
@@ -66,8 +66,8 @@ task:
     - [-0.2, 0.4, 0.2]
     - [-0.2, 0.4, 0.0]
   via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]  # paper Table 3: table frame
-  via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (DESIGN.md)
-  elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (DESIGN.md)
+  via_points_at_table_start: 3            # paper Fig. 5: the pick half with the table at its start (docs/design.md)
+  elbow_sign: 1.0                         # assumed: the IK branch with q2 > 0 (docs/design.md)
   tool_rpy: []                            # a SCARA's tool keeps its orientation
 
 numerics:

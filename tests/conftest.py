@@ -12,6 +12,7 @@ from pydrake.common.yaml import yaml_dump, yaml_load
 
 from drake_cell.cell.config import CellConfig, load_config
 from drake_cell.cell.plant import Cell
+from drake_cell.numerics.piecewise import PiecewiseSpline, derivative_basis, locate
 
 REPO = Path(__file__).resolve().parents[1]
 # A command's time limit in a test: a guard against a hang, never a speed limit (a loaded machine's `reproduce`
@@ -59,3 +60,11 @@ def write_preset(tmp_path: Path, raw_preset: dict) -> Callable[[Callable[[dict],
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20190220)
+
+
+def evaluate_at(spline: PiecewiseSpline, t: np.ndarray, order: int) -> np.ndarray:
+    """d^order q / dt^order at absolute times t: (len(t), nj), straight from the coefficients (the check's own
+    evaluation, apart from the pipeline's sampling)."""
+    seg, s = locate(spline.breaks, t)
+    basis = derivative_basis(s, order, spline.coeffs.shape[1])  # (nc, n)
+    return np.einsum("kn,nkj->nj", basis, spline.coeffs[seg]) / spline.durations[seg, None] ** order

@@ -20,7 +20,7 @@ def test_paper_preset_loads_with_table_values(cfg):
     assert [m.peak_power_W for m in cfg.motors] == [75.0, 75.0, 50.0]
     assert all(m.torque_constant_Nm_per_A == 0.6 and m.back_emf_Vs_per_rad == 0.6 for m in cfg.motors)
     assert all(m.viscous_friction_Nms_per_rad == 1e-3 and m.coulomb_friction_Nm == 2e-3 for m in cfg.motors)
-    # paper Table 2, DESIGN.md
+    # paper Table 2, docs/design.md
     lu = cfg.linear_unit
     assert (lu.viscous_friction_Ns_per_m, lu.coulomb_friction_N) == (1e-3, 2e-2)
     assert (lu.back_emf_Vs_per_m, lu.force_constant_N_per_A, lu.stroke_m) == (3.1, 3.12, 0.8)
@@ -125,3 +125,48 @@ def test_integer_for_a_float_is_accepted(write_preset):
     """`resistance_ohm: 3` is a number: it loads as 3.0."""
     cfg = load_config(write_preset(_set(["motors", 0, "resistance_ohm"], 3)))
     assert cfg.motors[0].resistance_ohm == 3.0 and isinstance(cfg.motors[0].resistance_ohm, float)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("a: &x [1, 2]\nb: *x\n", "line 1: a YAML anchor or alias (&, *); write the value out"),
+        ("payload_kg: 1.0\npayload_kg: 2.0\n", "line 2: the key 'payload_kg' twice in one mapping"),
+        ("task:\n  elbow_sign: 1\n  elbow_sign: -1\n", "line 3: the key 'elbow_sign' twice in one mapping"),
+        ("x: [{a: 1}, {a: 2}]\n", "unknown key 'x'"),  # the same key in two mappings is no repeat
+    ],
+)
+def test_a_preset_file_is_plain_yaml(tmp_path, text, message):
+    """Aliases expand (a 700-byte "billion laughs" ran to gigabytes) and a repeated key silently takes the last
+    value: both are refused, with the line, before the preset is read."""
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    with pytest.raises(DrakeCellError) as e:
+        load_config(path)
+    assert message in str(e.value) and "\n" not in str(e.value), str(e.value)
+
+
+def test_a_billion_laughs_is_refused_at_once(tmp_path):
+    lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    lines += [
+        f"{k}: &{k} [*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p}]" for p, k in zip("abcdefgh", "bcdefghi", strict=True)
+    ]
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(["unknown_key:", *("  " + line for line in lines)]) + "\n")
+    with pytest.raises(DrakeCellError, match="line 2: a YAML anchor or alias"):
+        load_config(path)
+
+
+def test_a_huge_preset_file_is_refused_before_it_is_read(tmp_path):
+    path = tmp_path / "huge.yaml"
+    path.write_text("# padding\n" * 200_000)
+    with pytest.raises(DrakeCellError, match="MB, expected a preset of at most 1 MB"):
+        load_config(path)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_no_number_of_a_preset_is_nan_or_infinite(cell, value):
+    with pytest.raises(DrakeCellError, match="task.tool_rpy\\[0\\]: expected a finite number"):
+        cell.with_changes({"task.tool_rpy": [value, 0.0, 0.0]})
+    with pytest.raises(DrakeCellError, match="robot.ik_seed\\[1\\]: expected a finite number"):
+        cell.with_changes({"robot.ik_seed": [0.0, value, 0.0]})

@@ -3,7 +3,7 @@ vectorised dynamics against the plant.
 
 The hand model reads the mechanical numbers from the URDF as text (xml.etree), never from Drake:
 link 1 14 kg, COM 0.225 m, Izz 0.23625; link 2 18 kg, COM 0.175 m, Izz 0.18375, L1 = 0.45;
-quill 2 kg on the j3 axis at L2 = 0.35, Izz 1e-4 (paper Table 1, DESIGN.md); reflected rotor
+quill 2 kg on the j3 axis at L2 = 0.35, Izz 1e-4 (paper Table 1, docs/design.md); reflected rotor
 inertia n^2 J_m = 30^2 * 1e-4 = 0.09 on every robot joint; table 5.18 kg (paper Table 2).
 """
 
@@ -19,7 +19,7 @@ from pydrake.multibody.tree import MultibodyForces
 from drake_cell.cell.plant import Cell
 
 DRAKE_NS = "{http://drake.mit.edu}"
-G = 9.81  # DESIGN.md: gravity 9.81 m/s^2 along -z
+G = 9.81  # docs/design.md: gravity 9.81 m/s^2 along -z
 NUM_STATES = 100
 
 
@@ -70,7 +70,7 @@ def hand():
         "Jr": np.array([u["rotor"]["j1"], u["rotor"]["j2"], u["rotor"]["j3"]]),
         "m4": L["table"]["m"],
     }
-    # The numbers the brief and DESIGN.md state: the URDF must hold them.
+    # The numbers the brief and docs/design.md state: the URDF must hold them.
     expected = dict(m1=14.0, c1=0.225, I1=0.23625, m2=18.0, c2=0.175, I2=0.18375, m3=2.0, I3=1e-4)
     expected.update(L1=0.45, L2=0.35, m4=5.18)
     for k, v in expected.items():

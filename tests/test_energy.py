@@ -16,7 +16,7 @@ from drake_cell.pipeline.evaluation import evaluate, evaluate_vector, profiles
 from drake_cell.pipeline.motion import fit_motion
 from drake_cell.timing import Timing
 
-G = 9.81  # DESIGN.md
+G = 9.81  # docs/design.md
 M3 = 2.0  # quill mass, paper Table 1 (link 3)
 FAST = [0.4, 0.4, 0.6, 0.4, 0.4]  # T = 2.2 s
 SLOW = [0.5, 0.5, 1.2, 0.5, 0.5]  # T = 3.2 s

@@ -148,7 +148,7 @@ def _table_frame_path(model, rec, t):
     prof = profiles(model, evaluate_vector(model, model.vector(rec.timing)), t)
     q1, q2, q3 = prof["q"].T
     L1, L2 = 0.45, 0.35  # paper Table 1
-    x = L1 * np.cos(q1) + L2 * np.cos(q1 + q2) - prof["q4"]  # the table slides along +X (DESIGN.md)
+    x = L1 * np.cos(q1) + L2 * np.cos(q1 + q2) - prof["q4"]  # the table slides along +X (docs/design.md)
     y = L1 * np.sin(q1) + L2 * np.sin(q1 + q2)
     return np.column_stack([x, y, q3])
 

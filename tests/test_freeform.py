@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import PRESET
+from conftest import PRESET, evaluate_at
 from pydrake.math import RigidTransform
 
 import drake_cell.cli as cli
@@ -18,7 +18,7 @@ from drake_cell import Case, DrakeCellError, Solution, evaluate, optimize
 from drake_cell.case import DRIVES
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.drives import motor_samples
-from drake_cell.numerics.piecewise import PiecewiseSpline, evaluate_at
+from drake_cell.numerics.piecewise import PiecewiseSpline
 from drake_cell.optimization.solve import optimize_model
 from drake_cell.optimization.tangencies import (
     TANGENCY_WATCH_CHECKS,

@@ -5,20 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import evaluate_at
 
-from drake_cell.numerics.piecewise import PiecewiseSpline, derivative_basis, locate
 from drake_cell.trajectories.spline434 import fit_434
 
 NJ = 3
 TOL = 1e-9
-
-
-def evaluate_at(spline: PiecewiseSpline, t: np.ndarray, order: int) -> np.ndarray:
-    """d^order q / dt^order at absolute times t: (len(t), nj), straight from the coefficients (the check's own
-    evaluation, apart from the pipeline's sampling)."""
-    seg, s = locate(spline.breaks, t)
-    basis = derivative_basis(s, order, spline.coeffs.shape[1])  # (nc, n)
-    return np.einsum("kn,nkj->nj", basis, spline.coeffs[seg]) / spline.durations[seg, None] ** order
 
 
 def random_problem(rng: np.random.Generator, N: int):

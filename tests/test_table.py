@@ -12,10 +12,10 @@ from drake_cell.errors import DrakeCellError
 from drake_cell.timing import check_accel_time
 from drake_cell.trajectories.double_s import DoubleS, LinearUnitModel, table_energy
 
-H = 0.8  # stroke, DESIGN.md
+H = 0.8  # stroke, docs/design.md
 CASES = [(0.8, 2.2, 2.2 / 3), (0.8, 3.0, 1.5), (0.8, 3.0, 0.05), (0.5, 1.0, 0.2), (1.3, 4.0, 0.01)]
 
-# Paper Table 2 (R assumed 3 ohm, DESIGN.md), and an exaggerated-friction unit in which every term of
+# Paper Table 2 (R assumed 3 ohm, docs/design.md), and an exaggerated-friction unit in which every term of
 # Eq. 7 weighs (with the paper's tiny f_v and F_c, typos in their terms would hide below 1e-6).
 PAPER_LU = LinearUnitModel(mass=5.18, viscous=1e-3, coulomb=2e-2, resistance=3.0, force_constant=3.12, back_emf=3.1)
 ROUGH_LU = LinearUnitModel(mass=5.18, viscous=7.0, coulomb=4.0, resistance=3.0, force_constant=3.12, back_emf=3.1)

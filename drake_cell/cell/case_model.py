@@ -77,13 +77,13 @@ class CaseModel:
     drive: DriveModel
     linear_unit: LinearUnitModel
     plan: ViaPlan
-    fixed_targets: np.ndarray | None  # the joint targets (N, 3) when they do not depend on the timing
+    fixed_targets: np.ndarray | None  # the joint targets (N, num_joints) when they do not depend on the timing
     piece_nodes: np.ndarray  # Gauss-Legendre rule of each smooth piece of the energy integral, on [0, 1]
     piece_weights: np.ndarray
     solver_nodes: np.ndarray  # Gauss-Legendre nodes of the solver's grid of the peaks, per segment
     min_segment_time_s: float
     limits: Peaks
-    position_limits: np.ndarray  # (2, 3) the URDF's lower and upper joint limits
+    position_limits: np.ndarray  # (2, num_joints) the URDF's lower and upper joint limits
     control_points: int | None = (
         None  # K of the free-form B-spline (drake_cell.trajectories.bspline); None: the 434 spline
     )

@@ -12,11 +12,15 @@ import typing
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from drake_cell.errors import PresetError
 from drake_cell.timing import MAX_DURATION_S
 
+# A preset file's size: the shipped ones are 4-6 kB; a file of a megabyte is no preset, and is refused before
+# it is parsed (a 50 MB file took over a minute).
+MAX_PRESET_BYTES = 1_000_000
 MAX_ROBOT_JOINTS = 7
 # Field metadata tags for the value checks.
 POSITIVE = {"check": "positive"}
@@ -176,6 +180,8 @@ def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
     elif schema is float:
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             raise PresetError(f"{where}: expected a number, got {raw!r}")
+        if not math.isfinite(raw):
+            raise PresetError(f"{where}: expected a finite number, got {raw!r}")
     elif schema is int:
         if isinstance(raw, bool) or not isinstance(raw, int):
             raise PresetError(f"{where}: expected an integer, got {raw!r}")
@@ -292,15 +298,50 @@ def _python(value: typing.Any) -> typing.Any:
 
 
 def load_config(path: str | Path) -> CellConfig:
-    """Loads and validates a preset YAML; raises PresetError naming the bad field."""
+    """Loads and validates a preset YAML; raises PresetError naming the bad field. The file is bounded
+    (MAX_PRESET_BYTES) and read as plain YAML first: no anchor or alias (a few hundred bytes of aliases expand
+    to gigabytes), no key twice in a mapping (YAML keeps the last one silently)."""
     path = Path(path)
     if not path.is_file():
         raise PresetError(f"{path}: no such preset file")
+    size = path.stat().st_size
+    if size > MAX_PRESET_BYTES:
+        raise PresetError(f"{path}: {size / 1e6:.3g} MB, expected a preset of at most {MAX_PRESET_BYTES / 1e6:g} MB")
     try:
-        raw = yaml_load(filename=str(path))
+        text = path.read_text()
+        _check_plain_yaml(text, path)
+        raw = yaml_load(data=text)
+    except PresetError:
+        raise
     except Exception as e:  # the YAML parser's own message
-        raise PresetError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+        raise PresetError(f"{path}: not valid YAML ({(str(e).splitlines() or [type(e).__name__])[0]})") from None
     return config_from_dict(raw, path.parent)
+
+
+def _check_plain_yaml(text: str, path: Path) -> None:
+    """PresetError at the first anchor, alias or repeated mapping key of a YAML text (its line named)."""
+    open_nodes: list[list] = []  # per open collection: [is a mapping, its keys so far, the next node is a key]
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        line = event.start_mark.line + 1
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+            raise PresetError(f"{path}: line {line}: a YAML anchor or alias (&, *); write the value out")
+        if isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            open_nodes.pop()
+            continue
+        if not isinstance(event, (yaml.ScalarEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            continue
+        if open_nodes and open_nodes[-1][0]:
+            parent = open_nodes[-1]
+            if parent[2]:
+                key = event.value if isinstance(event, yaml.ScalarEvent) else None
+                if key is not None and key in parent[1]:
+                    raise PresetError(f"{path}: line {line}: the key {key!r} twice in one mapping")
+                parent[1].add(key)
+            parent[2] = not parent[2]
+        if isinstance(event, yaml.MappingStartEvent):
+            open_nodes.append([True, set(), True])
+        elif isinstance(event, yaml.SequenceStartEvent):
+            open_nodes.append([False, set(), False])
 
 
 def validated(cfg: CellConfig) -> CellConfig:

@@ -1,6 +1,6 @@
-"""The SCARA's drives: motor torque, current, voltage and power (Eqs. 1-4), vectorised over samples.
+"""The robot's drives, one a joint: motor torque, current, voltage and power (Eqs. 1-4), vectorised over samples.
 
-Motor side (DESIGN.md): tau_m = tau_joint / n + f_v n qd + F_c sign(qd), where
+Motor side (docs/design.md): tau_m = tau_joint / n + f_v n qd + F_c sign(qd), where
 tau_joint comes from the plant's inverse dynamics (which already holds the
 reflected rotor inertia n^2 J_m); I = tau_m / k_t (Eq. 2); V = R I + k_b n qd
 (Eq. 3, no inductance); P = V I (Eq. 4).

@@ -42,6 +42,10 @@ from drake_cell.cell.presets import preset_path
 from drake_cell.errors import PresetError, TaskError
 from drake_cell.numerics.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
 
+# A URDF's size: the shipped cells' are 7-10 kB, published arms' (meshes apart) tens of kB; a file of 16 MB is
+# no robot description.
+MAX_URDF_BYTES = 16_000_000
+
 
 @dc.dataclass(frozen=True)
 class RobotDynamics:
@@ -58,7 +62,10 @@ class RobotDynamics:
 def check_urdf(urdf: Path) -> None:
     """What Drake's parser would take with a warning or a crash: a non-finite number in any attribute (it reads
     "nan" and "inf"), a negative mass or an impossible inertia of a link, a joint's lower limit above its upper.
-    PresetError naming the element otherwise."""
+    PresetError naming the element otherwise; a file above MAX_URDF_BYTES is refused before it is parsed."""
+    size = urdf.stat().st_size
+    if size > MAX_URDF_BYTES:
+        raise PresetError(f"{urdf.name}: {size / 1e6:.3g} MB, expected a URDF of at most {MAX_URDF_BYTES / 1e6:g} MB")
     try:
         root = ET.parse(urdf).getroot()
     except ET.ParseError as e:

@@ -84,7 +84,7 @@ class ViaPlan:
     def joint_targets(
         self, x: np.ndarray, gradient: bool = False, clamp: bool = False
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """The via-points in joint space (N, 3), and d q / dx (nvar, N, 3) if asked.
+        """The via-points in joint space (N, num_joints), and d q / dx (nvar, N, num_joints) if asked.
 
         Raises DrakeCellError on a via-point out of reach; with ``clamp`` (inside the solver, which
         constrains the reach) the IK is clamped at the edge of the workspace instead."""

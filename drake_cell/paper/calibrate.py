@@ -3,7 +3,7 @@
 The values are bounded to physically plausible ranges (each with its reason, below)
 and found by least squares on the relative errors of the paper's eight headline
 numbers: the least energy and its cycle time for the robot alone and the redundant
-cell, with and without regeneration (DESIGN.md). The result is written as
+cell, with and without regeneration (docs/design.md). The result is written as
 models/paper_calibrated.yaml, a copy of the literal preset with the identified values
 (source: identified by drake-cell calibrate) and the residuals.
 """

@@ -1,4 +1,4 @@
-"""The claims of the paper's text (DESIGN.md), checked on a study's results.
+"""The claims of the paper's text (docs/design.md), checked on a study's results.
 
 Each check returns a Claim: whether it holds, and the numbers behind the verdict.
 The results are per case ("regen", "non_regen"): the sweeps and the free-cycle-time
@@ -143,7 +143,7 @@ def table_regeneration_negligible(
 
 
 def all_claims(sweeps, optima, regenerated) -> list[Claim]:
-    """Every claim of the text, in the order of DESIGN.md: from the sweeps and optima per case and
+    """Every claim of the text, in the order of docs/design.md: from the sweeps and optima per case and
     configuration, and the table's regenerated energy per case."""
     return [
         redundant_always_better(sweeps),

@@ -42,12 +42,12 @@ class Evaluation:
     case: Case
     timing: Timing
     joint_names: tuple[str, ...]
-    energy_per_motor_J: np.ndarray  # (3,)
+    energy_per_motor_J: np.ndarray  # (num_joints,)
     energy_table_J: float
     peaks: Peaks
     limits: Peaks
-    joint_range: np.ndarray  # (2, 3) lowest and highest position of each joint over the cycle
-    position_limits: np.ndarray  # (2, 3) the URDF's lower and upper limits (not a constraint of Eq. 22)
+    joint_range: np.ndarray  # (2, num_joints) lowest and highest position of each joint over the cycle
+    position_limits: np.ndarray  # (2, num_joints) the URDF's lower and upper limits (not a constraint of Eq. 22)
     robot_trajectory: PiecewisePolynomial | BsplineTrajectory
     table_trajectory: DoubleSTrajectory | None
 
@@ -78,7 +78,7 @@ class Evaluation:
 
     @property
     def via_q(self) -> np.ndarray:
-        """The joint positions (N, 3) at the via-point times."""
+        """The joint positions (N, num_joints) at the via-point times."""
         return self.robot_trajectory.vector_values(self.timing.via_times_s.tolist()).T
 
     @property
