@@ -12,9 +12,10 @@ The nouns::
 Every error caused by the input is a :class:`DrakeCellError` (a ValueError) with a one-line message.
 """
 
-from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING
+
+from drake_cell.lazy import lazy_exports
 
 if TYPE_CHECKING:  # what a type checker sees of the lazy names below
     from drake_cell.case import Case, Drives
@@ -76,13 +77,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        value = getattr(import_module(_EXPORTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'drake_cell' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

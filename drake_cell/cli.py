@@ -28,17 +28,33 @@ from drake_cell.optimization.backends import BACKENDS
 from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.optimization.solution import Solution
 from drake_cell.optimization.solve import optimize
-from drake_cell.output import check_writable
+from drake_cell.output import check_distinct, check_writable
+from drake_cell.paper import DEFAULT_WORKERS
 from drake_cell.paper.layout import DEFAULT_GRID, LayoutGrid
 from drake_cell.pipeline.evaluation import Evaluation, evaluate
 from drake_cell.timing import PAPER_CYCLE_TIME_RANGE_S, Timing
 from drake_cell.trajectories.bspline import TRAJECTORIES
 
 
+def number(text: str) -> float:
+    """A number of the command line, as float() reads it but for Python's digit separators: '0_6' is a typo,
+    not 6 (argparse names the option and the value where this raises)."""
+    if "_" in text:
+        raise ValueError(text)
+    return float(text)
+
+
+def whole_number(text: str) -> int:
+    """A whole number of the command line (no digit separators, as number())."""
+    if "_" in text:
+        raise ValueError(text)
+    return int(text)
+
+
 def parse_floats(text: str, what: str) -> list[float]:
     """'1,2.5,3' -> [1.0, 2.5, 3.0]; DrakeCellError naming ``what`` otherwise."""
     try:
-        return [float(v) for v in text.split(",") if v.strip()]
+        return [number(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise DrakeCellError(f"{what}: expected comma-separated numbers, got {text!r}") from None
 
@@ -155,12 +171,15 @@ def format_solution(s: Solution) -> str:
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:
+    if not args.free_cycle_time and (args.t_min is not None or args.t_max is not None):
+        option = "--t-min" if args.t_min is not None else "--t-max"
+        raise DrakeCellError(f"{option}: a bound of --free-cycle-time, not of --cycle-time {args.cycle_time:g}")
     cell, case = Cell.from_yaml(args.config), case_from_args(args)
     if args.free_cycle_time:
-        rec = optimize(
-            cell, case, cycle_time_range=(args.t_min, args.t_max), solver=args.solver, trajectory=args.trajectory
-        )
-        what = f"cycle time in [{args.t_min:g}, {args.t_max:g}] s"
+        t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
+        t_min, t_max = t_min if args.t_min is None else args.t_min, t_max if args.t_max is None else args.t_max
+        rec = optimize(cell, case, cycle_time_range=(t_min, t_max), solver=args.solver, trajectory=args.trajectory)
+        what = f"cycle time in [{t_min:g}, {t_max:g}] s"
     else:
         rec = optimize(cell, case, cycle_time=args.cycle_time, solver=args.solver, trajectory=args.trajectory)
         what = f"cycle time {args.cycle_time:g} s"
@@ -174,11 +193,17 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    rng = SweepRange.from_arguments(args)
+    sweep_range = SweepRange.from_arguments(args)
     check_writable(args.output)
+    check_distinct(args.output, preset_path(args.config))
     case = case_from_args(args)
     result = sweep(
-        Cell.from_yaml(args.config), case, rng, args.solver, progress=sys.stderr.isatty(), trajectory=args.trajectory
+        Cell.from_yaml(args.config),
+        case,
+        sweep_range,
+        args.solver,
+        progress=sys.stderr.isatty(),
+        trajectory=args.trajectory,
     )
     label = case.label if args.trajectory == "434" else f"{case.label}, {args.trajectory}"
     write_sweep_csv({label: result}, args.output)
@@ -214,6 +239,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
     check_frame_rate(args.fps)
     check_writable(args.output)
+    check_distinct(args.output, *args.optimum)
     optima = [load_optimum(p) for p in args.optimum]
     try:
         out = export_animation(optima, Path(args.output), args.label or None, args.fps)
@@ -230,6 +256,7 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
     from drake_cell.render.export import check_rate, trajectory_csv
 
     rate, out = check_rate(args.rate), check_writable(args.output)
+    check_distinct(out, args.optimum)
     cell, evaluation = load_optimum(args.optimum)
     text = trajectory_csv(cell, evaluation, rate)
     try:
@@ -268,6 +295,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from drake_cell.paper.calibrate import UNKNOWNS, calibrate, calibrated_yaml
 
     out, literal = check_writable(args.output), preset_path(args.literal)
+    if out.exists() and not out.is_file():  # the fit record is written beside it
+        raise DrakeCellError(f"{out}: expected a regular file for the calibrated preset")
+    check_distinct(out, literal)
     record = check_writable(Path(args.output).with_suffix(".fit.json"))
     config, fit = calibrate(literal, args.max_evaluations)
     write_atomic(out, calibrated_yaml(literal.read_text(), config, fit))
@@ -292,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="energy and peaks of one timing")
     add_case_arguments(p)
     p.add_argument("--segment-times", required=True, help="T1,...,T(N-1) in s")
-    p.add_argument("--accel-time", type=float, default=None, help="table acceleration time t_a in s (default T/3)")
+    p.add_argument("--accel-time", type=number, default=None, help="table acceleration time t_a in s (default T/3)")
     p.set_defaults(func=cmd_evaluate)
 
     def solve_options(p: argparse.ArgumentParser) -> None:
@@ -310,20 +340,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("optimize", help="energy-optimal timing for a cycle time, or the optimal cycle time")
     solve_options(p)
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--cycle-time", type=float, help="T in s")
+    g.add_argument("--cycle-time", type=number, help="T in s")
     g.add_argument("--free-cycle-time", action="store_true", help="T is a decision variable too")
     t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
     p.add_argument(
-        "--t-min", type=float, default=t_min, help=f"lower bound of T with --free-cycle-time (s; default {t_min:g})"
+        "--t-min", type=number, default=None, help=f"lower bound of T with --free-cycle-time (s; default {t_min:g})"
     )
     p.add_argument(
-        "--t-max", type=float, default=t_max, help=f"upper bound of T with --free-cycle-time (s; default {t_max:g})"
+        "--t-max", type=number, default=None, help=f"upper bound of T with --free-cycle-time (s; default {t_max:g})"
     )
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="the optimum at each T from long to short (Figs. 2, 7)")
     solve_options(p)
-    SweepRange.add_arguments(p)
+    SweepRange.add_arguments(p, number)
     p.add_argument("-o", "--output", required=True, help="CSV file to write")
     p.set_defaults(func=cmd_sweep)
 
@@ -331,19 +361,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("optimum", nargs="+", help="optimum JSON (drake-cell optimize --json); several side by side")
     p.add_argument("-o", "--output", required=True, help="the HTML file to write")
     p.add_argument("--label", action="append", help="a label per optimum, in order (default: from its case)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second of trajectory time (default 30)")
+    p.add_argument("--fps", type=number, default=30.0, help="frames per second of trajectory time (default 30)")
     p.set_defaults(func=cmd_animate)
 
     p = sub.add_parser("trajectory", help="an optimum's joint motion at a fixed rate, as CSV for a controller")
     p.add_argument("optimum", help="optimum JSON (drake-cell optimize --json)")
-    p.add_argument("--rate", type=float, required=True, help="samples per second (Hz)")
+    p.add_argument("--rate", type=number, required=True, help="samples per second (Hz)")
     p.add_argument("-o", "--output", required=True, help="the CSV file to write")
     p.set_defaults(func=cmd_trajectory)
 
     p = sub.add_parser("reproduce", help="the paper's study end to end, both presets, into a folder")
     p.add_argument("-o", "--output", default="results", help="output folder (default results)")
-    SweepRange.add_arguments(p)
-    p.add_argument("--workers", type=int, default=2, help="processes (default 2, the machine's cores)")
+    SweepRange.add_arguments(p, number)
+    p.add_argument(
+        "--workers", type=whole_number, default=DEFAULT_WORKERS,
+        help=f"processes (default {DEFAULT_WORKERS}; at most the machine's cores)",
+    )  # fmt: skip
     p.add_argument("--no-animation", action="store_true", help="skip the Meshcat HTML animations")
     p.add_argument("--paper-only", action="store_true", help="the paper's study alone (no section beyond it)")
     p.add_argument(
@@ -358,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "-o", "--output", default=str(MODELS_DIR / "paper_calibrated.yaml"), help="calibrated preset to write"
     )
-    p.add_argument("--max-evaluations", type=int, default=40, help="model evaluations of the least squares")
+    p.add_argument("--max-evaluations", type=whole_number, default=40, help="model evaluations of the least squares")
     p.set_defaults(func=cmd_calibrate)
     return parser
 
@@ -387,6 +420,11 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader of stdout went away (e.g. `| head -1`): end quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the flush at exit writes nowhere
         return 0
+    except OSError as e:  # an I/O failure, most often of the standard output (`> /dev/full`): not the user's input
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more is written there
+        where = e.filename or "the standard output"
+        print(f"drake-cell {args.command}: error: cannot write {where} ({e.strerror or e})", file=sys.stderr)
+        return 1
     except BaseException as e:
         if isinstance(e, KeyboardInterrupt) or interrupts:  # a solver may wrap the interrupt in its own error
             terminated = signal.SIGTERM in interrupts

@@ -20,3 +20,18 @@ class TaskError(DrakeCellError):
 
 class InfeasibleError(DrakeCellError):
     """A request that no motion meets: a cycle time too short for the drives' limits or the minimum segment time."""
+
+
+def expect_type(value: object, expected: type | tuple[type, ...], what: str) -> None:
+    """DrakeCellError unless ``value`` is an instance of ``expected``: a wrong type at the Python API's boundary,
+    named as the command line names a wrong option (``what``: the argument's name)."""
+    if isinstance(value, expected) and not (isinstance(value, bool) and bool not in _types(expected)):
+        return
+    names = " or ".join(t.__name__ for t in _types(expected))
+    shown = repr(value)
+    shown = shown if len(shown) <= 60 else shown[:57] + "..."
+    raise DrakeCellError(f"{what}: expected {names}, got {type(value).__name__} {shown}")
+
+
+def _types(expected: type | tuple[type, ...]) -> tuple[type, ...]:
+    return expected if isinstance(expected, tuple) else (expected,)

@@ -57,11 +57,20 @@ def merge_json(path: str | Path, entries: dict) -> dict:
     return current
 
 
+def check_distinct(output: str | Path, *inputs: str | Path) -> None:
+    """DrakeCellError if the output path is one of the inputs (writing it would overwrite that input)."""
+    out = Path(output).resolve()
+    for given in inputs:
+        if Path(given).resolve() == out:
+            raise DrakeCellError(f"{output}: the output is also an input ({given}); expected another path")
+
+
 def check_writable(path: str | Path, folder: bool = False) -> Path:
     """``path`` if a file (or, with ``folder``, a folder) can be written there; DrakeCellError naming it otherwise.
 
     Checked before any work, without leaving anything behind: the path is not a folder (not a file, for a
-    folder), and the nearest existing folder above it takes a new file (the missing ones are created then).
+    folder), and the folder it goes in exists (a missing one is a typo more often than a wish: it is not
+    created) and takes a new file.
     """
     path = Path(path)
     if folder and path.exists() and not path.is_dir():
@@ -69,10 +78,10 @@ def check_writable(path: str | Path, folder: bool = False) -> Path:
     if not folder and path.is_dir():
         raise DrakeCellError(f"{path}: expected a file name, it is a folder")
     above = Path(os.path.abspath(path)).parent
-    while not above.exists():
-        above = above.parent
+    if not above.exists():
+        raise DrakeCellError(f"{path}: no folder {above} to write it in (create it first)")
     if not above.is_dir():
-        raise DrakeCellError(f"{path}: cannot create a folder under {above}, a file")
+        raise DrakeCellError(f"{path}: {above} is a file, not a folder")
     try:
         with tempfile.TemporaryFile(dir=above):
             pass

@@ -34,6 +34,11 @@ class Timing:
     accel_time_s: float | None = None
 
     def __post_init__(self):
+        values = [*np.ravel(np.asarray(self.segment_times_s, dtype=object)), self.accel_time_s]
+        if any(isinstance(v, (bool, np.bool_)) for v in values):
+            raise DrakeCellError(
+                f"timing: expected numbers in s, got {self.segment_times_s!r} and t_a {self.accel_time_s!r} (a boolean)"
+            )
         try:
             T = tuple(float(t) for t in np.ravel(np.asarray(self.segment_times_s, dtype=float)))
             ta = None if self.accel_time_s is None else float(self.accel_time_s)

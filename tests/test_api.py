@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import drake_cell
-from drake_cell import Case, Cell, DrakeCellError, Solution, Status, Timing, evaluate, optimize
+from drake_cell import Case, Cell, DrakeCellError, Solution, Status, Timing, evaluate, optimize, sweep
 from drake_cell.cell.case_model import CaseModel
 
 REPO = Path(__file__).resolve().parents[1]
@@ -248,4 +248,36 @@ def test_no_motion_beyond_the_limits_is_exported_for_a_controller(cell, tmp_path
 def test_optimize_checks_its_arguments_with_one_line(cell, kwargs, message):
     with pytest.raises(DrakeCellError) as e:
         optimize(cell, Case(), **kwargs)
+    assert str(e.value).startswith(message) and "\n" not in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda cell: evaluate(cell, Case(), (0.6,) * 5), "timing: expected Timing, got tuple"),
+        (lambda cell: evaluate("paper_literal", Case(), Timing((0.6,) * 5)), "cell: expected Cell, got str"),
+        (lambda cell: evaluate(cell, None, Timing((0.6,) * 5)), "case: expected Case, got NoneType"),
+        (lambda cell: evaluate(cell, Case(), Timing((0.6,) * 5), bspline="curve"), "bspline: expected"),
+        (lambda cell: optimize(None, Case(), cycle_time=3.0), "cell: expected Cell, got NoneType"),
+        (lambda cell: optimize(cell, "redundant", cycle_time=3.0), "case: expected Case, got str"),
+        (lambda cell: optimize(cell, Case(), cycle_time=3.0, starts=[]), "starts: expected Mapping, got list"),
+        (lambda cell: optimize(cell, Case(), cycle_time=3.0, starts={}), "starts: expected at least one start"),
+        (lambda cell: optimize(cell, Case(), cycle_time=3.0, starts={"a": (0.6,) * 5}), "starts['a']: expected Timing"),
+        (lambda cell: sweep(cell, Case(), (7.0, 2.0, 0.1)), "sweep_range: expected SweepRange, got tuple"),
+        (lambda cell: Cell({"name": "x"}), "config: expected CellConfig, got dict"),
+        (lambda cell: Cell.from_yaml(None), "path: expected str or Path, got NoneType"),
+        (lambda cell: Cell.from_dict("paper_literal"), "data: expected dict, got str"),
+        (lambda cell: cell.with_changes({123: 1}), "changes: a dotted path: expected str, got int"),
+        (lambda cell: cell.with_changes([("payload_kg", 1.0)]), "changes: expected Mapping, got list"),
+        (lambda cell: Timing((0.6,) * 5, True), "timing: expected numbers in s"),
+        (lambda cell: Case(robot_only="yes"), "case.robot_only: expected true or false"),
+        (lambda cell: Case(drives=None), "drives 'None': expected one of regenerative, per-drive, shared-bus"),
+        (lambda cell: Case(via_timing="later"), "via timing 'later': expected one of paper, synchronized"),
+    ],
+)
+def test_the_python_api_checks_its_arguments_with_the_clis_one_line_errors(cell, call, message):
+    """What a notebook passes by mistake: each a DrakeCellError naming the argument, never Python's own error from
+    deep inside (it was `'tuple' object has no attribute 'check'`, numpy's TypeError, an unpacking error)."""
+    with pytest.raises(DrakeCellError) as e:
+        call(cell)
     assert str(e.value).startswith(message) and "\n" not in str(e.value), str(e.value)

@@ -394,6 +394,9 @@ def test_optimize_and_trajectory_commands(tmp_path, capsys, optima):
     optimum = tmp_path / "optimum.json"
     optimum.write_text(json.dumps(data))
     out = tmp_path / "deep" / "trajectory.csv"
+    assert cli.main(["trajectory", str(optimum), "--rate", "250", "-o", str(out)]) == 2  # no folder "deep"
+    assert "no folder" in capsys.readouterr().err and not out.parent.exists()
+    out.parent.mkdir()
     assert cli.main(["trajectory", str(optimum), "--rate", "250", "-o", str(out)]) == 0
     lines = out.read_text().splitlines()
     assert lines[0].startswith("t [s],q j1 [rad],q j2 [rad],q j3 [m],q j4 [m],qd j1 [rad/s]")

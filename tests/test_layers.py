@@ -18,7 +18,14 @@ from conftest import REPO
 
 PACKAGE = REPO / "drake_cell"
 LAYERS = [  # bottom to top
-    {"drake_cell.errors", "drake_cell.case", "drake_cell.timing", "drake_cell.output", "drake_cell.interrupt"},
+    {
+        "drake_cell.errors",
+        "drake_cell.case",
+        "drake_cell.timing",
+        "drake_cell.output",
+        "drake_cell.interrupt",
+        "drake_cell.lazy",
+    },
     {"drake_cell.numerics"},
     {"drake_cell.trajectories"},
     {"drake_cell.cell"},

@@ -7,6 +7,7 @@ leaving no process of its group behind and the earlier results as they were.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -70,24 +71,25 @@ def _group(pgid: int) -> list[str]:
     return [f"{pid} {cmd[:120]}" for pid, _, group, cmd in _processes() if group == pgid]
 
 
-def catches_sigint(pid: int) -> bool:
-    """Whether the process has its own SIGINT handler installed (Linux: SigCgt in /proc/PID/status): its imports
-    are done and its command runs. (A fixed delay is not enough: under a loaded machine's imports, a process
-    started ignoring SIGINT lost the signal and ran to the end.)"""
+def handles_signals(pid: int) -> bool:
+    """Whether the command line's own signal handlers are installed (Linux: SigCgt in /proc/PID/status): its
+    imports are done and its command runs. Python catches SIGINT from its start, so the bit that tells is
+    SIGTERM's, which only the command line catches. (A fixed delay is not enough: under a loaded machine's, or
+    a fresh clone's, imports, a signal came before the handler and ended the process by Python's own.)"""
     try:
         status = Path(f"/proc/{pid}/status").read_text()
     except OSError:
         return False
     caught = next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:"))
-    return bool(int(caught, 16) & (1 << (signal.SIGINT - 1)))
+    return bool(int(caught, 16) & (1 << (signal.SIGTERM - 1)))
 
 
 def handler_installed(then_s: float):
-    """When to interrupt: ``then_s`` after the process installed its SIGINT handler."""
+    """When to interrupt: ``then_s`` after the command line installed its signal handlers."""
     since = []
 
     def ready(pid: int) -> bool:
-        if not since and catches_sigint(pid):
+        if not since and handles_signals(pid):
             since.append(time.monotonic())
         return bool(since) and time.monotonic() - since[0] >= then_s
 
@@ -378,6 +380,11 @@ def test_an_interrupted_run_leaves_the_earlier_folder_untouched(tmp_path, swap, 
 
 
 def test_a_new_folder_is_made_and_foreign_folders_are_refused(tmp_path):
+    with pytest.raises(DrakeCellError, match="no folder .* to write it in"):  # a missing parent is a typo
+        with dio.replaced_folder(tmp_path / "a" / "results", "summary.json"):
+            pass
+    assert not (tmp_path / "a").exists()
+    (tmp_path / "a").mkdir()
     with dio.replaced_folder(tmp_path / "a" / "results", "summary.json") as new:
         (new / "summary.json").write_text("{}\n")
     assert _files(tmp_path / "a" / "results") == {"summary.json": b"{}\n"}
@@ -606,3 +613,43 @@ def test_an_interrupt_a_solver_swallowed_ends_the_next_solve(cell):
     finally:
         drake_cell.interrupt.clear()
     assert TimingProblem(model, cycle_time=3.0).solve(x0).success  # cleared, the next solve runs
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["evaluate", "paper_literal", "--segment-times", "0_6,0.6,0.6,0.6,0.6"], "--segment-times: expected comma"),
+        (["optimize", "paper_literal", "--cycle-time", "3_0"], "argument --cycle-time: invalid number value: '3_0'"),
+        (["optimize", "paper_literal", "--cycle-time", "3", "--t-min", "0.8"], "--t-min: a bound of --free-cycle"),
+        (["reproduce", "--workers", "1000", "-o", "{tmp}/r"], "workers: expected 1 to"),
+        (["reproduce", "--layout-grid", "1000x1000x1000", "-o", "{tmp}/r"], "1000000000 placements, expected at most"),
+        (["sweep", "{tmp}/mine.yaml", "-o", "{tmp}/mine.yaml"], "the output is also an input"),
+        (["sweep", "paper_literal", "-o", "{tmp}/no/such/folder/s.csv"], "no folder"),
+        (["calibrate", "-o", "/dev/full"], "/dev/full: expected a regular file for the calibrated preset"),
+    ],
+)
+def test_quiet_surprises_are_one_line_errors_before_any_work(tmp_path, capsys, no_work, write_preset, argv, message):
+    """Each a surprise a user hit: a digit separator read as a number (0_6 is 6 to Python), an option of another
+    mode taken silently, a bound-less worker count or grid, an output over its own input, a folder created for a
+    typo, a calibration computed for minutes before its write fails."""
+    mine = write_preset(lambda raw: None)
+    before = mine.read_bytes()
+    argv = [a.replace("{tmp}/mine.yaml", str(mine)).replace("{tmp}", str(tmp_path)) for a in argv]
+    with pytest.raises(SystemExit) if "invalid number" in message else contextlib.nullcontext():  # argparse's
+        assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert mine.read_bytes() == before
+
+
+@pytest.mark.parametrize("json_flag", [["--json"], []], ids=["json", "text"])
+def test_a_full_standard_output_is_one_line_and_exit_code_1(json_flag):
+    with open("/dev/full", "w") as full:
+        r = subprocess.run(
+            _command("evaluate", str(PRESET), "--segment-times", "0.8,0.8,0.8,0.8,0.8", *json_flag),
+            cwd=REPO, env=_env(), stdout=full, stderr=subprocess.PIPE, text=True, timeout=HANG_S,
+        )  # fmt: skip
+    assert (
+        r.returncode == 1
+        and r.stderr == "drake-cell evaluate: error: cannot write the standard output (No space left on device)\n"
+    ), r.stderr

@@ -102,7 +102,8 @@ def test_scara_tau_and_jacobians(scara, rng):
     J_symbolic = symbolic(q, v, a)
     np.testing.assert_allclose(J, J_symbolic, rtol=1e-12, atol=1e-12 * np.max(np.abs(J_symbolic)))
     assert_jacobians_match_differences(J, central_differences(cell.dynamics.tau, q, v, a))
-    np.testing.assert_allclose(cell.dynamics.jacobians(q, v, a), J, rtol=1e-12, atol=1e-12 * np.max(np.abs(J)))
+    J_again = cell.dynamics.tau_and_jacobians(q, v, a)[1]
+    np.testing.assert_allclose(J_again, J, rtol=1e-12, atol=1e-12 * np.max(np.abs(J)))
 
 
 def test_six_axis_tau_and_jacobians(six_axis, rng):
@@ -129,7 +130,7 @@ def test_six_axis_cell_dynamics_are_the_plants(rng):
     tau = cell.dynamics.tau(q, v, a)
     assert_tau_is_the_plants(tau, plant_tau(cell.plant, cell.context, cell.robot_joints, q, v, a))
     assert_jacobians_match_differences(
-        cell.dynamics.jacobians(q, v, a), central_differences(cell.dynamics.tau, q, v, a)
+        cell.dynamics.tau_and_jacobians(q, v, a)[1], central_differences(cell.dynamics.tau, q, v, a)
     )
 
 

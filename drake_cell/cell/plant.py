@@ -39,7 +39,7 @@ from pydrake.systems.framework import Context
 from drake_cell.cell.config import CellConfig, config_from_dict, config_to_dict, load_config, validated, with_changes
 from drake_cell.cell.kinematics import ScaraKinematics, SerialKinematics, is_scara, joint_axis_W
 from drake_cell.cell.presets import preset_path
-from drake_cell.errors import PresetError, TaskError
+from drake_cell.errors import PresetError, TaskError, expect_type
 from drake_cell.numerics.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
 
 # A URDF's size: the shipped cells' are 7-10 kB, published arms' (meshes apart) tens of kB; a file of 16 MB is
@@ -295,6 +295,8 @@ class Cell:
     """
 
     def __init__(self, config: CellConfig):
+        """The cell of a preset built or changed in code (validated as loading its file would be)."""
+        expect_type(config, CellConfig, "config")
         self._build(validated(config))
 
     @classmethod
@@ -342,18 +344,48 @@ class Cell:
     @classmethod
     def from_yaml(cls, path: str | Path) -> Cell:
         """The cell of a preset YAML file (its URDF is found relative to the file), or of a packaged preset
-        by name: ``Cell.from_yaml("paper_literal")``."""
+        by name: ``Cell.from_yaml("paper_literal")``.
+
+        Args:
+            path: the preset's path, or a packaged preset's name (PACKAGED_PRESETS).
+
+        Raises:
+            PresetError: naming the file, its line or the field that is not a valid cell.
+        """
+        expect_type(path, (str, Path), "path")
         return cls._of_validated(load_config(preset_path(path)))
 
     @classmethod
     def from_dict(cls, data: dict, base_dir: str | Path = ".") -> Cell:
         """The cell of a preset given as plain data (the YAML file's content); a relative URDF is found
-        from ``base_dir``."""
+        from ``base_dir``.
+
+        Args:
+            data: the preset as a dict of plain data (numbers, strings, lists, dicts).
+            base_dir: the folder a relative ``urdf`` is found from.
+
+        Raises:
+            PresetError: naming the field that is not a valid cell.
+        """
+        expect_type(data, dict, "data")
+        expect_type(base_dir, (str, Path), "base_dir")
         return cls._of_validated(config_from_dict(data, base_dir))
 
     def with_changes(self, changes: Mapping[str, Any] | None = None, **fields: Any) -> Cell:
         """A new cell with preset values replaced, by dotted path or keyword: ``cell.with_changes(payload_kg=1.0)``,
-        ``cell.with_changes({"linear_unit.resistance_ohm": 0.78, "motors[2].peak_torque_Nm": 2.0})``."""
+        ``cell.with_changes({"linear_unit.resistance_ohm": 0.78, "motors[2].peak_torque_Nm": 2.0})``.
+
+        Args:
+            changes: dotted path (as in the preset YAML) -> new value, in the preset's units.
+            **fields: top-level fields by name, the same way.
+
+        Raises:
+            PresetError: naming a path that is no field, or a value that is not valid there.
+        """
+        if changes is not None:
+            expect_type(changes, Mapping, "changes")
+            for path in changes:
+                expect_type(path, str, "changes: a dotted path")
         return Cell._of_validated(with_changes(self._config, {**(changes or {}), **fields}))
 
     @property

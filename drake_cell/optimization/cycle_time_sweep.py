@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import dataclasses as dc
 import io
+from collections.abc import Callable
 
 import numpy as np
 from tqdm import tqdm
@@ -16,7 +17,8 @@ from tqdm import tqdm
 from drake_cell.case import Case
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.plant import Cell
-from drake_cell.errors import DrakeCellError
+from drake_cell.errors import DrakeCellError, expect_type
+from drake_cell.optimization.backends import backend
 from drake_cell.optimization.solution import Solution
 from drake_cell.optimization.solve import best_of_starts, free_form_starts, initial_guesses, scale_to
 from drake_cell.optimization.timing_program import TimingProblem
@@ -91,12 +93,17 @@ class SweepRange:
         return np.round(self.t_from - self.step * np.arange(n), 10)
 
     @classmethod
-    def add_arguments(cls, parser) -> None:
-        """The sweep's --from, --to, --step options of a command line (one definition for every command)."""
+    def add_arguments(cls, parser, number: Callable[[str], float] = float) -> None:
+        """The sweep's --from, --to, --step options of a command line (one definition for every command), each
+        read by ``number``."""
         d = cls()
-        parser.add_argument("--from", dest="t_from", type=float, default=d.t_from, help="longest T (s)")
-        parser.add_argument("--to", dest="t_to", type=float, default=d.t_to, help="shortest T (s)")
-        parser.add_argument("--step", type=float, default=d.step, help="step of T (s)")
+        parser.add_argument(
+            "--from", dest="t_from", type=number, default=d.t_from, help=f"longest T (s; default {d.t_from:g})"
+        )
+        parser.add_argument(
+            "--to", dest="t_to", type=number, default=d.t_to, help=f"shortest T (s; default {d.t_to:g})"
+        )
+        parser.add_argument("--step", type=number, default=d.step, help=f"step of T (s; default {d.step:g})")
 
     @classmethod
     def from_arguments(cls, args) -> SweepRange:
@@ -104,14 +111,19 @@ class SweepRange:
 
 
 def sweep_model(
-    model: CaseModel, rng: SweepRange = SweepRange(), solver: str = "snopt", progress: bool = True, label: str = "sweep"
+    model: CaseModel,
+    sweep_range: SweepRange = SweepRange(),
+    solver: str = "snopt",
+    progress: bool = True,
+    label: str = "sweep",
 ) -> SweepResult:
-    """Optimum at each T from rng.t_from down to rng.t_to; halts at the first T with no feasible solution.
+    """Optimum at each T from sweep_range.t_from down to sweep_range.t_to; halts at the first T with no feasible
+    solution.
     The 434 starts from the paper's guesses at the first T, then from its previous optimum and CONTINUED_WITH;
     the free form from the 434's optimum at T (fitted) and from its previous optimum."""
     solutions, times = [], []
     previous: np.ndarray | None = None
-    bar = tqdm(rng.cycle_times(), desc=label, unit="T", disable=not progress, leave=False)
+    bar = tqdm(sweep_range.cycle_times(), desc=label, unit="T", disable=not progress, leave=False)
     for T in bar:
         starts = initial_guesses(model, float(T))
         if model.control_points is not None:
@@ -135,16 +147,30 @@ def sweep_model(
 def sweep(
     cell: Cell,
     case: Case = Case(),
-    rng: SweepRange = SweepRange(),
+    sweep_range: SweepRange = SweepRange(),
     solver: str = "snopt",
     progress: bool = False,
     trajectory: str = "434",
 ) -> SweepResult:
-    """The energy-optimal timing at each cycle time of the range, from long to short (paper Figs. 2 and 7),
-    each started from the previous optimum and from the chord-length and centripetal guesses; it stops at
-    the first cycle time without a feasible solution. ``trajectory="bspline"``: the free form's optima."""
+    """The energy-optimal timing at each cycle time of the range, from long to short (paper Figs. 2 and 7); it
+    stops at the first cycle time without a feasible solution.
+
+    Args:
+        cell, case: as for optimize().
+        sweep_range: the cycle times, from SweepRange.t_from down to t_to by step (s).
+        solver: "snopt" or "ipopt".
+        progress: a progress bar on standard error.
+        trajectory: "434" or "bspline" (the free form's optima).
+
+    Returns:
+        The SweepResult: a Solution per cycle time swept, the shortest feasible one, and why it stopped.
+    """
+    expect_type(cell, Cell, "cell")
+    expect_type(case, Case, "case")
+    expect_type(sweep_range, SweepRange, "sweep_range")
+    backend(solver)
     return sweep_model(
-        CaseModel.build(cell, case, control_points=control_points_for(trajectory)), rng, solver, progress
+        CaseModel.build(cell, case, control_points=control_points_for(trajectory)), sweep_range, solver, progress
     )
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from drake_cell.case import Case, Drives
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.plant import Cell
+from drake_cell.errors import DrakeCellError, expect_type
 from drake_cell.optimization.backends import backend
 from drake_cell.optimization.solution import Solution
 from drake_cell.optimization.timing_program import TimingProblem
@@ -167,11 +168,35 @@ def optimize(
 
     The best of several starts (default: the chord-length and centripetal guesses, paper Section 3), each
     answer re-checked with the exact model. A solve that ends failed or infeasible says so in its status.
-    ``trajectory="bspline"`` (beyond the paper): the free-form B-spline through the via-points instead of
-    the 434, its shape, pass times and t_a optimised from the 434's optimum.
+
+    Args:
+        cell: the cell (its URDF, drives, linear unit and task).
+        case: the configuration, drives, via timing, table formula and position limits.
+        cycle_time: T in s, fixed; or
+        cycle_time_range: (lower, upper) in s, T free between them.
+        solver: "snopt" or "ipopt".
+        starts: timings to start from (name -> Timing), instead of the default guesses.
+        trajectory: "434" (the paper's spline) or "bspline" (beyond the paper: the free-form B-spline through
+            the via-points, its shape, pass times and t_a optimised from the 434's optimum).
+
+    Returns:
+        The Solution: its status, the binding limit, the timing and, when optimal, the exact Evaluation
+        (energies in J per motor and of the table, peaks against limits, joint ranges, trajectories).
+
+    Raises:
+        DrakeCellError: an argument of the wrong type or value, named; an unreachable via-point (TaskError);
+            a cycle time shorter than the segments' minimum allows (InfeasibleError).
     """
+    expect_type(cell, Cell, "cell")
+    expect_type(case, Case, "case")
     check_cycle_times(cycle_time, cycle_time_range)
     backend(solver)  # a wrong name is an error before any work
+    if starts is not None:
+        expect_type(starts, Mapping, "starts")
+        if not starts:
+            raise DrakeCellError("starts: expected at least one start (name -> Timing), got none")
+        for name, start in starts.items():
+            expect_type(start, Timing, f"starts[{name!r}]")
     model = CaseModel.build(cell, case, control_points=control_points_for(trajectory))
     x0 = None if starts is None else {k: model.vector(t) for k, t in starts.items()}
     if x0 is not None and model.control_points is not None:

@@ -35,6 +35,11 @@ REACH_STEP = 10  # the reachable box is found on a grid of the robot's reach / R
 TABLE_SAMPLES = 11  # positions of the table along its stroke at which a via-point may be reached
 
 
+# The layout grid's size: each placement is a solve of a second or two, so 10,000 placements are hours of two
+# cores; a larger grid is a typo.
+MAX_PLACEMENTS = 10_000
+
+
 @dc.dataclass(frozen=True)
 class LayoutGrid:
     """nx x ny placements spanning the reachable offsets, and nh strokes from half the preset's stroke to the
@@ -47,6 +52,10 @@ class LayoutGrid:
     def __post_init__(self):
         if min(self.nx, self.ny, self.nh) < 1:
             raise DrakeCellError(f"layout grid: expected at least 1 point per axis, got {self}")
+        if self.nx * self.ny * self.nh > MAX_PLACEMENTS:
+            raise DrakeCellError(
+                f"layout grid {self}: {self.nx * self.ny * self.nh} placements, expected at most {MAX_PLACEMENTS}"
+            )
 
     def __str__(self) -> str:
         return f"{self.nx}x{self.ny}x{self.nh}"
@@ -131,7 +140,7 @@ class Optimum:
 
 
 def least_energy(
-    model: CaseModel, rng: SweepRange, neighbours: Sequence[np.ndarray] = ()
+    model: CaseModel, sweep_range: SweepRange, neighbours: Sequence[np.ndarray] = ()
 ) -> tuple[Optimum, np.ndarray | None]:
     """The free-cycle-time optimum of a placed cell and its decision vector (None unless optimal), from the chord
     and centripetal guesses at the first of optimize's default start times (a quarter into the range), and from
@@ -140,7 +149,7 @@ def least_energy(
     it): there optimize's other starts follow too (solve.fallback_starts). (There, both guesses may also end on
     the same local optimum far above the neighbours': paper_calibrated, regenerative, offset (-0.479, -0.432) m,
     H = 0.8 m: 24.86 J at 3.75 s from both, 16.15 J at 2.61 s from a neighbour's optimum.)"""
-    lo, hi = rng.t_to, rng.t_from
+    lo, hi = sweep_range.t_to, sweep_range.t_from
     problem = TimingProblem(model, cycle_time_range=(lo, hi))
     # The first two of optimize's starts, by their names: the fallback's spread of starts then skips them.
     first = [problem.solve(x0, "snopt", name) for name, x0 in list(default_starts(model, None, (lo, hi)).items())[:2]]
@@ -155,7 +164,7 @@ def least_energy(
 
 
 def solve_column(
-    preset: str, drives: Drives, x: float, ys: np.ndarray, strokes: np.ndarray | list[float], rng: SweepRange
+    preset: str, drives: Drives, x: float, ys: np.ndarray, strokes: np.ndarray | list[float], sweep_range: SweepRange
 ) -> tuple[list[list[Optimum]], list[Optimum]]:
     """The redundant cell's optima at the placements (x, y) for each y and stroke, (ny, nh), and the robot
     alone's, (ny,) (a unit of work for a process pool). A placement's neighbours (least_energy) are the last
@@ -172,7 +181,7 @@ def solve_column(
                 row.append(Optimum(UNREACHABLE))
                 continue
             near = [v for v in (below.get(h), left) if v is not None]
-            optimum, x_opt = least_energy(model, rng, near)
+            optimum, x_opt = least_energy(model, sweep_range, near)
             row.append(optimum)
             if x_opt is not None:
                 below[h] = left = x_opt
@@ -185,7 +194,7 @@ def solve_column(
         except DrakeCellError:
             robot.append(Optimum(UNREACHABLE))
             continue
-        optimum, x_opt = least_energy(alone, rng, robot_below[-1:])
+        optimum, x_opt = least_energy(alone, sweep_range, robot_below[-1:])
         robot.append(optimum)
         if x_opt is not None:
             robot_below.append(x_opt)

@@ -35,7 +35,7 @@ from drake_cell.case import ViaTiming
 from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.cycle_time_sweep import SweepRange, SweepResult
 from drake_cell.output import replaced_folder
-from drake_cell.paper import beyond434
+from drake_cell.paper import DEFAULT_WORKERS, beyond434
 from drake_cell.paper.layout import DEFAULT_GRID, LayoutGrid, LayoutPlan, solve_column, write_layout
 from drake_cell.paper.report import write_outputs
 from drake_cell.paper.study import (
@@ -56,8 +56,8 @@ LAYOUT_CASE = ("paper_calibrated", "regen")  # the preset and drives of the layo
 def reproduce(
     out: Path,
     presets: dict[str, Path],
-    rng: SweepRange,
-    workers: int = 2,
+    sweep_range: SweepRange,
+    workers: int = DEFAULT_WORKERS,
     animate: bool = True,
     progress: bool = False,
     paper_only: bool = False,
@@ -72,8 +72,9 @@ def reproduce(
     (None: none), one unit of work per column of placements, and the shared DC bus's optima, one unit per
     configuration as soon as both of its preset's cases are in (they start from their optima).
     """
-    if not (isinstance(workers, int) and workers >= 1):
-        raise DrakeCellError(f"workers: expected at least 1, got {workers}")
+    most = max(DEFAULT_WORKERS, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not (isinstance(workers, int) and 1 <= workers <= most):
+        raise DrakeCellError(f"workers: expected 1 to {most} (the machine's cores), got {workers!r}")
     t0 = time.perf_counter()
     cases = sorted(CASES, key=lambda c: CASES[c].regenerative)  # non-regenerative first
     with replaced_folder(out, "summary.json") as new, _pool(workers) as pool:
@@ -88,18 +89,18 @@ def reproduce(
             )  # non-regen first
             pending.update({pool.submit(beyond434.comparison_unit, *a): ("beyond", k) for k, a in comparisons})
         pending.update({
-            pool.submit(run_sweep, str(presets[p]), g, CASES[c], rng, "snopt", v): ("sweep", p, c, g, v)
+            pool.submit(run_sweep, str(presets[p]), g, CASES[c], sweep_range, "snopt", v): ("sweep", p, c, g, v)
             for c in cases for p in presets for g, v in lines
         })  # fmt: skip
         if "paper_literal" in presets:
-            pending.update({pool.submit(printed_eq21_optima, str(presets["paper_literal"]), c, rng): ("printed", c)
-                            for c in cases})  # fmt: skip
+            literal = str(presets["paper_literal"])
+            pending.update({pool.submit(printed_eq21_optima, literal, c, sweep_range): ("printed", c) for c in cases})
         layout_preset, layout_case = LAYOUT_CASE
         layout = plan = None
         if not paper_only and layout_grid is not None and layout_preset in presets:
             plan = LayoutPlan.of(str(presets[layout_preset]), CASES[layout_case], layout_grid)
             pending.update(
-                {pool.submit(solve_column, *unit, rng): ("layout", i) for i, unit in enumerate(plan.units())}
+                {pool.submit(solve_column, *unit, sweep_range): ("layout", i) for i, unit in enumerate(plan.units())}
             )
         steps = len(pending) + len(presets) * len(CASES) + (0 if paper_only else len(presets) * len(CONFIGS))
         sweeps, results, printed, layout_columns, bus, beyond = {}, {}, {}, {}, {}, {}
@@ -119,7 +120,7 @@ def reproduce(
                             for g in CONFIGS:
                                 optima = {c: results[(p, c)].optima[g] for c in CASES}
                                 starts = {c: o.timing for c, o in optima.items() if o.success}
-                                args = (str(presets[p]), g, starts, new / p / "shared_bus", rng)
+                                args = (str(presets[p]), g, starts, new / p / "shared_bus", sweep_range)
                                 pending[pool.submit(run_shared_bus, *args)] = ("bus", p, g)
                     elif kind == "bus":
                         bus.setdefault(key[0], {})[key[1]] = value
@@ -137,7 +138,7 @@ def reproduce(
                         if all((p, c, h, w) in sweeps for h, w in lines):
                             by_config = {h: sweeps[(p, c, h, "paper")] for h in CONFIGS}
                             synced = sweeps.get((p, c, "redundant", "synchronized"))
-                            args = (str(presets[p]), c, by_config, synced, new / p / c, rng, animate)
+                            args = (str(presets[p]), c, by_config, synced, new / p / c, sweep_range, animate)
                             pending[pool.submit(finish_case, *args)] = ("case", p, c)
         results = {(p, c): results[(p, c)] for p in presets for c in CASES}  # the report's order
         printed = {c: printed[c] for c in CASES if c in printed}
@@ -244,10 +245,10 @@ def finish_case(
     sweeps: dict,
     synchronized: SweepResult | None,
     out_dir: Path,
-    rng: SweepRange,
+    sweep_range: SweepRange,
     animate: bool,
 ) -> CaseResult:
     """The free-cycle-time optima of a case from its sweeps, then its files (a unit of work for the pool)."""
-    result = solve_case(preset, case, sweeps, rng, synchronized)
+    result = solve_case(preset, case, sweeps, sweep_range, synchronized)
     write_case(result, out_dir, animate)
     return result

@@ -49,16 +49,23 @@ def case_of(
 
 
 def run_sweep(
-    preset: str, config: str, drives: Drives, rng: SweepRange, solver: str = "snopt", via_timing: ViaTiming = "paper"
+    preset: str,
+    config: str,
+    drives: Drives,
+    sweep_range: SweepRange,
+    solver: str = "snopt",
+    via_timing: ViaTiming = "paper",
 ) -> SweepResult:
     """The sweep of one configuration (a unit of work for a process pool)."""
     model = CaseModel.build(Cell.from_yaml(preset), case_of(config, drives, via_timing=via_timing))
-    return sweep_model(model, rng, solver, progress=False)
+    return sweep_model(model, sweep_range, solver, progress=False)
 
 
-def free_optimum(model: CaseModel, swept: SweepResult | None, rng: SweepRange, solver: str = "snopt") -> Solution:
+def free_optimum(
+    model: CaseModel, swept: SweepResult | None, sweep_range: SweepRange, solver: str = "snopt"
+) -> Solution:
     """The energy-optimal cycle time in [t_to, t_from], started from the sweep's best points."""
-    T_range = (rng.t_to, rng.t_from)
+    T_range = (sweep_range.t_to, sweep_range.t_from)
     if swept is None or swept.best() is None:
         return optimize_model(model, cycle_time_range=T_range, solver=solver)
     feasible = swept.feasible
@@ -120,7 +127,7 @@ def solve_case(
     preset: str,
     case: str,
     sweeps: dict[str, SweepResult],
-    rng: SweepRange,
+    sweep_range: SweepRange,
     synchronized_sweep: SweepResult | None = None,
 ) -> CaseResult:
     """The free-cycle-time optima of a case from its sweeps, with and without the position limits; with the
@@ -128,9 +135,9 @@ def solve_case(
     drives = CASES[case]
     cell = Cell.from_yaml(preset)
     models = {c: CaseModel.build(cell, case_of(c, drives)) for c in CONFIGS}
-    optima = {c: free_optimum(models[c], sweeps[c], rng) for c in CONFIGS}
+    optima = {c: free_optimum(models[c], sweeps[c], sweep_range) for c in CONFIGS}
     within = {
-        c: free_optimum(CaseModel.build(cell, case_of(c, drives, position_limits=True)), sweeps[c], rng)
+        c: free_optimum(CaseModel.build(cell, case_of(c, drives, position_limits=True)), sweeps[c], sweep_range)
         for c in CONFIGS
     }
     result = CaseResult(
@@ -139,7 +146,7 @@ def solve_case(
     if synchronized_sweep is None:
         return result
     model = CaseModel.build(cell, case_of("redundant", drives, via_timing="synchronized"))
-    red = free_optimum(model, synchronized_sweep, rng)
+    red = free_optimum(model, synchronized_sweep, sweep_range)
     sync = CaseResult(
         preset,
         case,
@@ -152,14 +159,14 @@ def solve_case(
     return dc.replace(result, synchronized=sync)
 
 
-def printed_eq21_optima(preset: str, case: str, rng: SweepRange) -> dict[str, Solution]:
+def printed_eq21_optima(preset: str, case: str, sweep_range: SweepRange) -> dict[str, Solution]:
     """The redundant cell's free-cycle-time optimum with the paper's Eq. 21 as printed (a unit of work)."""
     model = CaseModel.build(Cell.from_yaml(preset), case_of("redundant", CASES[case], "printed"))
-    return {"redundant": free_optimum(model, None, rng)}
+    return {"redundant": free_optimum(model, None, sweep_range)}
 
 
 def run_shared_bus(
-    preset: str, config: str, starts: dict[str, Timing], out_dir: Path, rng: SweepRange, solver: str = "snopt"
+    preset: str, config: str, starts: dict[str, Timing], out_dir: Path, sweep_range: SweepRange, solver: str = "snopt"
 ) -> Solution:
     """The free-cycle-time optimum of a configuration on a shared DC bus (the paper's via timing), written as
     ``<out_dir>/optimum_<config>.json`` (a unit of work for a process pool).
@@ -168,7 +175,7 @@ def run_shared_bus(
     drives, so their timings are feasible here, the per-drive one with less energy on the bus but for the
     table's braking) and the chord and centripetal guesses over the range."""
     model = CaseModel.build(Cell.from_yaml(preset), Case(drives=Drives.SHARED_BUS, robot_only=config == "robot_only"))
-    T_range = (rng.t_to, rng.t_from)
+    T_range = (sweep_range.t_to, sweep_range.t_from)
     x0 = {f"{name} optimum": model.vector(t) for name, t in starts.items()} | default_starts(model, None, T_range)
     solution = optimize_model(model, cycle_time_range=T_range, solver=solver, starts=x0)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -218,11 +225,11 @@ def write_case(result: CaseResult, out_dir: Path, animate: bool = True) -> Path:
 
 
 def run_case(
-    preset: str, case: str, out_root: Path, rng: SweepRange = SweepRange(), animate: bool = True
+    preset: str, case: str, out_root: Path, sweep_range: SweepRange = SweepRange(), animate: bool = True
 ) -> CaseResult:
     """One case, sequentially: both sweeps, both optima, all files, in <out_root>/<preset>/<case>/."""
     drives = CASES[case]
-    sweeps = {c: run_sweep(preset, c, drives, rng) for c in CONFIGS}
-    result = solve_case(preset, case, sweeps, rng)
+    sweeps = {c: run_sweep(preset, c, drives, sweep_range) for c in CONFIGS}
+    result = solve_case(preset, case, sweeps, sweep_range)
     write_case(result, Path(out_root) / Path(preset).stem / case, animate)
     return result

@@ -12,6 +12,7 @@ from drake_cell.case import Case
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, PEAK_QUANTITIES, CaseModel, Peaks
 from drake_cell.cell.drives import motor_samples
 from drake_cell.cell.plant import Cell
+from drake_cell.errors import expect_type
 from drake_cell.pipeline import freeform
 from drake_cell.pipeline.energy import cell_energy
 from drake_cell.pipeline.motion import Motion, fit_motion
@@ -191,9 +192,29 @@ def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None)
 
 
 def evaluate(cell: Cell, case: Case, timing: Timing, bspline: BsplineTrajectory | None = None) -> Evaluation:
-    """Energy per motor and of the table (Eqs. 5, 21), peaks against limits and joint ranges of one timing;
-    with ``bspline`` (a free-form optimum's robot trajectory), of that B-spline with the timing's pass times
-    and t_a."""
+    """Energy per motor and of the table (Eqs. 5, 21), peaks against limits and joint ranges of one timing.
+
+    Args:
+        cell: the cell.
+        case: the configuration, drives, via timing, table formula.
+        timing: the segment durations T_1..T_{N-1} (s) and, for the redundant cell, t_a (s; default T/3).
+        bspline: a free-form optimum's robot trajectory (Evaluation.bspline), evaluated with the timing's pass
+            times and t_a; None for the 434 spline.
+
+    Returns:
+        The Evaluation: energies in J (per motor, (num_joints,), and of the table), the peaks and their limits
+        (Peaks, one value per joint), the joint ranges (2, num_joints) and the trajectories. A timing beyond
+        the drives' limits is evaluated too (analysis); Evaluation.limit_excess() says by how much.
+
+    Raises:
+        DrakeCellError: an argument of the wrong type or a timing of the wrong length or value; TaskError for a
+            via-point out of reach.
+    """
+    expect_type(cell, Cell, "cell")
+    expect_type(case, Case, "case")
+    expect_type(timing, Timing, "timing")
+    if bspline is not None:
+        expect_type(bspline, BsplineTrajectory, "bspline")
     model = CaseModel.build(cell, case, control_points=None if bspline is None else bspline.num_control_points())
     return evaluate_vector(model, freeform.decision_vector(model, timing, bspline))
 

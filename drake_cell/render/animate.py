@@ -134,6 +134,7 @@ MAX_FPS = 240.0  # frames per second of trajectory time: beyond any display's re
 # An optimum JSON's size: the free form's with 60 control points a joint is 14 kB (the paper cell, T = 3 s); a
 # file a thousand times larger is no optimum this tool wrote, and is refused before it is read.
 MAX_OPTIMUM_BYTES = 16_000_000
+MAX_LABEL_CHARS = 200  # a label is drawn as a texture above its cell: a few words (100,000 characters took 101 s)
 MAX_CYCLE_S = 600.0  # a page shows at most 10 minutes of cycle (its path alone is 100 points a second)
 
 
@@ -233,6 +234,9 @@ def motions_of(
         raise DrakeCellError("animate: expected at least one optimum")
     if labels is not None and len(labels) != len(optima):
         raise DrakeCellError(f"animate: {len(labels)} labels for {len(optima)} optima")
+    long = [label for label in labels or () if len(label) > MAX_LABEL_CHARS]
+    if long:
+        raise DrakeCellError(f"animate: a label of {len(long[0])} characters, expected at most {MAX_LABEL_CHARS}")
     check_frame_rate(fps)
     longest = max(e.cycle_time_s for _, e in optima)
     if longest > MAX_CYCLE_S:
