@@ -38,9 +38,11 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/pyright
 
-# The API reference, generated from the docstrings into docs/api/ (not committed).
+# The API reference, generated from the docstrings into docs/api/ (not committed): the public API, then each
+# layer's (each package's __all__).
 docs: $(STAMP)
-	$(BIN)/pdoc -o docs/api drake_cell
+	$(BIN)/pdoc -d google -o docs/api drake_cell drake_cell.numerics drake_cell.trajectories drake_cell.cell \
+		drake_cell.pipeline drake_cell.optimization drake_cell.render drake_cell.paper
 
 format: $(STAMP)
 	$(BIN)/ruff format . && $(BIN)/ruff check --fix .
