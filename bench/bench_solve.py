@@ -80,12 +80,12 @@ def solve_slsqp(model: CaseModel, T: float) -> tuple[float, float | None]:
             last[key] = problem.functions.values(x)
         return last[key]
 
-    bounds = [(problem.t_min, None)] * nvar
+    bounds = [(model.min_segment_time_s, None)] * nvar
     cons = [
         {"type": "eq", "fun": lambda x: np.sum(x[:nseg]) - T},
         {"type": "ineq", "fun": lambda x: 1.0 - values(x)[1]},
     ]
-    if problem.redundant:
+    if model.plan.table_moves:
         cons.append({"type": "ineq", "fun": lambda x: np.sum(x[:nseg]) / 2 - x[-1]})
     best = None
     for x0 in initial_guesses(model, T).values():
