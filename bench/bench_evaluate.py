@@ -9,6 +9,7 @@ same samples (what the energy integral would cost without the compiled dynamics)
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.tree import MultibodyForces
@@ -31,7 +32,7 @@ def _rate(fn, min_time: float = 1.0) -> float:
     return n / elapsed
 
 
-def rates(preset: str) -> tuple[float, float, int]:
+def rates(preset: str | Path) -> tuple[float, float, int]:
     """Evaluations per second of one preset (redundant cell, regenerative, equal segments of 0.6 s, t_a = T/3),
     of the baseline over the same samples, and the number of samples."""
     cell = Cell.from_yaml(preset)
@@ -53,10 +54,10 @@ def rates(preset: str) -> tuple[float, float, int]:
         for k in range(sm.q.shape[-1]):
             q, v, a = (np.zeros(nq) for _ in range(3))
             q[idx], v[idx], a[idx] = sm.q[0][:, k], sm.q[1][:, k], sm.q[2][:, k]
-            plant.SetPositions(context, q)
-            plant.SetVelocities(context, v)
+            plant.SetPositions(context, q)  # pyright: ignore[reportArgumentType] (pydrake's stubs: a shape)
+            plant.SetVelocities(context, v)  # pyright: ignore[reportArgumentType]
             plant.CalcForceElementsContribution(context, forces)
-            plant.CalcInverseDynamics(context, a, forces)
+            plant.CalcInverseDynamics(context, a, forces)  # pyright: ignore[reportArgumentType]
 
     return _rate(energy), _rate(baseline), int(sm.q.shape[-1])
 

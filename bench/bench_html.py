@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests"))
 
-import headless_browser  # noqa: E402
+import headless_browser  # noqa: E402  # pyright: ignore[reportMissingImports] (tests/, on sys.path above)
 
 from drake_cell import Case, Cell, Evaluation, Timing, evaluate  # noqa: E402
 from drake_cell.cell.presets import MODELS_DIR  # noqa: E402

@@ -19,7 +19,7 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from drake_cell import Case, Cell
+from drake_cell import Case, Cell, Drives
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.presets import MODELS_DIR
 from drake_cell.optimization.solve import initial_guesses, optimize_model
@@ -31,7 +31,7 @@ from drake_cell.trajectories.bspline import DEFAULT_CONTROL_POINTS
 PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
 SLSQP_EVERY = 3  # one SLSQP solve after every third of ours (4 of 10): it takes ten times as long
-CASES = [Case(robot_only=r, drives=d) for r in (True, False) for d in ("regenerative", "per-drive")]
+CASES = [Case(robot_only=r, drives=d) for r in (True, False) for d in (Drives.REGENERATIVE, Drives.PER_DRIVE)]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
 BSPLINE_STARTS = 7
 ROUNDING = 1e-13  # relative: the neighbours of the free form's start
@@ -61,7 +61,7 @@ def solve_ours(model: CaseModel, T: float) -> tuple[float, float | None]:
     problem = TimingProblem(model, cycle_time=T)
     recs = [problem.solve(x0, "snopt", name) for name, x0 in initial_guesses(model, T).items()]
     elapsed = time.perf_counter() - t0
-    good = [r.evaluation.energy_total_J for r in recs if r.success]
+    good = [r.energy_total_J for r in recs if r.success]
     return elapsed, min(good) if good else None
 
 

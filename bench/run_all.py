@@ -24,6 +24,7 @@ def main(names: list[str]) -> int:
         modules = [m for m in modules if m.stem.removeprefix("bench_") in names]
     for path in modules:
         spec = importlib.util.spec_from_file_location(path.stem, path)
+        assert spec is not None and spec.loader is not None  # a .py file of this folder
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
         print(f"== {path.stem}")
