@@ -152,6 +152,10 @@ def format_evaluation(e: Evaluation) -> str:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.robot_only and args.accel_time is not None:
+        raise DrakeCellError(
+            f"--accel-time: the table's, but --robot-only keeps the table at rest (got {args.accel_time:g} s)"
+        )
     timing = Timing(tuple(parse_floats(args.segment_times, "--segment-times")), args.accel_time)
     result = evaluate(Cell.from_yaml(args.config), case_from_args(args), timing)
     if args.json:

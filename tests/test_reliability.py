@@ -621,6 +621,18 @@ def test_an_interrupt_a_solver_swallowed_ends_the_next_solve(cell):
         (["evaluate", "paper_literal", "--segment-times", "0_6,0.6,0.6,0.6,0.6"], "--segment-times: expected comma"),
         (["optimize", "paper_literal", "--cycle-time", "3_0"], "argument --cycle-time: invalid number value: '3_0'"),
         (["optimize", "paper_literal", "--cycle-time", "3", "--t-min", "0.8"], "--t-min: a bound of --free-cycle"),
+        (
+            [
+                "evaluate",
+                "paper_literal",
+                "--segment-times",
+                "0.8,0.8,0.8,0.8,0.8",
+                "--accel-time",
+                "1",
+                "--robot-only",
+            ],
+            "--accel-time: the table's, but --robot-only keeps the table at rest",
+        ),
         (["reproduce", "--workers", "1000", "-o", "{tmp}/r"], "workers: expected 1 to"),
         (["reproduce", "--layout-grid", "1000x1000x1000", "-o", "{tmp}/r"], "1000000000 placements, expected at most"),
         (["sweep", "{tmp}/mine.yaml", "-o", "{tmp}/mine.yaml"], "the output is also an input"),
@@ -653,3 +665,41 @@ def test_a_full_standard_output_is_one_line_and_exit_code_1(json_flag):
         r.returncode == 1
         and r.stderr == "drake-cell evaluate: error: cannot write the standard output (No space left on device)\n"
     ), r.stderr
+
+
+def _urdf_with_a_drake_warning(folder: Path) -> Path:
+    """The paper cell's URDF with a tag Drake parses with a warning (a joint's <calibration>, which it ignores)."""
+    text = (REPO / "models" / "scara_cell.urdf").read_text()
+    start = text.index(">", text.index("<robot")) + 1
+    extra = (
+        '\n  <link name="extra"/>\n  <joint name="extra_weld" type="fixed"><parent link="world"/>'
+        '<child link="extra"/><calibration rising="0"/></joint>'
+    )
+    path = folder / "warned.urdf"
+    path.write_text(text[:start] + extra + text[start:])
+    return path
+
+
+@pytest.mark.parametrize("rejected", [False, True], ids=["accepted", "rejected"])
+def test_drakes_warnings_are_printed_for_a_cell_it_builds_and_not_before_a_one_line_error(
+    tmp_path, write_preset, rejected
+):
+    """Drake warns about what it ignores in a URDF: a user must see that for a cell that is built, while a cell
+    that is then rejected ends with its one line alone (Drake's warnings about the same file came before it)."""
+    urdf = _urdf_with_a_drake_warning(tmp_path)
+
+    def edit(raw: dict) -> None:
+        raw["urdf"] = str(urdf)
+        if rejected:  # consistent for the preset's own checks, wrong for the URDF: found after Drake parsed it
+            raw["motors"][0]["joint"] = raw["joint_limits"][0]["joint"] = "jx"
+
+    r = subprocess.run(
+        _command("evaluate", str(write_preset(edit)), "--segment-times", "0.8,0.8,0.8,0.8,0.8", "--json"),
+        cwd=REPO, env=_env(), capture_output=True, text=True, timeout=HANG_S,
+    )  # fmt: skip
+    if rejected:
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "motors[0].joint: no joint named 'jx'" in r.stderr
+    else:
+        assert r.returncode == 0, r.stderr
+        assert "'calibration' found as a child of 'joint' is currently unsupported" in r.stderr

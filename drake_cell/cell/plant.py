@@ -10,11 +10,13 @@ functions over all time samples, with their Jacobians for exact gradients.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses as dc
+import logging
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -117,6 +119,37 @@ def _number(element, attribute: str, default: float) -> float | None:
         return float(element.get(attribute))
     except ValueError:
         return None
+
+
+class _HeldRecords(logging.Handler):
+    def __init__(self):
+        super().__init__()
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+@contextlib.contextmanager
+def drake_warnings_held() -> Iterator[None]:
+    """Drake's log records of the block, held back: logged as usual when the block ends normally, dropped when
+    it raises (a model that is then rejected says what is wrong in its one-line error, without Drake's
+    warnings about the same file before it)."""
+    logger = logging.getLogger("drake")
+    held, handlers, propagate = _HeldRecords(), logger.handlers[:], logger.propagate
+    for handler in handlers:
+        logger.removeHandler(handler)
+    logger.addHandler(held)
+    logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.removeHandler(held)
+        for handler in handlers:
+            logger.addHandler(handler)
+        logger.propagate = propagate
+    for record in held.records:  # the block ended normally
+        logger.handle(record)
 
 
 def build_plant(cfg: CellConfig) -> tuple[MultibodyPlant, Context]:
@@ -308,6 +341,10 @@ class Cell:
         return cell
 
     def _build(self, cfg: CellConfig) -> None:
+        with drake_warnings_held():
+            self._build_held(cfg)
+
+    def _build_held(self, cfg: CellConfig) -> None:
         self._config = cfg
         self.plant, self.context = build_plant(cfg)
         plant = self.plant
