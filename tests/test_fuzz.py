@@ -374,3 +374,72 @@ def test_the_fuzzed_optimum_file_is_valid(workdir, capsys, optimum):
     source.write_text(json.dumps(optimum))
     code, out, _ = run(capsys, ["animate", str(source), "--fps", "5", "-o", str(workdir / "good.html")])
     assert code == 0 and out == f"written: {workdir / 'good.html'}\n"
+
+
+@examples(30)
+@given(data=st.data(), rate=OPTION_VALUE)
+def test_trajectory_options_and_bad_files(workdir, capsys, optimum, data, rate):
+    """A solution file for a controller: a changed field is a one-line error, never a CSV of another motion."""
+    source = workdir / "optimum.json"
+    source.write_text(data.draw(bad_optimum(optimum)))
+    run(capsys, ["trajectory", str(source), f"--rate={rate}", "-o", str(workdir / "t.csv")])
+
+
+@examples(60)
+@given(data=st.data())
+def test_solution_json_is_a_solution_or_a_drake_cell_error(optimum, data):
+    """Solution.from_json on changed data: an equal round trip, or a DrakeCellError, never another exception."""
+    from drake_cell.optimization.solution import Solution
+
+    try:
+        loaded = json.loads(data.draw(bad_optimum(optimum)))
+    except json.JSONDecodeError:
+        return
+    try:
+        solution = Solution.from_json(loaded)
+    except DrakeCellError as e:
+        assert "\n" not in str(e)
+        return
+    assert Solution.from_json(solution.to_json()).to_json() == solution.to_json()
+
+
+ANY_VALUE = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-3, 10),
+    st.floats(-10.0, 10.0) | st.sampled_from([float("nan"), float("inf")]),
+    st.text(max_size=6),
+    st.lists(st.floats(-1.0, 2.0), max_size=6).map(tuple),
+    st.dictionaries(st.text(max_size=3), st.floats(0.1, 2.0), max_size=2),
+)
+
+
+@examples(60)
+@given(argument=st.sampled_from(["cell", "case", "timing", "bspline"]), value=ANY_VALUE)
+def test_evaluate_takes_any_argument_or_says_which(cell, argument, value):
+    """The Python API's evaluate() with one argument replaced by anything: a result or a one-line
+    DrakeCellError, never Python's or numpy's own exception from deep inside."""
+    from drake_cell import Case, Timing, evaluate
+
+    args = {"cell": cell, "case": Case(), "timing": Timing((0.8,) * 5), "bspline": None} | {argument: value}
+    try:
+        evaluate(**args)
+    except DrakeCellError as e:
+        assert "\n" not in str(e)
+
+
+@examples(40)
+@given(
+    argument=st.sampled_from(["cell", "case", "cycle_time", "cycle_time_range", "solver", "starts", "trajectory"]),
+    value=ANY_VALUE,
+)
+def test_optimize_takes_any_argument_or_says_which(cell, argument, value):
+    from drake_cell import Case, optimize
+
+    args = {"cell": cell, "case": Case(robot_only=True), "cycle_time": 3.0} | {argument: value}
+    if argument == "cycle_time_range":
+        args.pop("cycle_time")
+    try:
+        optimize(**args)
+    except DrakeCellError as e:
+        assert "\n" not in str(e)
