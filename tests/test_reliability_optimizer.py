@@ -274,3 +274,33 @@ def test_random_task_has_no_false_failure(cell, seed):
             f"feasible at {below.timing.cycle_time_s:.4f} s, the sweep stopped at {result.stopped_at_s}"
         )
         print(f"sweep: shortest feasible {result.shortest_feasible_s} s, stopped at {result.stopped_at_s} s")
+
+
+# The 6-axis IK starts each point from the last solution for the same number of points, cached on the cell's
+# kinematics: a model built after a solve inherits where that solve's last iterate left the IK, and may land on
+# another branch. Here the synchronized optimum (14.578 J, T* = 4.3168 s) re-evaluated in the same process is
+# 636.2 J with joint_1 at 7.2 rad (in a fresh process, as `drake-cell trajectory` does, it is the optimum's).
+IK_BRANCH_HISTORY = "the 6-axis IK's branch depends on what the process solved before (issue 27, item 4)"
+
+
+@pytest.mark.parametrize(
+    "via_timing",
+    ["paper", pytest.param("synchronized", marks=pytest.mark.xfail(strict=True, reason=IK_BRANCH_HISTORY))],
+)
+def test_the_six_axis_cell_has_no_false_failure(via_timing):
+    """irb120_rail's own task, under both via timings: optimal at its free-cycle-time optimum T* and at 1.1 T*,
+    cycle times that its solution, slowed down, proves feasible."""
+    cell = Cell.from_yaml("irb120_rail")
+    case = Case(via_timing=via_timing)
+    model = CaseModel.build(cell, case)
+    free = optimize(cell, case, cycle_time_range=FREE_RANGE)
+    assert free.success, free.detail
+    T_star, x_star = free.timing.cycle_time_s, model.vector(free.timing)
+    print(f"irb120_rail, {via_timing}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
+    for T in (T_star, 1.1 * T_star):
+        problem = TimingProblem(model, cycle_time=T)
+        proof = scale_to(model, x_star, T)
+        assert problem.check.violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
+        rec = optimize(cell, case, cycle_time=T)
+        assert rec.success, f"{T:.4f} s: {rec.detail}"
+        assert rec.energy_total_J <= problem.check.energy(proof) * (1 + 1e-6)
