@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_cell import Case, Cell, Status, optimize, sweep
+from drake_cell import Case, Cell, Solution, Status, optimize, sweep
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.presets import MODELS_DIR
 from drake_cell.optimization.cycle_time_sweep import SweepRange
@@ -234,6 +234,23 @@ def test_layout_placement_whose_guesses_agree_on_a_poor_optimum_takes_its_neighb
     assert got.energy_J < alone.energy_J - 5.0
 
 
+def optimal_where_its_optimum_proves_it(cell: Cell, case: Case, model: CaseModel, what: str) -> Solution:
+    """The free-cycle-time optimum (asserted optimal), and `optimize` optimal at its T* and at 1.1 T*, cycle
+    times its optimum, slowed down, proves feasible, with no more energy than that proof."""
+    free = optimize(cell, case, cycle_time_range=FREE_RANGE)
+    assert free.success, free.detail
+    T_star, x_star = free.timing.cycle_time_s, model.vector(free.timing)
+    print(f"{what}, {case.label}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
+    for T in (T_star, 1.1 * T_star):
+        problem = TimingProblem(model, cycle_time=T)
+        proof = scale_to(model, x_star, T)
+        assert problem.check.violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
+        rec = optimize(cell, case, cycle_time=T)
+        assert rec.success, f"{T:.4f} s: {rec.detail}"
+        assert rec.energy_total_J <= problem.check.energy(proof) * (1 + 1e-6)
+    return free
+
+
 @pytest.mark.parametrize("seed", range(RANDOM_TASKS))
 def test_random_task_has_no_false_failure(cell, seed):
     """A random task in one of the six cases: optimal at the free-cycle-time optimum T* and at cycle times that
@@ -250,17 +267,8 @@ def test_random_task_has_no_false_failure(cell, seed):
         }
     )
     model = CaseModel.build(task_cell, case)
-    free = optimize(task_cell, case, cycle_time_range=FREE_RANGE)
-    assert free.success, free.detail
-    T_star, x_star = free.timing.cycle_time_s, model.vector(free.timing)
-    print(f"{model.num_via} via-points, {case.label}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
-    for T in (T_star, 1.1 * T_star):
-        problem = TimingProblem(model, cycle_time=T)
-        proof = scale_to(model, x_star, T)
-        assert problem.check.violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
-        rec = optimize(task_cell, case, cycle_time=T)
-        assert rec.success, f"{T:.4f} s: {rec.detail}"
-        assert rec.energy_total_J <= problem.check.energy(proof) * (1 + 1e-6)
+    free = optimal_where_its_optimum_proves_it(task_cell, case, model, f"{model.num_via} via-points")
+    T_star = free.timing.cycle_time_s
     step = round(T_star / 4, 2)
     result = sweep(task_cell, case, SweepRange(round(T_star + step, 2), FREE_RANGE[0], step))
     assert result.shortest_feasible_s <= T_star, result.solutions[-1].detail
@@ -292,15 +300,4 @@ def test_the_six_axis_cell_has_no_false_failure(via_timing):
     cycle times that its solution, slowed down, proves feasible."""
     cell = Cell.from_yaml("irb120_rail")
     case = Case(via_timing=via_timing)
-    model = CaseModel.build(cell, case)
-    free = optimize(cell, case, cycle_time_range=FREE_RANGE)
-    assert free.success, free.detail
-    T_star, x_star = free.timing.cycle_time_s, model.vector(free.timing)
-    print(f"irb120_rail, {via_timing}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
-    for T in (T_star, 1.1 * T_star):
-        problem = TimingProblem(model, cycle_time=T)
-        proof = scale_to(model, x_star, T)
-        assert problem.check.violation(proof)[0] <= FEASIBILITY_TOLERANCE  # feasible: T is proved
-        rec = optimize(cell, case, cycle_time=T)
-        assert rec.success, f"{T:.4f} s: {rec.detail}"
-        assert rec.energy_total_J <= problem.check.energy(proof) * (1 + 1e-6)
+    optimal_where_its_optimum_proves_it(cell, case, CaseModel.build(cell, case), "irb120_rail")

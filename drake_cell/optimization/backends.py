@@ -18,8 +18,8 @@ from drake_cell.errors import DrakeCellError
 SolverName = Literal["snopt", "ipopt"]
 
 FEASIBILITY = 1e-8  # SNOPT's major feasibility tolerance, relative: the program's rows are scaled to O(1)
-# SNOPT's optimality tolerance for the 434's few variables: at 1e-6 its solves take a few per cent more
-# evaluations for optima within 1e-9 of E. The free form keeps 1e-6: it stops on its restarts' gains
+# SNOPT's optimality tolerance for the 434's few variables: at 1e-6 the paper presets' solves took 5 and 7 %
+# more evaluations for optima within 5e-10 of E. The free form keeps 1e-6: it stops on its restarts' gains
 # (timing_program.FREE_FORM_GAIN).
 OPTIMALITY_TOLERANCE = 1e-5
 FREE_FORM_OPTIMALITY_TOLERANCE = 1e-6
