@@ -36,7 +36,7 @@ def rates(preset: str | Path) -> tuple[float, float, int]:
     """Evaluations per second of one preset (redundant cell, regenerative, equal segments of 0.6 s, t_a = T/3),
     of the baseline over the same samples, and the number of samples."""
     cell = Cell.from_yaml(preset)
-    model = CaseModel.build(cell, Case())  # compiles the dynamics
+    model = CaseModel.build(cell, Case(via_timing="paper"))  # compiles the dynamics
     x = model.vector(Timing((0.6,) * (model.num_via - 1)))
 
     def energy():

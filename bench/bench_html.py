@@ -67,7 +67,7 @@ FIRST_FRAME_HOOK = """(() => {
 def paper_motion(cell: Cell, robot_only: bool) -> tuple[Cell, Evaluation]:
     """The motion at the paper's optimal cycle time with equal segments and t_a = T/3."""
     T = PAPER_OPTIMA[robot_only]
-    return cell, evaluate(cell, Case(robot_only=robot_only), Timing((T / 5,) * 5))
+    return cell, evaluate(cell, Case(robot_only=robot_only, via_timing="paper"), Timing((T / 5,) * 5))
 
 
 def cold_first_frame_s(playwright: Playwright, url: str, timeout_ms: float = 30_000) -> float:

@@ -31,7 +31,11 @@ from drake_cell.trajectories.bspline import DEFAULT_CONTROL_POINTS
 PRESET = MODELS_DIR / "paper_literal.yaml"
 RUNS = 10
 SLSQP_EVERY = 3  # one SLSQP solve after every third of ours (4 of 10): it takes ten times as long
-CASES = [Case(robot_only=r, drives=d) for r in (True, False) for d in (Drives.REGENERATIVE, Drives.PER_DRIVE)]
+CASES = [
+    Case(robot_only=r, drives=d, via_timing="paper")
+    for r in (True, False)
+    for d in (Drives.REGENERATIVE, Drives.PER_DRIVE)
+]
 CYCLE_TIMES = (2.5, 3.0, 4.0, 5.5)
 BSPLINE_STARTS = 7
 ROUNDING = 1e-13  # relative: the neighbours of the free form's start
@@ -106,14 +110,14 @@ def solve_slsqp(model: CaseModel, T: float) -> tuple[float, float | None]:
 
 def run() -> dict:
     cell = Cell.from_yaml(PRESET)
-    model = CaseModel.build(cell, Case())  # compiles the dynamics once
+    model = CaseModel.build(cell, Case(via_timing="paper"))  # compiles the dynamics once
     solve_ours(model, 3.0)  # warm up
     ours, slsqp = [], []
     for k in range(RUNS):  # interleaved: a slow stretch of the machine falls on both alike
         ours.append(solve_ours(model, 3.0)[0])
         if k % SLSQP_EVERY == 0:
             slsqp.append(solve_slsqp(model, 3.0)[0])
-    bspline, bspline_evaluations = solve_bspline(cell, Case(), 3.0)
+    bspline, bspline_evaluations = solve_bspline(cell, Case(via_timing="paper"), 3.0)
     excess = 0.0
     for case in CASES:
         model_c = CaseModel.build(cell, case)

@@ -75,7 +75,7 @@ class Case:
 
     robot_only: bool = False
     drives: Drives = Drives.REGENERATIVE
-    via_timing: ViaTiming = "paper"
+    via_timing: ViaTiming = "synchronized"  # the user's task: every via-point reached in its frame
     table_formula: TableFormula = "corrected"
     position_limits: bool = False
 

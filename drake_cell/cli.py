@@ -78,15 +78,23 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
         help="regenerative (default), per-drive braking resistors (as --no-regen) or a shared DC bus",
     )  # fmt: skip
     p.add_argument(
-        "--via-timing", choices=VIA_TIMINGS, default="paper",
-        help="the redundant cell's via-points: the first with the table at its start, the rest at its end (paper, "
-        "default), or each where the table is at its pass time: the task done in the workpiece frame (synchronized)",
+        "--via-timing", choices=VIA_TIMINGS, default="synchronized",
+        help="the redundant cell's via-points: each where the table is at its pass time, the task done in the "
+        "workpiece frame (synchronized, default); or as the paper times them, the first with the table at its "
+        "start, the rest at its end, which misses the via-points by the table's offset (paper)",
     )  # fmt: skip
     p.add_argument(
         "--table-formula", choices=TABLE_FORMULAS, default="corrected",
         help="the table's energy by the corrected or the printed Eq. 21",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def add_branch_argument(p: argparse.ArgumentParser, default_words: str) -> None:
+    p.add_argument(
+        "--branch", default=None,
+        help=f"the arm's IK branch: elbow+ or elbow- for a SCARA, B1, B2, ... for another arm ({default_words})",
+    )  # fmt: skip
 
 
 def case_from_args(args: argparse.Namespace) -> Case:
@@ -103,9 +111,31 @@ def case_from_args(args: argparse.Namespace) -> Case:
 
 
 # ---- evaluate --------------------------------------------------------------------------
+# A via-point missed by more than this is said in words (the task is then not done as given).
+VIA_MISS_SAID_M = 1e-3
+
+
+def via_point_text(e: Evaluation) -> list[str]:
+    """The IK branch and the largest via-point miss, in words where it exceeds VIA_MISS_SAID_M."""
+    miss = e.via_point_miss_m
+    branch = "" if e.branch is None else f"IK branch {e.branch.name}; "
+    if miss is None:
+        return [f"{branch}via-point misses not recorded (a file written before 0.2.0)"]
+    k = int(np.argmax(miss))
+    lines = [f"{branch}largest via-point miss {1e3 * miss[k]:.3f} mm (via-point {k + 1}, in its own frame)"]
+    if miss[k] > VIA_MISS_SAID_M:
+        missed = ", ".join(str(i + 1) for i in np.flatnonzero(miss > VIA_MISS_SAID_M))
+        why = " under the paper's via timing (--via-timing synchronized reaches them)"
+        lines.append(
+            f"the tool does not reach via-point(s) {missed} (more than {1e3 * VIA_MISS_SAID_M:g} mm off)"
+            + (why if e.case.via_timing == "paper" and not e.case.robot_only else "")
+        )
+    return lines
+
+
 def format_evaluation(e: Evaluation) -> str:
     """A table of the energy per motor and of the table, of every peak against its limit, and of
-    each joint's range against the URDF's position limits."""
+    each joint's range against the URDF's position limits; the IK branch and the via-point misses."""
     p, lim, names = e.peaks, e.limits, e.joint_names
     ta = e.accel_time_s
     family, times = "", "segment times"
@@ -118,6 +148,7 @@ def format_evaluation(e: Evaluation) -> str:
         f"cycle time T = {e.cycle_time_s:.4f} s; {times} "
         + ", ".join(f"{t:.4f}" for t in e.segment_times_s)
         + (f" s; t_a = {ta:.4f} s (t_a/T = {ta / e.cycle_time_s:.3f})" if ta is not None else " s"),
+        *via_point_text(e),
         "",
         f"{'energy [J]':<22}" + "".join(f"{n:>10}" for n in names) + f"{'table':>10}{'total':>10}",
         f"{'':<22}"
@@ -157,7 +188,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             f"--accel-time: the table's, but --robot-only keeps the table at rest (got {args.accel_time:g} s)"
         )
     timing = Timing(tuple(parse_floats(args.segment_times, "--segment-times")), args.accel_time)
-    result = evaluate(Cell.from_yaml(args.config), case_from_args(args), timing)
+    result = evaluate(Cell.from_yaml(args.config), case_from_args(args), timing, branch=args.branch)
     if args.json:
         print_json(result.to_json())
     else:
@@ -169,7 +200,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def format_solution(s: Solution) -> str:
     head = (
         f"{s.status.value} ({s.solver}, {s.evaluations} gradient evaluations, {s.solve_time_s:.3f} s, start "
-        f"'{s.start}'; {s.limits_text})"
+        f"'{s.start}'{', IK branch ' + s.branch if s.branch else ''}; {s.limits_text})"
     )
     return head + ("\n" + format_evaluation(s.evaluation) if s.evaluation is not None else "")
 
@@ -182,10 +213,19 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     if args.free_cycle_time:
         t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
         t_min, t_max = t_min if args.t_min is None else args.t_min, t_max if args.t_max is None else args.t_max
-        rec = optimize(cell, case, cycle_time_range=(t_min, t_max), solver=args.solver, trajectory=args.trajectory)
+        rec = optimize(
+            cell,
+            case,
+            cycle_time_range=(t_min, t_max),
+            solver=args.solver,
+            trajectory=args.trajectory,
+            branch=args.branch,
+        )
         what = f"cycle time in [{t_min:g}, {t_max:g}] s"
     else:
-        rec = optimize(cell, case, cycle_time=args.cycle_time, solver=args.solver, trajectory=args.trajectory)
+        rec = optimize(
+            cell, case, cycle_time=args.cycle_time, solver=args.solver, trajectory=args.trajectory, branch=args.branch
+        )
         what = f"cycle time {args.cycle_time:g} s"
     if args.json:
         print_json(rec.to_json())
@@ -327,6 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_case_arguments(p)
     p.add_argument("--segment-times", required=True, help="T1,...,T(N-1) in s")
     p.add_argument("--accel-time", type=number, default=None, help="table acceleration time t_a in s (default T/3)")
+    add_branch_argument(p, "default: the preset's")
     p.set_defaults(func=cmd_evaluate)
 
     def solve_options(p: argparse.ArgumentParser) -> None:
@@ -343,6 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("optimize", help="energy-optimal timing for a cycle time, or the optimal cycle time")
     solve_options(p)
+    add_branch_argument(p, "default: every branch within the joint limits, the least energy")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--cycle-time", type=number, help="T in s")
     g.add_argument("--free-cycle-time", action="store_true", help="T is a decision variable too")

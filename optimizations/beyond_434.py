@@ -22,10 +22,10 @@ from drake_cell.output import write_json
 from drake_cell.paper.beyond434 import compare_free_form
 
 CASES = {
-    "robot alone, regenerative": Case(robot_only=True),
-    "redundant, regenerative": Case(),
-    "robot alone, non-regenerative": Case(robot_only=True, drives="per-drive"),
-    "redundant, non-regenerative": Case(drives="per-drive"),
+    "robot alone, regenerative": Case(robot_only=True, via_timing="paper"),
+    "redundant, regenerative": Case(via_timing="paper"),
+    "robot alone, non-regenerative": Case(robot_only=True, drives="per-drive", via_timing="paper"),
+    "redundant, non-regenerative": Case(drives="per-drive", via_timing="paper"),
 }
 
 

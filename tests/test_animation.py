@@ -84,7 +84,7 @@ def beyond_limits_json() -> dict:
     """A motion beyond the drives' limits, wrapped as an optimal solution: what a forged or hand-edited file
     would hand a controller."""
     cell = paper_cell()
-    evaluation = evaluate(cell, Case(robot_only=True), Timing(tuple(BEYOND_LIMITS)))
+    evaluation = evaluate(cell, Case(robot_only=True, via_timing="paper"), Timing(tuple(BEYOND_LIMITS)))
     data = optimum_json(True)
     return {**data, "timing": evaluation.timing.to_json(), "evaluation": evaluation.to_json()}
 

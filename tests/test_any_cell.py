@@ -22,9 +22,9 @@ REPO = Path(__file__).resolve().parents[1]
 URDF = REPO / "models" / "scara_cell.urdf"
 TIMING = Timing((0.4, 0.16, 1.84, 0.18, 0.41), 1.0)  # within reach with the synchronized via timing
 CASES = [
-    Case(),
-    Case(drives="per-drive"),
-    Case(robot_only=True),
+    Case(via_timing="paper"),
+    Case(drives="per-drive", via_timing="paper"),
+    Case(robot_only=True, via_timing="paper"),
     Case(via_timing="synchronized"),
     Case(drives="per-drive", via_timing="synchronized"),
 ]
@@ -164,9 +164,9 @@ def test_analytic_ik_puts_the_tool_frame_on_the_point_in_the_plants_kinematics(r
     phi = rng.uniform(-np.pi, np.pi, 100)
     p_S = np.stack([r * np.cos(phi), r * np.sin(phi), rng.uniform(-0.05, 0.25, 100)], -1)
     p_W = k.p_WO + p_S @ k.R_WS.T
-    q = k.inverse(p_W)
+    q = k.inverse(p_W, 1.0)
     np.testing.assert_allclose(cell.tool_positions(q), p_W, atol=1e-12)
-    solution = optimize(cell, Case(robot_only=True), cycle_time=3.0)
+    solution = optimize(cell, Case(robot_only=True, via_timing="paper"), cycle_time=3.0)
     assert solution.success, solution.detail
     t = solution.timing.via_times_s.tolist()
     p = cell.tool_positions(solution.robot_trajectory.vector_values(t).T)
@@ -281,7 +281,7 @@ def _preset(path: tuple, value):
 )
 def test_a_urdf_that_does_not_fit_its_roles_is_one_line(raw_preset, tmp_path, edit_urdf, edit_preset, message):
     with pytest.raises(DrakeCellError) as e:
-        CaseModel.build(cell_with(raw_preset, tmp_path, edit_urdf, edit_preset), Case())
+        CaseModel.build(cell_with(raw_preset, tmp_path, edit_urdf, edit_preset), Case(via_timing="paper"))
     text = str(e.value)
     print(text)
     assert "\n" not in text and message in text
@@ -320,7 +320,7 @@ def test_paper_timing_split_and_base_frame_via_points(cell, tmp_path):
             "task.via_points_at_table_start": 4,
         }
     )
-    model = CaseModel.build(changed, Case())
+    model = CaseModel.build(changed, Case(via_timing="paper"))
     x = model.vector(Timing((0.5,) * 6))
     q4, _ = model.plan.table_positions(x)
     np.testing.assert_array_equal(q4, [0.0, 0.0, 0.0, 0.0, 0.8, 0.8, 0.8])
@@ -328,4 +328,4 @@ def test_paper_timing_split_and_base_frame_via_points(cell, tmp_path):
     np.testing.assert_allclose(p_W[-1], home, atol=1e-15)  # the base frame is the world here; the table moved
     np.testing.assert_allclose(p_W[4], np.add(cell.config.task.via_points_m[4], [0.8, 0.0, 0.0]), atol=1e-15)
     np.testing.assert_allclose(p_W[3], cell.config.task.via_points_m[3], atol=1e-15)
-    assert math.isfinite(evaluate(changed, Case(), Timing((0.5,) * 6)).energy_total_J)
+    assert math.isfinite(evaluate(changed, Case(via_timing="paper"), Timing((0.5,) * 6)).energy_total_J)

@@ -71,7 +71,7 @@ def test_a_config_changed_in_code_is_validated_and_the_cell_keeps_its_own_copy(c
 
 @pytest.fixture(scope="module")
 def solved(cell) -> Solution:
-    return optimize(cell, Case(), cycle_time=3.0)
+    return optimize(cell, Case(via_timing="paper"), cycle_time=3.0)
 
 
 def test_solution_is_frozen_typed_and_round_trips_exactly(solved):
@@ -93,7 +93,7 @@ def test_solution_is_frozen_typed_and_round_trips_exactly(solved):
 
 
 def test_trajectories_pass_the_via_points_and_move_the_table_by_its_stroke(cell, solved):
-    model = CaseModel.build(cell, solved.case)
+    model = CaseModel.build(cell, solved.case, branch=solved.evaluation.branch)
     t_via = solved.timing.via_times_s.tolist()
     q_via = solved.robot_trajectory.vector_values(t_via).T
     assert np.allclose(q_via, model.fixed_targets, atol=1e-12)
@@ -111,7 +111,9 @@ def test_trajectories_pass_the_via_points_and_move_the_table_by_its_stroke(cell,
 
 
 def test_a_failed_solve_has_no_result_and_says_why(cell):
-    failed = optimize(cell, Case(robot_only=True), cycle_time=0.3)  # far below what the torques allow
+    failed = optimize(
+        cell, Case(robot_only=True, via_timing="paper"), cycle_time=0.3
+    )  # far below what the torques allow
     assert failed.status is not Status.OPTIMAL and failed.evaluation is None
     with pytest.raises(DrakeCellError, match="no result: the solve ended"):
         _ = failed.energy_total_J
@@ -119,10 +121,10 @@ def test_a_failed_solve_has_no_result_and_says_why(cell):
 
 
 def test_evaluate_takes_a_typed_timing(cell):
-    e = evaluate(cell, Case(), Timing((0.6,) * 5))
+    e = evaluate(cell, Case(via_timing="paper"), Timing((0.6,) * 5))
     assert e.accel_time_s == pytest.approx(1.0)  # T / 3 by default
     with pytest.raises(DrakeCellError, match="segment times: expected 5 values"):
-        evaluate(cell, Case(), Timing((0.6,) * 4))
+        evaluate(cell, Case(via_timing="paper"), Timing((0.6,) * 4))
 
 
 def test_quickstart_example_runs_and_writes_the_trajectory_at_1_kHz(tmp_path):
@@ -138,7 +140,7 @@ def test_quickstart_example_runs_and_writes_the_trajectory_at_1_kHz(tmp_path):
     data = np.loadtxt(out, delimiter=",", skiprows=1)
     assert np.allclose(np.diff(data[:, 0]), 1e-3) and data[-1, 0] == pytest.approx(3.0)
     heavier = Cell.from_yaml("paper_literal").with_changes(payload_kg=1.0)
-    solution = optimize(heavier, Case(), cycle_time=3.0)
+    solution = optimize(heavier, Case(robot_only=False, drives="regenerative"), cycle_time=3.0)  # the example's
     assert np.allclose(data[:, 1:], solution.robot_trajectory.vector_values(data[:, 0].tolist()).T, atol=1e-15)
 
 
@@ -184,7 +186,7 @@ def test_solution_json_is_checked_field_by_field(solved, path, value, message):
 
 
 def test_a_failed_solution_round_trips_without_an_evaluation(cell):
-    failed = optimize(cell, Case(robot_only=True), cycle_time=0.8)
+    failed = optimize(cell, Case(robot_only=True, via_timing="paper"), cycle_time=0.8)
     assert failed.status is not Status.OPTIMAL and failed.evaluation is None
     assert Solution.from_json(json.loads(failed.dumps())).to_json() == failed.to_json()
 
@@ -195,7 +197,7 @@ def test_error_kinds_can_be_told_apart_and_are_all_drake_cell_errors(cell):
     with pytest.raises(PresetError):
         cell.with_changes(payload_kg=-1.0)
     with pytest.raises(InfeasibleError, match="cycle time 0.1 s: expected at least"):
-        optimize(cell, Case(), cycle_time=0.1)
+        optimize(cell, Case(via_timing="paper"), cycle_time=0.1)
     assert issubclass(PresetError, DrakeCellError) and issubclass(InfeasibleError, DrakeCellError)
 
 
@@ -204,7 +206,9 @@ def test_an_unreachable_via_point_is_a_task_error(cell):
 
     far = [[5.0, 0.0, 0.3], *cell.config.task.via_points_m[1:]]
     with pytest.raises(TaskError, match="out of the robot's reach"):
-        evaluate(cell.with_changes({"task.via_points_m": far}), Case(robot_only=True), Timing((0.6,) * 5))
+        evaluate(
+            cell.with_changes({"task.via_points_m": far}), Case(robot_only=True, via_timing="paper"), Timing((0.6,) * 5)
+        )
 
 
 def test_no_motion_beyond_the_limits_is_exported_for_a_controller(cell, tmp_path, capsys):
@@ -213,11 +217,11 @@ def test_no_motion_beyond_the_limits_is_exported_for_a_controller(cell, tmp_path
     from drake_cell.cli import main
     from drake_cell.render.export import trajectory_csv
 
-    beyond = evaluate(cell, Case(robot_only=True), Timing((0.6,) * 5))
+    beyond = evaluate(cell, Case(robot_only=True, via_timing="paper"), Timing((0.6,) * 5))
     assert beyond.limit_excess()[0] > 0.5  # j1's power: 143 W against 75 W
     with pytest.raises(DrakeCellError, match="exceeds a limit \\(peak motor power of j1: 143.4 W against 75\\)"):
         trajectory_csv(cell, beyond, 100.0)
-    real = optimize(cell, Case(robot_only=True), cycle_time=3.0)
+    real = optimize(cell, Case(robot_only=True, via_timing="paper"), cycle_time=3.0)
     forged = {**real.to_json(), "timing": beyond.timing.to_json(), "evaluation": beyond.to_json()}
     path = tmp_path / "forged.json"
     path.write_text(json.dumps(forged))
@@ -247,31 +251,52 @@ def test_no_motion_beyond_the_limits_is_exported_for_a_controller(cell, tmp_path
 )
 def test_optimize_checks_its_arguments_with_one_line(cell, kwargs, message):
     with pytest.raises(DrakeCellError) as e:
-        optimize(cell, Case(), **kwargs)
+        optimize(cell, Case(via_timing="paper"), **kwargs)
     assert str(e.value).startswith(message) and "\n" not in str(e.value), str(e.value)
 
 
 @pytest.mark.parametrize(
     "call, message",
     [
-        (lambda cell: evaluate(cell, Case(), (0.6,) * 5), "timing: expected Timing, got tuple"),
-        (lambda cell: evaluate("paper_literal", Case(), Timing((0.6,) * 5)), "cell: expected Cell, got str"),
+        (lambda cell: evaluate(cell, Case(via_timing="paper"), (0.6,) * 5), "timing: expected Timing, got tuple"),
+        (
+            lambda cell: evaluate("paper_literal", Case(via_timing="paper"), Timing((0.6,) * 5)),
+            "cell: expected Cell, got str",
+        ),
         (lambda cell: evaluate(cell, None, Timing((0.6,) * 5)), "case: expected Case, got NoneType"),
-        (lambda cell: evaluate(cell, Case(), Timing((0.6,) * 5), bspline="curve"), "bspline: expected"),
-        (lambda cell: optimize(None, Case(), cycle_time=3.0), "cell: expected Cell, got NoneType"),
+        (
+            lambda cell: evaluate(cell, Case(via_timing="paper"), Timing((0.6,) * 5), bspline="curve"),
+            "bspline: expected",
+        ),
+        (lambda cell: optimize(None, Case(via_timing="paper"), cycle_time=3.0), "cell: expected Cell, got NoneType"),
         (lambda cell: optimize(cell, "redundant", cycle_time=3.0), "case: expected Case, got str"),
-        (lambda cell: optimize(cell, Case(), cycle_time=3.0, starts=[]), "starts: expected Mapping, got list"),
-        (lambda cell: optimize(cell, Case(), cycle_time=3.0, starts={}), "starts: expected at least one start"),
-        (lambda cell: optimize(cell, Case(), cycle_time=3.0, starts={"a": (0.6,) * 5}), "starts['a']: expected Timing"),
-        (lambda cell: sweep(cell, Case(), (7.0, 2.0, 0.1)), "sweep_range: expected SweepRange, got tuple"),
+        (
+            lambda cell: optimize(cell, Case(via_timing="paper"), cycle_time=3.0, starts=[]),
+            "starts: expected Mapping, got list",
+        ),
+        (
+            lambda cell: optimize(cell, Case(via_timing="paper"), cycle_time=3.0, starts={}),
+            "starts: expected at least one start",
+        ),
+        (
+            lambda cell: optimize(cell, Case(via_timing="paper"), cycle_time=3.0, starts={"a": (0.6,) * 5}),
+            "starts['a']: expected Timing",
+        ),
+        (
+            lambda cell: sweep(cell, Case(via_timing="paper"), (7.0, 2.0, 0.1)),
+            "sweep_range: expected SweepRange, got tuple",
+        ),
         (lambda cell: Cell({"name": "x"}), "config: expected CellConfig, got dict"),
         (lambda cell: Cell.from_yaml(None), "path: expected str or Path, got NoneType"),
         (lambda cell: Cell.from_dict("paper_literal"), "data: expected dict, got str"),
         (lambda cell: cell.with_changes({123: 1}), "changes: a dotted path: expected str, got int"),
         (lambda cell: cell.with_changes([("payload_kg", 1.0)]), "changes: expected Mapping, got list"),
         (lambda cell: Timing((0.6,) * 5, True), "timing: expected numbers in s"),
-        (lambda cell: Case(robot_only="yes"), "case.robot_only: expected true or false"),
-        (lambda cell: Case(drives=None), "drives 'None': expected one of regenerative, per-drive, shared-bus"),
+        (lambda cell: Case(robot_only="yes", via_timing="paper"), "case.robot_only: expected true or false"),
+        (
+            lambda cell: Case(drives=None, via_timing="paper"),
+            "drives 'None': expected one of regenerative, per-drive, shared-bus",
+        ),
         (lambda cell: Case(via_timing="later"), "via timing 'later': expected one of paper, synchronized"),
     ],
 )

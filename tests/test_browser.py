@@ -42,7 +42,14 @@ def html(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The page under test: the robot alone and the redundant cell side by side, on hand-picked timings."""
     cell = Cell.from_yaml(PRESET)
     optima = [
-        (cell, evaluate(cell, Case(robot_only=alone), Timing((CYCLE_TIME_S / 5,) * 5, None if alone else 1.0)))
+        (
+            cell,
+            evaluate(
+                cell,
+                Case(robot_only=alone, via_timing="paper"),
+                Timing((CYCLE_TIME_S / 5,) * 5, None if alone else 1.0),
+            ),
+        )
         for alone in (True, False)
     ]
     out = tmp_path_factory.mktemp("browser") / "side.html"

@@ -58,7 +58,7 @@ def _check_energy_json(d: dict) -> None:
 
 
 def test_evaluate_json_redundant(run):
-    code, out, err = run("evaluate", str(PRESET), "--segment-times", TIMES, "--json")
+    code, out, err = run("evaluate", str(PRESET), "--segment-times", TIMES, "--via-timing", "paper", "--json")
     assert code == 0 and err == ""
     d = json.loads(out)  # the whole stdout is one JSON object
     assert isinstance(d, dict)
@@ -72,25 +72,49 @@ def test_evaluate_json_redundant(run):
 
 def test_evaluate_json_accel_time_and_printed_formula(run):
     ta = 0.5
-    code, out, _ = run("evaluate", str(PRESET), "--segment-times", TIMES, "--accel-time", str(ta), "--json")
+    code, out, _ = run(
+        "evaluate", str(PRESET), "--segment-times", TIMES, "--via-timing", "paper", "--accel-time", str(ta), "--json"
+    )
     assert code == 0
     d = json.loads(out)
     assert d["accel_time_s"] == ta
     assert d["energy_J"]["linear_unit"] == pytest.approx(table_energy_from_first_principles(T_TOTAL, ta), rel=1e-6)
-    code, out, _ = run("evaluate", str(PRESET), "--segment-times", TIMES, "--table-formula", "printed", "--json")
+    code, out, _ = run(
+        "evaluate",
+        str(PRESET),
+        "--segment-times",
+        TIMES,
+        "--via-timing",
+        "paper",
+        "--table-formula",
+        "printed",
+        "--json",
+    )
     printed = json.loads(out)["energy_J"]["linear_unit"]
     # the printed Eq. 21 lacks pi^2 on the dominant acceleration term
     assert printed < 0.2 * table_energy_from_first_principles(T_TOTAL, T_TOTAL / 3)
 
 
 def test_evaluate_json_robot_only_and_non_regen(run):
-    code, out, _ = run("evaluate", str(PRESET), "--segment-times", TIMES, "--robot-only", "--json")
+    code, out, _ = run(
+        "evaluate", str(PRESET), "--segment-times", TIMES, "--via-timing", "paper", "--robot-only", "--json"
+    )
     assert code == 0
     robot = json.loads(out)
     _check_energy_json(robot)
     assert robot["energy_J"]["linear_unit"] == 0.0
     assert robot["energy_J"]["total"] == robot["energy_J"]["robot"]
-    code, out, _ = run("evaluate", str(PRESET), "--segment-times", TIMES, "--robot-only", "--no-regen", "--json")
+    code, out, _ = run(
+        "evaluate",
+        str(PRESET),
+        "--segment-times",
+        TIMES,
+        "--via-timing",
+        "paper",
+        "--robot-only",
+        "--no-regen",
+        "--json",
+    )
     burn = json.loads(out)
     _check_energy_json(burn)
     per_b, per_r = np.array(burn["energy_J"]["per_motor"]), np.array(robot["energy_J"]["per_motor"])
@@ -99,13 +123,13 @@ def test_evaluate_json_robot_only_and_non_regen(run):
 
 
 def test_evaluate_text_table(run):
-    code, out, _ = run("evaluate", str(PRESET), "--segment-times", TIMES)
+    code, out, _ = run("evaluate", str(PRESET), "--segment-times", TIMES, "--via-timing", "paper")
     assert code == 0 and "energy [J]" in out and "motor torque" in out
 
 
 def test_main_can_run_twice_in_one_process(capsys):
     for _ in range(2):
-        assert cli.main(["evaluate", str(PRESET), "--segment-times", TIMES, "--json"]) == 0
+        assert cli.main(["evaluate", str(PRESET), "--segment-times", TIMES, "--via-timing", "paper", "--json"]) == 0
         json.loads(capsys.readouterr().out)
 
 
@@ -143,7 +167,7 @@ def test_user_errors_exit_2_with_one_line(argv, words):
 
 def test_missing_preset_exits_2_with_one_line(tmp_path):
     missing = tmp_path / "no_such_preset.yaml"
-    r = _drake_cell("evaluate", str(missing), "--segment-times", TIMES, "--json")
+    r = _drake_cell("evaluate", str(missing), "--segment-times", TIMES, "--via-timing", "paper", "--json")
     print(r.stderr.strip())
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stdout == ""
     assert len(r.stderr.strip().splitlines()) == 1
@@ -152,6 +176,6 @@ def test_missing_preset_exits_2_with_one_line(tmp_path):
 
 def test_broken_preset_exits_2_with_one_line(write_preset):
     path = write_preset(lambda raw: raw.update(payload_kg=-1.0))
-    r = _drake_cell("evaluate", str(path), "--segment-times", TIMES)
+    r = _drake_cell("evaluate", str(path), "--segment-times", TIMES, "--via-timing", "paper")
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stdout == ""
     assert len(r.stderr.strip().splitlines()) == 1 and "payload_kg" in r.stderr

@@ -25,10 +25,10 @@ SLOW = [0.5, 0.5, 1.2, 0.5, 0.5]  # T = 3.2 s
 SYNC = [0.3, 0.3, 1.0, 0.3, 0.3]
 
 CASES = {
-    "robot_regen": Case(robot_only=True, drives="regenerative"),
-    "redundant_regen": Case(robot_only=False, drives="regenerative"),
-    "robot_nonregen": Case(robot_only=True, drives="per-drive"),
-    "redundant_nonregen": Case(robot_only=False, drives="per-drive"),
+    "robot_regen": Case(robot_only=True, drives="regenerative", via_timing="paper"),
+    "redundant_regen": Case(robot_only=False, drives="regenerative", via_timing="paper"),
+    "robot_nonregen": Case(robot_only=True, drives="per-drive", via_timing="paper"),
+    "redundant_nonregen": Case(robot_only=False, drives="per-drive", via_timing="paper"),
 }
 
 
@@ -84,7 +84,12 @@ def dense_energy(model: CaseModel, x: np.ndarray, per_segment: int = 20001) -> n
 
 @pytest.mark.parametrize(
     "case, times",
-    [(Case(robot_only=True), FAST), (Case(), FAST), (Case(), SLOW), (Case(via_timing="synchronized"), SYNC)],
+    [
+        (Case(robot_only=True, via_timing="paper"), FAST),
+        (Case(via_timing="paper"), FAST),
+        (Case(via_timing="paper"), SLOW),
+        (Case(via_timing="synchronized"), SYNC),
+    ],
     ids=["robot", "redundant", "redundant_slow", "redundant_sync"],
 )
 @pytest.mark.parametrize("rise, payload", [(0.0, 0.0), (0.1, 0.0), (0.1, 0.5)], ids=["closed", "rise", "payload"])
@@ -111,8 +116,8 @@ def test_ideal_cell_energy_is_potential_energy(write_preset, case, times, rise, 
 
 def test_non_regenerative_energy_exceeds_regenerative(cell, rng):
     for robot_only in (True, False):
-        regen = Case(robot_only=robot_only, drives="regenerative")
-        burn = Case(robot_only=robot_only, drives="per-drive")
+        regen = Case(robot_only=robot_only, drives="regenerative", via_timing="paper")
+        burn = Case(robot_only=robot_only, drives="per-drive", via_timing="paper")
         for _ in range(6):
             T = rng.uniform(0.25, 1.2, 5)
             ta = rng.uniform(0.05, 0.5) * T.sum()  # ignored by the robot alone
@@ -125,9 +130,11 @@ def test_non_regenerative_energy_exceeds_regenerative(cell, rng):
 @pytest.mark.parametrize("robot_only", [True, False])
 def test_non_regenerative_loss_is_per_drive_braking_energy(cell, robot_only):
     """E_nonregen - E_regen = integral of max(-P_j, 0), per motor (not of the summed power)."""
-    x = vector(CaseModel.build(cell, Case(robot_only=robot_only)), FAST)
-    fine_r = CaseModel.build(cell, Case(robot_only=robot_only), nodes_per_segment=256)
-    fine_n = CaseModel.build(cell, Case(robot_only=robot_only, drives="per-drive"), nodes_per_segment=256)
+    x = vector(CaseModel.build(cell, Case(robot_only=robot_only, via_timing="paper")), FAST)
+    fine_r = CaseModel.build(cell, Case(robot_only=robot_only, via_timing="paper"), nodes_per_segment=256)
+    fine_n = CaseModel.build(
+        cell, Case(robot_only=robot_only, drives="per-drive", via_timing="paper"), nodes_per_segment=256
+    )
     diff = robot_energy(fine_n, x) - robot_energy(fine_r, x)
     nseg = 5
     breaks = np.concatenate([[0.0], np.cumsum(x[:nseg])])
@@ -293,7 +300,7 @@ def test_power_roots_next_to_segment_ends_and_tangencies(times):
     """The default quadrature equals 64 nodes a piece, and its gradient equals central differences, where
     the power changes sign between a segment's last node and its end or dips just through zero."""
     cell = earlier_calibrated_cell()
-    case = Case(robot_only=True, drives="per-drive")
+    case = Case(robot_only=True, drives="per-drive", via_timing="paper")
     model = CaseModel.build(cell, case)
     x = vector(model, times)
     exact = cell_energy(model, fit_motion(model, x, gradient=True))
@@ -310,7 +317,7 @@ def test_energy_has_no_jump_where_a_shallow_power_dip_crosses_zero():
     """At this timing (the earlier calibration, redundant cell, non-regenerative) the quill's power dips to
     -2.5e-4 W over 0.75 % of segment 3. When only dips that the parabola through the probes predicted
     were searched, this dip was cut or not as the timing moved by 1e-7 s and E jumped by 2e-6 J."""
-    model = CaseModel.build(earlier_calibrated_cell(), Case(robot_only=False, drives="per-drive"))
+    model = CaseModel.build(earlier_calibrated_cell(), Case(robot_only=False, drives="per-drive", via_timing="paper"))
     x = np.array([0.44778839, 0.16531778, 1.60974006, 0.5209332, 1.55622057, 1.43319765])
     d = np.append(np.array([4.0, -1, -1, -1, -1]) / np.sqrt(20), 0.0)  # T_1 up, the others down, T kept
     h = np.linspace(-2e-5, 2e-5, 81)

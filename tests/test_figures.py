@@ -27,7 +27,12 @@ def models(cell):
     """Both configurations, regenerative and not (same motion model; only the energy differs)."""
     return {
         (cfg, regen): CaseModel.build(
-            cell, Case(robot_only=cfg == "robot_only", drives=Drives.REGENERATIVE if regen else Drives.PER_DRIVE)
+            cell,
+            Case(
+                robot_only=cfg == "robot_only",
+                drives=Drives.REGENERATIVE if regen else Drives.PER_DRIVE,
+                via_timing="paper",
+            ),
         )
         for cfg in figures.CONFIGS
         for regen in (True, False)

@@ -52,9 +52,9 @@ from drake_cell.trajectories.double_s import table_power
 
 # The targets of issue 12 (an independent SLSQP study, K = 60) at T = 3 s; the README gives the exact figures.
 TARGETS = {
-    "robot_regen": (Case(robot_only=True), 15.80),
-    "redundant_regen": (Case(), 16.65),
-    "robot_non_regen": (Case(robot_only=True, drives="per-drive"), 20.50),
+    "robot_regen": (Case(robot_only=True, via_timing="paper"), 15.80),
+    "redundant_regen": (Case(via_timing="paper"), 16.65),
+    "robot_non_regen": (Case(robot_only=True, drives="per-drive", via_timing="paper"), 20.50),
 }
 
 
@@ -106,10 +106,10 @@ def test_structured_point_gradients_are_the_dense_ones(rng):
 @pytest.mark.parametrize(
     "case",
     [
-        Case(robot_only=True),
+        Case(robot_only=True, via_timing="paper"),
         Case(via_timing="synchronized", drives="per-drive"),
         Case(drives="shared-bus", via_timing="synchronized"),
-        Case(robot_only=True, position_limits=True),
+        Case(robot_only=True, position_limits=True, via_timing="paper"),
     ],
     ids=["robot_regen", "synchronized_per_drive", "synchronized_shared_bus", "robot_position_limits"],
 )
@@ -144,7 +144,7 @@ def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
     """With the limit rows screened (only those near their bound in the program), the cost, its gradient and the
     program's rows (values and Jacobian) are the full program's; the rows left out are not computed (NaN, and no
     Jacobian row)."""
-    case = Case(robot_only=True)
+    case = Case(robot_only=True, via_timing="paper")
     model_434 = CaseModel.build(cell, case)
     model = CaseModel.build(cell, case, control_points=20)
     rec = optimize_model(model_434, cycle_time=3.0)
@@ -164,8 +164,8 @@ def test_screened_program_rows_carry_the_full_programs_gradients(cell, rng):
 
 def test_whitening_is_the_metrics_cholesky_factor(cell):
     """U^T U is the control points' metric, and U times its inverse the identity."""
-    model_434 = CaseModel.build(cell, Case())
-    model = CaseModel.build(cell, Case(), control_points=20)
+    model_434 = CaseModel.build(cell, Case(via_timing="paper"))
+    model = CaseModel.build(cell, Case(via_timing="paper"), control_points=20)
     rec = optimize_model(model_434, cycle_time=3.0)
     x = fit(model, model_434.vector(rec.timing), rec.robot_trajectory)
     free = TimingProblem(model, cycle_time=3.0).variables.free
@@ -186,7 +186,10 @@ CASES = {**{name: case for name, (case, _) in TARGETS.items()}, "synchronized_re
 def optima(cell):
     """(434 optimum, free-form optimum) of each case at T = 3 s."""
     return {
-        name: (optimize(cell, case, cycle_time=3.0), optimize(cell, case, cycle_time=3.0, trajectory="bspline"))
+        name: (
+            optimize(cell, case, cycle_time=3.0, branch="elbow+"),
+            optimize(cell, case, cycle_time=3.0, trajectory="bspline", branch="elbow+"),
+        )
         for name, case in CASES.items()
     }
 
@@ -343,7 +346,7 @@ def test_a_free_form_is_evaluated_under_every_drive_mode(cell, optima, drives):
     """The redundant optimum's B-spline evaluated with each drive mode: its evaluation survives a JSON round trip
     whole, and evaluating the round trip's B-spline gives the same energy."""
     free = optima["redundant_regen"][1]
-    e = evaluate(cell, Case(drives=drives), free.timing, free.evaluation.bspline)
+    e = evaluate(cell, Case(drives=drives, via_timing="paper"), free.timing, free.evaluation.bspline)
     back = type(e).from_json(json.loads(json.dumps(e.to_json())))
     assert back.to_json() == e.to_json()
     assert evaluate(cell, back.case, back.timing, back.bspline).energy_total_J == e.energy_total_J
@@ -353,7 +356,9 @@ def test_a_free_form_orders_the_drive_modes(cell, optima):
     """At one free-form motion the drives order as they must: regenerative <= shared bus <= per-drive + the table's
     braking energy (per-drive credits it by the signed Eq. 21; tests/test_shared_bus.py)."""
     free = optima["redundant_regen"][1]
-    evaluations = {d: evaluate(cell, Case(drives=d), free.timing, free.evaluation.bspline) for d in DRIVES}
+    evaluations = {
+        d: evaluate(cell, Case(drives=d, via_timing="paper"), free.timing, free.evaluation.bspline) for d in DRIVES
+    }
     energies = {d: ev.energy_total_J for d, ev in evaluations.items()}
     t = np.linspace(0.0, free.timing.cycle_time_s, 100_001)
     per_drive = evaluations["per-drive"]
@@ -438,7 +443,7 @@ def test_sweep_command_with_the_free_form(tmp_path, optima):
 
 def test_beyond_the_434_comparison(cell):
     """The study's numbers: the free form against the 434 at T and with T free, savings in J and %."""
-    c = compare_free_form(cell, Case(robot_only=True), 3.0, (2.8, 3.6), control_points=20)
+    c = compare_free_form(cell, Case(robot_only=True, via_timing="paper"), 3.0, (2.8, 3.6), control_points=20)
     data = c.to_json()
     assert set(data["status"].values()) == {"optimal"}
     for key, saving in (("at_cycle_time", c.saving_at_cycle_time), ("free_cycle_time", c.saving_free_cycle_time)):

@@ -421,7 +421,9 @@ def test_evaluate_takes_any_argument_or_says_which(cell, argument, value):
     DrakeCellError, never Python's or numpy's own exception from deep inside."""
     from drake_cell import Case, Timing, evaluate
 
-    args = {"cell": cell, "case": Case(), "timing": Timing((0.8,) * 5), "bspline": None} | {argument: value}
+    args = {"cell": cell, "case": Case(via_timing="paper"), "timing": Timing((0.8,) * 5), "bspline": None} | {
+        argument: value
+    }
     try:
         evaluate(**args)
     except DrakeCellError as e:
@@ -436,7 +438,7 @@ def test_evaluate_takes_any_argument_or_says_which(cell, argument, value):
 def test_optimize_takes_any_argument_or_says_which(cell, argument, value):
     from drake_cell import Case, optimize
 
-    args = {"cell": cell, "case": Case(robot_only=True), "cycle_time": 3.0} | {argument: value}
+    args = {"cell": cell, "case": Case(robot_only=True, via_timing="paper"), "cycle_time": 3.0} | {argument: value}
     if argument == "cycle_time_range":
         args.pop("cycle_time")
     try:

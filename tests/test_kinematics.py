@@ -36,8 +36,8 @@ def plant_fk(cell, q: np.ndarray, q4: float) -> np.ndarray:
     return np.array(out)
 
 
-def kinematics(cell, elbow: float) -> ScaraKinematics:
-    return ScaraKinematics.from_plant(cell.plant, cell.robot_joints, cell.roles.tool_frame, elbow)
+def kinematics(cell) -> ScaraKinematics:
+    return ScaraKinematics.from_plant(cell.plant, cell.robot_joints, cell.roles.tool_frame)
 
 
 def test_geometry_read_off_the_plant_is_the_papers(cell):
@@ -49,8 +49,8 @@ def test_geometry_read_off_the_plant_is_the_papers(cell):
 @pytest.mark.parametrize("elbow", [1.0, -1.0])
 def test_ik_then_plant_fk_returns_the_point(cell, rng, elbow):
     p = random_reachable(rng, 200)
-    k = kinematics(cell, elbow)
-    q = k.inverse(p)
+    k = kinematics(cell)
+    q = k.inverse(p, elbow)
     assert np.all(np.sign(q[:, 1]) == elbow)
     np.testing.assert_allclose(plant_fk(cell, q, rng.uniform(0, 0.8)), p, rtol=0, atol=1e-12)
     np.testing.assert_allclose(k.forward(q), p, rtol=0, atol=1e-12)
@@ -59,13 +59,13 @@ def test_ik_then_plant_fk_returns_the_point(cell, rng, elbow):
 
 def test_ik_jacobian_inverse_matches_finite_differences(cell, rng):
     p = random_reachable(rng, 20)
-    k = kinematics(cell, 1.0)
-    Jinv = k.inverse_jacobian(k.inverse(p))
+    k = kinematics(cell)
+    Jinv = k.inverse_jacobian(k.inverse(p, 1.0))
     h = 1e-7
     for j in range(3):
         dp = np.zeros(3)
         dp[j] = h
-        fd = k.inverse(p + dp) - k.inverse(p - dp)
+        fd = k.inverse(p + dp, 1.0) - k.inverse(p - dp, 1.0)
         np.testing.assert_allclose(Jinv[:, :, j], fd / (2 * h), rtol=1e-5, atol=1e-6)
 
 
@@ -86,7 +86,7 @@ def _mm(message: str) -> float:
 def test_unreachable_point_names_the_label_and_millimetres(cell, point, excess_mm):
     pts = np.array([[0.5, 0.1, 0.0], point])
     with pytest.raises(DrakeCellError) as info:
-        kinematics(cell, 1.0).inverse(pts, label="target")
+        kinematics(cell).inverse(pts, 1.0, label="target")
     msg = str(info.value)
     print(msg)
     assert "\n" not in msg

@@ -27,11 +27,11 @@ from drake_cell.pipeline.motion import every_segment, fit_motion, samples_at
 from drake_cell.pipeline.peaks import quantities
 
 CASES = {
-    "robot_regen": Case(robot_only=True),
-    "redundant_regen": Case(),
-    "redundant_non_regen": Case(drives="per-drive"),
-    "robot_non_regen": Case(robot_only=True, drives="per-drive"),
-    "robot_regen_limits": Case(robot_only=True, position_limits=True),  # beyond the paper
+    "robot_regen": Case(robot_only=True, via_timing="paper"),
+    "redundant_regen": Case(via_timing="paper"),
+    "redundant_non_regen": Case(drives="per-drive", via_timing="paper"),
+    "robot_non_regen": Case(robot_only=True, drives="per-drive", via_timing="paper"),
+    "robot_regen_limits": Case(robot_only=True, position_limits=True, via_timing="paper"),  # beyond the paper
 }
 
 
@@ -263,7 +263,8 @@ def test_optimize_json_evaluates_to_the_same_energy():
     times = ",".join(repr(t) for t in opt["timing"]["segment_times_s"])
     ta = repr(opt["timing"]["accel_time_s"])
     ev = subprocess.run(
-        run + ["evaluate", str(PRESET), "--segment-times", times, "--accel-time", ta, "--json"],
+        run
+        + ["evaluate", str(PRESET), "--segment-times", times, "--accel-time", ta, "--branch", opt["branch"], "--json"],
         capture_output=True,
         text=True,
         cwd=REPO,

@@ -48,15 +48,15 @@ def test_neither_a_file_nor_a_packaged_name_is_one_line_naming_both(arg, tmp_pat
 
 def test_evaluate_takes_a_packaged_preset_name(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    assert cli.main(["evaluate", "paper_literal", "--segment-times", TIMES, "--json"]) == 0
+    assert cli.main(["evaluate", "paper_literal", "--segment-times", TIMES, "--via-timing", "paper", "--json"]) == 0
     by_name = json.loads(capsys.readouterr().out)
-    assert cli.main(["evaluate", str(PRESET), "--segment-times", TIMES, "--json"]) == 0
+    assert cli.main(["evaluate", str(PRESET), "--segment-times", TIMES, "--via-timing", "paper", "--json"]) == 0
     assert by_name == json.loads(capsys.readouterr().out)
 
 
 def test_evaluate_with_an_unknown_preset_exits_2_with_one_line(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    assert cli.main(["evaluate", "paper_lateral", "--segment-times", TIMES, "--json"]) == 2
+    assert cli.main(["evaluate", "paper_lateral", "--segment-times", TIMES, "--via-timing", "paper", "--json"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "paper_lateral" in err
 

@@ -516,7 +516,7 @@ def test_animate_refuses_a_cycle_longer_than_a_page_shows_before_any_work(tmp_pa
 def test_a_closed_pipe_ends_quietly(json_flag):
     """The reader is gone before anything is written (as `| head -1` may be): no "Exception ignored", exit 0."""
     p = subprocess.Popen(
-        _command("evaluate", "paper_literal", "--segment-times", TIMES, *json_flag),
+        _command("evaluate", "paper_literal", "--segment-times", TIMES, "--via-timing", "paper", *json_flag),
         cwd=REPO, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )  # fmt: skip
     p.stdout.close()
@@ -527,14 +527,16 @@ def test_a_closed_pipe_ends_quietly(json_flag):
 def test_a_closed_stdout_ends_quietly():
     """Started with no stdout at all (`drake-cell ... >&-`)."""
     r = subprocess.run(
-        _command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"),
+        _command("evaluate", "paper_literal", "--segment-times", TIMES, "--via-timing", "paper", "--json"),
         cwd=REPO, env=_env(), stderr=subprocess.PIPE, text=True, timeout=HANG_S, preexec_fn=lambda: os.close(1),
     )  # fmt: skip
     assert r.returncode == 0 and r.stderr == ""
 
 
 def test_json_into_head_ends_quietly():
-    command = shlex.join(_command("evaluate", "paper_literal", "--segment-times", TIMES, "--json"))
+    command = shlex.join(
+        _command("evaluate", "paper_literal", "--segment-times", TIMES, "--via-timing", "paper", "--json")
+    )
     r = subprocess.run(
         ["bash", "-o", "pipefail", "-c", f"{command} | head -1"],
         cwd=REPO, env=_env(), capture_output=True, text=True, timeout=HANG_S,
@@ -552,7 +554,8 @@ def test_native_writes_to_stdout_stay_out_of_the_json(tmp_path):
         "    ctypes.CDLL(None).printf(b' XXX Singular basis after 40 factorization attempts\\n')\n"
         "    return evaluate(args)\n"
         "cli.cmd_evaluate = noisy\n"
-        f"sys.argv = ['drake-cell', 'evaluate', 'paper_literal', '--segment-times', '{TIMES}', '--json']\n"
+        "sys.argv = ['drake-cell', 'evaluate', 'paper_literal', '--via-timing', 'paper', '--json',\n"
+        f"            '--segment-times', '{TIMES}']\n"
         "cli.run()\n"
     )
     r = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=_env(), capture_output=True, timeout=HANG_S)
@@ -575,7 +578,7 @@ def test_main_gives_back_the_sigint_handler_and_the_log_level(capsys):
     import logging
 
     before = signal.getsignal(signal.SIGINT), logging.getLogger("drake").level
-    assert cli.main(["evaluate", "paper_literal", "--segment-times", TIMES, "--json"]) == 0
+    assert cli.main(["evaluate", "paper_literal", "--segment-times", TIMES, "--via-timing", "paper", "--json"]) == 0
     assert (signal.getsignal(signal.SIGINT), logging.getLogger("drake").level) == before
 
 
@@ -604,7 +607,7 @@ def test_the_pools_workers_run_openblas_on_one_thread_and_the_parent_keeps_its_e
 def test_an_interrupt_a_solver_swallowed_ends_the_next_solve(cell):
     """A SIGINT that the command line saw but a solver swallowed (C++ calling Python for something else, such as a
     log line as SNOPT ends) is raised again as soon as a solver returns."""
-    model = CaseModel.build(cell, Case(robot_only=True))
+    model = CaseModel.build(cell, Case(robot_only=True, via_timing="paper"))
     x0 = next(iter(initial_guesses(model, 3.0).values()))
     drake_cell.interrupt.note()
     try:
@@ -658,7 +661,8 @@ def test_quiet_surprises_are_one_line_errors_before_any_work(tmp_path, capsys, n
 def test_a_full_standard_output_is_one_line_and_exit_code_1(json_flag):
     with open("/dev/full", "w") as full:
         r = subprocess.run(
-            _command("evaluate", str(PRESET), "--segment-times", "0.8,0.8,0.8,0.8,0.8", *json_flag),
+            _command("evaluate", str(PRESET), "--via-timing", "paper", "--segment-times", "0.8,0.8,0.8,0.8,0.8",
+                     *json_flag),
             cwd=REPO, env=_env(), stdout=full, stderr=subprocess.PIPE, text=True, timeout=HANG_S,
         )  # fmt: skip
     assert (
@@ -694,7 +698,8 @@ def test_drakes_warnings_are_printed_for_a_cell_it_builds_and_not_before_a_one_l
             raw["motors"][0]["joint"] = raw["joint_limits"][0]["joint"] = "jx"
 
     r = subprocess.run(
-        _command("evaluate", str(write_preset(edit)), "--segment-times", "0.8,0.8,0.8,0.8,0.8", "--json"),
+        _command("evaluate", str(write_preset(edit)), "--via-timing", "paper", "--segment-times",
+                 "0.8,0.8,0.8,0.8,0.8", "--json"),
         cwd=REPO, env=_env(), capture_output=True, text=True, timeout=HANG_S,
     )  # fmt: skip
     if rejected:

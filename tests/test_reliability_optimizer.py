@@ -17,7 +17,7 @@ from drake_cell import Case, Cell, Solution, Status, optimize, sweep
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.presets import MODELS_DIR
 from drake_cell.optimization.cycle_time_sweep import SweepRange
-from drake_cell.optimization.solve import scale_to
+from drake_cell.optimization.solve import default_starts, scale_to
 from drake_cell.optimization.timing_program import TimingProblem
 from drake_cell.paper.layout import least_energy, placed_cell
 from drake_cell.pipeline.energy import cell_energy, velocity_pieces
@@ -33,7 +33,7 @@ def test_paper_robot_alone_non_regenerative_sweep_stops_at_the_feasibility_bound
     4e-7 as the timing moved) while optimize found optima down to 1.565 s. Now the sweep reaches 1.57 s and
     stops at 1.56 s infeasible, naming the j1 power, and a free-cycle-time search agrees: a feasible T in
     (1.56, 1.57], none at or below 1.56 s."""
-    case = Case(robot_only=True, drives="per-drive")
+    case = Case(robot_only=True, drives="per-drive", via_timing="paper")
     result = sweep(cell, case, SweepRange(1.62, 1.5, 0.01))
     assert result.shortest_feasible_s == pytest.approx(1.57)
     last = result.solutions[-1]
@@ -159,17 +159,24 @@ def test_small_scara_sweep_agrees_with_the_free_cycle_time_optimum(small_scara):
 R_IN, R_OUT = 0.15, 0.75  # the SCARA's annulus (0.1 to 0.8 m), 5 cm inside
 Z_RANGE = (0.0, 0.35)  # the quill's stroke (-0.05 to 0.4 m), inside
 CASES = [
-    Case(robot_only=True),
-    Case(robot_only=True, drives="per-drive"),
-    Case(),
-    Case(drives="per-drive"),
+    Case(robot_only=True, via_timing="paper"),
+    Case(robot_only=True, drives="per-drive", via_timing="paper"),
+    Case(via_timing="paper"),
+    Case(drives="per-drive", via_timing="paper"),
     Case(via_timing="synchronized"),
     Case(via_timing="synchronized", drives="per-drive"),
 ]
 
 
+# The largest angle (rad) between j1 and the direction to the tool: atan2(L2 sin b, L1 + L2 cos b) over the
+# elbow angle b, 0.88 rad at cos b = -L2 / L1. A point whose direction from the base stays this much (and a
+# little more) inside j1's limits of +-3.1 rad is reached within them on both elbows.
+J1_MARGIN_RAD = 0.95
+
+
 def random_task(seed: int, stroke: float) -> list[list[float]]:
-    """4 to 8 via-points (table frame) that the robot reaches wherever the table is on its stroke along x."""
+    """4 to 8 via-points (table frame) that the robot reaches within its joint limits wherever the table is on
+    its stroke along x (the direction to a point turns toward +x as the table moves: checked at its start)."""
     rng = np.random.default_rng([20190220, seed])
     n = int(rng.integers(4, 9))
     points = []
@@ -177,7 +184,7 @@ def random_task(seed: int, stroke: float) -> list[list[float]]:
         x, y, z = rng.uniform(-R_OUT, 0.0), rng.uniform(-R_OUT, R_OUT), rng.uniform(*Z_RANGE)
         ends = np.hypot([x, x + stroke], y)
         nearest = abs(y) if x <= 0 <= x + stroke else ends.min()  # to the base, over the table's travel
-        if ends.max() <= R_OUT and nearest >= R_IN:
+        if ends.max() <= R_OUT and nearest >= R_IN and abs(np.arctan2(y, x)) <= np.pi - J1_MARGIN_RAD:
             points.append([round(x, 3), round(y, 3), round(z, 3)])
     return points
 
@@ -215,30 +222,28 @@ def test_layout_placement_at_the_edge_of_the_reach_is_solved_from_its_neighbours
     assert abs(got.energy_J - neighbour.energy_J) < 0.5 * abs(six.energy_total_J - neighbour.energy_J)
 
 
-def test_layout_placement_whose_guesses_agree_on_a_poor_optimum_takes_its_neighbours():
-    """The layout study's placement (-0.479, -0.432) m with a 0.8 m stroke: both of its guesses end optimal, on a
-    local optimum near 25 J at a cycle time near 3.75 s. Its neighbours' optima are starts too: from the one at
-    the previous y (same stroke, 14.5 J) it needs about 16.1 J (`pytest -s` prints the three)."""
-    base, case, rng = (
-        Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"),
-        Case(via_timing="synchronized"),
-        SweepRange(),
-    )
-    neighbour, x_neighbour = least_energy(CaseModel.build(placed_cell(base, (-0.478654, -0.688055), 0.8), case), rng)
-    model = CaseModel.build(placed_cell(base, (-0.478654, -0.432055), 0.8), case)
-    alone, _ = least_energy(model, rng)
-    got, _ = least_energy(model, rng, [x_neighbour])
-    print(f"its guesses {alone.energy_J:.4f} J, from the neighbour {got.energy_J:.4f} J, ", end="")
-    print(f"the neighbour itself {neighbour.energy_J:.4f} J")
-    assert alone.status == got.status == neighbour.status == "optimal"
-    assert got.energy_J < alone.energy_J - 5.0
+def test_layout_placement_beyond_a_joint_limit_is_infeasible_and_names_it():
+    """The layout study's placement (-0.479, -0.432) m with a 0.8 m stroke: its place via-point, reached with
+    the table at the end of its stroke, needs j2 = 2.950 rad on the preset's elbow, beyond the URDF's 2.9. Its
+    optimum (16.15 J at 2.61 s from a neighbour's) was reported while the IK's limits went unchecked; now the
+    via-points' joint limits are constraints, and the placement is infeasible, naming the joint."""
+    cell = placed_cell(Cell.from_yaml(MODELS_DIR / "paper_calibrated.yaml"), (-0.478654, -0.432055), 0.8)
+    model = CaseModel.build(cell, Case(via_timing="synchronized"))
+    assert model.branch.q[-1, 1] == pytest.approx(2.950, abs=5e-4)
+    alone, _ = least_energy(model, SweepRange())
+    assert alone.status == "infeasible"
+    problem = TimingProblem(model, cycle_time_range=(SweepRange().t_to, SweepRange().t_from))
+    first = next(iter(default_starts(model, None, problem.cycle_time_range).values()))
+    assert "j2 within its URDF limits" in problem.solve(first, "snopt", "chord").binding
 
 
-def optimal_where_its_optimum_proves_it(cell: Cell, case: Case, model: CaseModel, what: str) -> Solution:
-    """The free-cycle-time optimum (asserted optimal), and `optimize` optimal at its T* and at 1.1 T*, cycle
-    times its optimum, slowed down, proves feasible, with no more energy than that proof."""
+def optimal_where_its_optimum_proves_it(cell: Cell, case: Case, what: str) -> tuple[Solution, CaseModel]:
+    """The free-cycle-time optimum (asserted optimal) and the model on its IK branch, and `optimize` optimal at
+    its T* and at 1.1 T*, cycle times its optimum, slowed down, proves feasible, with no more energy than that
+    proof."""
     free = optimize(cell, case, cycle_time_range=FREE_RANGE)
     assert free.success, free.detail
+    model = CaseModel.build(cell, case, branch=free.evaluation.branch)
     T_star, x_star = free.timing.cycle_time_s, model.vector(free.timing)
     print(f"{what}, {case.label}: T* = {T_star:.4f} s, E* = {free.energy_total_J:.5f} J")
     for T in (T_star, 1.1 * T_star):
@@ -248,7 +253,7 @@ def optimal_where_its_optimum_proves_it(cell: Cell, case: Case, model: CaseModel
         rec = optimize(cell, case, cycle_time=T)
         assert rec.success, f"{T:.4f} s: {rec.detail}"
         assert rec.energy_total_J <= problem.check.energy(proof) * (1 + 1e-6)
-    return free
+    return free, model
 
 
 @pytest.mark.parametrize("seed", range(RANDOM_TASKS))
@@ -266,17 +271,19 @@ def test_random_task_has_no_false_failure(cell, seed):
             "task.via_points_at_table_start": (len(via) + 1) // 2,  # the first half, the middle one included
         }
     )
-    model = CaseModel.build(task_cell, case)
-    free = optimal_where_its_optimum_proves_it(task_cell, case, model, f"{model.num_via} via-points")
+    free, model = optimal_where_its_optimum_proves_it(task_cell, case, f"{len(via)} via-points")
     T_star = free.timing.cycle_time_s
     step = round(T_star / 4, 2)
-    result = sweep(task_cell, case, SweepRange(round(T_star + step, 2), FREE_RANGE[0], step))
+    result = sweep(task_cell, case, SweepRange(round(T_star + step, 2), FREE_RANGE[0], step), branch=free.branch)
     assert result.shortest_feasible_s <= T_star, result.solutions[-1].detail
     assert result.best()[1].energy_total_J >= free.energy_total_J * (1 - 1e-6)
     if result.stopped_at_s is not None:  # a feasible T below it would prove it feasible (slowed down)
         lowest = model.num_segments * model.min_segment_time_s
         below = optimize(
-            task_cell, case, cycle_time_range=(max(result.stopped_at_s - step, lowest), result.stopped_at_s)
+            task_cell,
+            case,
+            cycle_time_range=(max(result.stopped_at_s - step, lowest), result.stopped_at_s),
+            branch=free.branch,
         )
         assert not below.success, (
             f"feasible at {below.timing.cycle_time_s:.4f} s, the sweep stopped at {result.stopped_at_s}"
@@ -284,20 +291,8 @@ def test_random_task_has_no_false_failure(cell, seed):
         print(f"sweep: shortest feasible {result.shortest_feasible_s} s, stopped at {result.stopped_at_s} s")
 
 
-# The 6-axis IK starts each point from the last solution for the same number of points, cached on the cell's
-# kinematics: a model built after a solve inherits where that solve's last iterate left the IK, and may land on
-# another branch. Here the synchronized optimum (14.578 J, T* = 4.3168 s) re-evaluated in the same process is
-# 636.2 J with joint_1 at 7.2 rad (in a fresh process, as `drake-cell trajectory` does, it is the optimum's).
-IK_BRANCH_HISTORY = "the 6-axis IK's branch depends on what the process solved before (issue 27, item 4)"
-
-
-@pytest.mark.parametrize(
-    "via_timing",
-    ["paper", pytest.param("synchronized", marks=pytest.mark.xfail(strict=True, reason=IK_BRANCH_HISTORY))],
-)
+@pytest.mark.parametrize("via_timing", ["paper", "synchronized"])
 def test_the_six_axis_cell_has_no_false_failure(via_timing):
     """irb120_rail's own task, under both via timings: optimal at its free-cycle-time optimum T* and at 1.1 T*,
     cycle times that its solution, slowed down, proves feasible."""
-    cell = Cell.from_yaml("irb120_rail")
-    case = Case(via_timing=via_timing)
-    optimal_where_its_optimum_proves_it(cell, case, CaseModel.build(cell, case), "irb120_rail")
+    optimal_where_its_optimum_proves_it(Cell.from_yaml("irb120_rail"), Case(via_timing=via_timing), "irb120_rail")

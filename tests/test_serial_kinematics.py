@@ -28,7 +28,9 @@ def tool_poses(cell: Cell, q: np.ndarray) -> list:
     return out
 
 
-@pytest.mark.parametrize("case", [Case(robot_only=True), Case(), Case(via_timing="synchronized")])
+@pytest.mark.parametrize(
+    "case", [Case(robot_only=True, via_timing="paper"), Case(via_timing="paper"), Case(via_timing="synchronized")]
+)
 def test_every_via_point_is_reached_with_the_tool_pointing_down(arm, case):
     assert isinstance(arm.kinematics, SerialKinematics)
     model = CaseModel.build(arm, case)
@@ -61,4 +63,4 @@ def test_synchronized_targets_have_exact_gradients(arm):
 def test_an_unreachable_via_point_is_one_line(arm):
     far = arm.with_changes({"task.via_points_m[2]": [1.5, 0.0, 0.2]})
     with pytest.raises(DrakeCellError, match=r"via-point 3 at .* is out of the robot's reach"):
-        CaseModel.build(far, Case(robot_only=True))
+        CaseModel.build(far, Case(robot_only=True, via_timing="paper"))

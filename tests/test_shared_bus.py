@@ -33,7 +33,7 @@ def dense(model: CaseModel, x: np.ndarray, samples: int = 200_001) -> tuple[np.n
 @pytest.mark.parametrize("robot_only", [False, True])
 @pytest.mark.parametrize("timing", TIMINGS)
 def test_bus_energy_is_the_integral_of_what_the_bus_draws_motor_by_motor(cell, robot_only, timing):
-    model = CaseModel.build(cell, Case(drives="shared-bus", robot_only=robot_only))
+    model = CaseModel.build(cell, Case(drives="shared-bus", robot_only=robot_only, via_timing="paper"))
     x = model.vector(timing)
     e = cell_energy(model, fit_motion(model, x))
     parts, table = dense(model, x)
@@ -50,7 +50,7 @@ def test_bus_energy_lies_between_regenerative_and_per_drive(cell, robot_only, ti
     its braking is credited there, while on the bus it goes to the resistor whenever no drive draws it."""
     totals = {}
     for drives in ("regenerative", "shared-bus", "per-drive"):
-        model = CaseModel.build(cell, Case(drives=drives, robot_only=robot_only))
+        model = CaseModel.build(cell, Case(drives=drives, robot_only=robot_only, via_timing="paper"))
         x = model.vector(timing)
         totals[drives] = cell_energy(model, fit_motion(model, x)).total
     evaluation = evaluate_vector(model, x)
@@ -107,10 +107,12 @@ def test_drives_choices_are_checked():
     with pytest.raises(DrakeCellError, match="a shared DC bus is a kind of non-regenerative drive"):
         Case.from_json({"regenerative": True, "shared_bus": True})  # version 0.1.0's two booleans
     with pytest.raises(DrakeCellError, match="drives 'solar'"):
-        Case(drives="solar")
-    assert Case(drives="per-drive") == Case(drives=Drives.PER_DRIVE)
+        Case(drives="solar", via_timing="paper")
+    assert Case(drives="per-drive", via_timing="paper") == Case(drives=Drives.PER_DRIVE, via_timing="paper")
     assert Case.from_json({"regenerative": False, "shared_bus": True}).drives is Drives.SHARED_BUS
-    assert Case.from_json(Case(drives="shared-bus").to_json()) == Case(drives="shared-bus")
+    assert Case.from_json(Case(drives="shared-bus", via_timing="paper").to_json()) == Case(
+        drives="shared-bus", via_timing="paper"
+    )
 
 
 def test_cli_takes_drives_and_refuses_a_contradiction(capsys):

@@ -345,12 +345,15 @@ def test_shared_bus_lies_between_regenerative_and_per_drive_at_the_optima(reprod
         E, braking = {}, {}  # E[drives][whose optimum's timing]
         for o, sol in files.items():
             timing = Timing.from_json(sol["timing"])
-            runs = {d: evaluate(cell, Case(drives=d, robot_only=g == "robot_only"), timing) for d in DRIVE_FOLDERS}
+            runs = {
+                d: evaluate(cell, Case(drives=d, robot_only=g == "robot_only", via_timing="paper"), timing)
+                for d in DRIVE_FOLDERS
+            }
             for d, e in runs.items():
                 E.setdefault(d, {})[o] = e.energy_total_J
                 np.testing.assert_array_equal(e.peaks.stacked(), runs["regenerative"].peaks.stacked())
             assert E[o][o] == pytest.approx(optimum[o], rel=1e-9)
-            model = CaseModel.build(cell, Case(drives="per-drive", robot_only=g == "robot_only"))
+            model = CaseModel.build(cell, Case(drives="per-drive", robot_only=g == "robot_only", via_timing="paper"))
             t = np.linspace(0.0, timing.cycle_time_s, 40001)
             braking[o] = -np.trapezoid(np.minimum(profiles(model, runs["per-drive"], t)["table_power"], 0.0), t)
             assert E["regenerative"][o] <= E["shared-bus"][o] + 1e-9 <= E["per-drive"][o] + braking[o] + 2e-9

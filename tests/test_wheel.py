@@ -153,7 +153,19 @@ def _where(venv: Path, cwd: Path) -> dict:
 
 
 def _evaluate_paper_preset(venv: Path, cwd: Path) -> None:
-    r = _run([venv / "bin" / "drake-cell", "evaluate", "paper_literal", "--segment-times", TIMES, "--json"], cwd)
+    r = _run(
+        [
+            venv / "bin" / "drake-cell",
+            "evaluate",
+            "paper_literal",
+            "--via-timing",
+            "paper",
+            "--segment-times",
+            TIMES,
+            "--json",
+        ],
+        cwd,
+    )
     assert r.returncode == 0, r.stderr
     total = json.loads(r.stdout)["energy_J"]["total"]
     assert math.isfinite(total) and total > 0

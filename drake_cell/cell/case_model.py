@@ -13,8 +13,10 @@ from pydrake.multibody.tree import RevoluteJoint
 
 from drake_cell.case import Case
 from drake_cell.cell.drives import DriveModel
+from drake_cell.cell.kinematics import IKBranch
 from drake_cell.cell.plant import Cell, RobotDynamics
 from drake_cell.cell.via_plan import ViaPlan
+from drake_cell.errors import DrakeCellError
 from drake_cell.numerics.quadrature import gauss_legendre
 from drake_cell.timing import Timing
 from drake_cell.trajectories.bspline import DEGREE, checked_control_points
@@ -67,6 +69,24 @@ PEAK_QUANTITIES = (
 )
 
 
+def via_plan(cell: Cell, case: Case) -> ViaPlan:
+    """The via plan of ``cell`` in ``case``, its IK branch not yet chosen."""
+    task = cell.config.task
+    p_V = np.asarray(task.via_points_m, dtype=float)
+    on_table = np.array([f == "workpiece" for f in task.via_point_frames])
+    return ViaPlan(
+        p_WV0=np.where(on_table[:, None], cell.X_WT0.multiply(p_V.T).T, cell.X_WB.multiply(p_V.T).T),
+        on_table=on_table,
+        axis_W=cell.rail_axis_W,
+        stroke_m=cell.config.linear_unit.stroke_m,
+        at_table_start=task.via_points_at_table_start,
+        kinematics=cell.kinematics,
+        revolute=np.array([isinstance(j, RevoluteJoint) for j in cell.robot_joints]),
+        via_timing=case.via_timing,
+        table_moves=not case.robot_only,
+    )
+
+
 @dc.dataclass(frozen=True)
 class CaseModel:
     """One cell in one case: everything the pipeline's stages read, fixed for the whole study."""
@@ -89,6 +109,29 @@ class CaseModel:
     )
 
     @classmethod
+    def on_every_branch(
+        cls, cell: Cell, case: Case, control_points: int | None = None, name: str | None = None
+    ) -> list[CaseModel]:
+        """The model on every IK branch within the joint limits (Cell.ik_branches, the preset's first), or on
+        the one called ``name``.
+
+        Raises:
+            TaskError: no branch reaches the via-points within the joint limits (naming where).
+            DrakeCellError: no branch is called ``name`` (naming those there are).
+        """
+        plan = via_plan(cell, case)
+        branches = cell.ik_branches(plan.reference_positions(), every=True, fixed=not plan.targets_move)
+        if name is not None:
+            named = [b for b in branches if b.name == name]
+            if not named:
+                raise DrakeCellError(
+                    f"branch {name!r}: expected one of {', '.join(b.name for b in branches)} (the IK's branches "
+                    "within the joint limits)"
+                )
+            branches = named
+        return [cls.build(cell, case, control_points=control_points, branch=b) for b in branches]
+
+    @classmethod
     def build(
         cls,
         cell: Cell,
@@ -96,32 +139,32 @@ class CaseModel:
         nodes_per_segment: int | None = None,
         nodes_per_piece: int | None = None,
         control_points: int | None = None,
+        branch: IKBranch | None = None,
     ):
         """The model of ``cell`` in ``case``; the node counts default to the preset's numerics. With
-        ``control_points``, the robot moves on the free-form B-spline of that many control points per joint."""
+        ``control_points``, the robot moves on the free-form B-spline of that many control points per joint.
+        ``branch``: the arm's IK branch (default: the preset's, Cell.ik_branches; see :meth:`on_every_branch`).
+
+        Raises:
+            TaskError: a via-point out of reach, or beyond the joint limits on the preset's branch.
+        """
         cfg = cell.config
         lu = cfg.linear_unit
-        task = cfg.task
-        p_V = np.asarray(task.via_points_m, dtype=float)
-        on_table = np.array([f == "workpiece" for f in task.via_point_frames])
-        plan = ViaPlan(
-            p_WV0=np.where(on_table[:, None], cell.X_WT0.multiply(p_V.T).T, cell.X_WB.multiply(p_V.T).T),
-            on_table=on_table,
-            axis_W=cell.rail_axis_W,
-            stroke_m=lu.stroke_m,
-            at_table_start=task.via_points_at_table_start,
-            kinematics=cell.kinematics,
-            revolute=np.array([isinstance(j, RevoluteJoint) for j in cell.robot_joints]),
-            via_timing=case.via_timing,
-            table_moves=not case.robot_only,
-        )
+        plan = via_plan(cell, case)
+        if branch is None:
+            branch = cell.ik_branches(plan.reference_positions(), fixed=not plan.targets_move)[0]
+        elif branch.q.shape != (plan.num_via, len(cell.joint_names)):
+            raise DrakeCellError(
+                f"branch: expected postures for {plan.num_via} via-points and {len(cell.joint_names)} joints, got "
+                f"an array of shape {branch.q.shape}"
+            )
+        plan = dc.replace(plan, branch=branch)
         drive = DriveModel.from_cell(cell)
         pieces = gauss_legendre(nodes_per_piece or cfg.numerics.quadrature_nodes_per_piece)
         lim = cfg.joint_limits
         fixed = None
         if not plan.targets_move:
-            x = np.ones(plan.num_vars)
-            fixed = plan.joint_targets(x)[0]
+            fixed = plan.joint_targets(np.ones(plan.num_vars))[0]
         return cls(
             cell=cell,
             case=case,
@@ -151,6 +194,11 @@ class CaseModel:
             position_limits=cell.position_limits,
             control_points=None if control_points is None else checked_control_points(control_points),
         )
+
+    @property
+    def branch(self) -> IKBranch:
+        assert self.plan.branch is not None  # set by build
+        return self.plan.branch
 
     @property
     def num_via(self) -> int:

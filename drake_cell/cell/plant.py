@@ -39,7 +39,14 @@ from pydrake.symbolic import Jacobian
 from pydrake.systems.framework import Context
 
 from drake_cell.cell.config import CellConfig, config_from_dict, config_to_dict, load_config, validated, with_changes
-from drake_cell.cell.kinematics import ScaraKinematics, SerialKinematics, is_scara, joint_axis_W
+from drake_cell.cell.kinematics import (
+    IKBranch,
+    ScaraKinematics,
+    SerialKinematics,
+    is_scara,
+    joint_axis_W,
+    limits_excess,
+)
 from drake_cell.cell.presets import preset_path
 from drake_cell.errors import PresetError, TaskError, expect_type
 from drake_cell.numerics.symbolic_numpy import compile_expressions, compile_with_derivatives, symbolic_inverse_dynamics
@@ -376,6 +383,7 @@ class Cell:
         self.X_WT0 = plant.CalcRelativeTransform(home, world, roles.workpiece_frame) @ X_offset
         self.X_WB = plant.CalcRelativeTransform(home, world, roles.base_body.body_frame())  # the robot's base
         self.rail_axis_W = joint_axis_W(plant, home, self.table_joint)
+        self.check_ik_seed()
         self.check_task_heights()
 
     @classmethod
@@ -450,14 +458,59 @@ class Cell:
     @cached_property
     def kinematics(self) -> ScaraKinematics | SerialKinematics:
         """The robot's inverse kinematics: analytic for a SCARA-type chain (geometry from the plant), else
-        Drake's InverseKinematics with Newton's method (kinematics.SerialKinematics)."""
+        Drake's InverseKinematics with Newton's method (kinematics.SerialKinematics), the tool's orientation
+        ``task.tool_rpy`` given in the workpiece frame (it turns with the workpiece frame and the cell)."""
         cfg = self._config
         if is_scara(self.plant, self.robot_joints):
-            return ScaraKinematics.from_plant(self.plant, self.robot_joints, self.roles.tool_frame, cfg.task.elbow_sign)
-        # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
-        R = RotationMatrix(RollPitchYaw(cfg.task.tool_rpy)) if cfg.task.tool_rpy else None  # pyright: ignore[reportCallIssue, reportArgumentType]
-        seed = cfg.robot.ik_seed or np.zeros(len(self.robot_joints))
-        return SerialKinematics(self.plant, self.robot_joints, self.roles.tool_frame, R, seed)
+            return ScaraKinematics.from_plant(self.plant, self.robot_joints, self.roles.tool_frame)
+        R = None
+        if cfg.task.tool_rpy:
+            # pydrake's stubs type arrays as ndarray[float64[...]], which numpy's stubs read as a shape
+            R = self.X_WT0.rotation() @ RotationMatrix(RollPitchYaw(cfg.task.tool_rpy))  # pyright: ignore[reportCallIssue, reportArgumentType]
+        return SerialKinematics(self.plant, self.robot_joints, self.roles.tool_frame, R, self.position_limits)
+
+    def ik_branches(self, p_W: np.ndarray, every: bool = False, fixed: bool = True) -> list[IKBranch]:
+        """The arm's IK branches at the via-points' world positions p_W (N, 3): the preset's first (a
+        SCARA-type chain's on ``task.elbow_sign``'s side, another arm's from ``robot.ik_seed`` or from the zero
+        posture without one, or where that gives none the search's first: SerialKinematics.branches), then,
+        with ``every``, every other one found. Where the via-points are ``fixed`` at p_W, each branch reaches
+        them within the URDF's position limits; where they move with the timing, p_W only chooses the branch
+        (a SCARA's IK clamped at the edge of its reach), and the optimiser keeps the via-points within reach
+        and limits where they are reached. Another arm's search keeps the limits always.
+
+        Raises:
+            TaskError: naming the via-point out of reach, or the first via-point and joint that the preset's
+                branch (with ``every``: each branch) cannot keep within the limits.
+        """
+        k, names, limits = self.kinematics, self.joint_names, self.position_limits
+        if isinstance(k, ScaraKinematics):
+            revolute = np.array([isinstance(j, RevoluteJoint) for j in self.robot_joints])
+            branches = k.branches(p_W, self._config.task.elbow_sign, revolute, limits, clamp=not fixed)
+            beyond = [limits_excess(b.q, limits, names, "via-point") if fixed else None for b in branches]
+            within = [b for b, e in zip(branches, beyond, strict=True) if e is None]
+            if beyond[0] is not None and not (every and within):
+                raise TaskError(f"{beyond[0]} (the IK's branch {branches[0].name}, task.elbow_sign)")
+            return within if every else within[:1]
+        seed = np.asarray(self._config.robot.ik_seed, dtype=float) if self._config.robot.ik_seed else None
+        if every:
+            return k.branches(p_W, seed)
+        try:
+            return [k.branch_from_seed(np.zeros(len(names)) if seed is None else seed, p_W, "B1")]
+        except TaskError:  # the seed's nearest posture is not a branch within the limits: the search's first is
+            return k.branches(p_W, seed)[:1]
+
+    def check_ik_seed(self) -> None:
+        """robot.ik_seed within the URDF's position limits (it is finite: the preset has no NaN); PresetError
+        naming the first position that is not."""
+        seed = self._config.robot.ik_seed
+        if not seed:
+            return
+        lo, hi = self.position_limits
+        for j, (value, joint) in enumerate(zip(seed, self.joint_names, strict=True)):
+            if not lo[j] <= value <= hi[j]:
+                raise PresetError(
+                    f"robot.ik_seed[{j}]: {value:g} is beyond {joint}'s URDF limits {lo[j]:g} .. {hi[j]:g}"
+                )
 
     def check_task_heights(self) -> None:
         """For a SCARA-type chain, every via-point's height within the vertical joint's range; TaskError

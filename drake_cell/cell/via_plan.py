@@ -4,8 +4,8 @@ The via-points are given in the table frame T. The table carries them along its 
 axis; the robot reaches each one at the world position it has when the robot is due
 there: with the ``paper`` via timing the pick half (the first N/2) with the table at its
 start and the place half at its end; with ``synchronized`` each via-point where the table
-is at that via-point's time (Eqs. 19-20). Inverse kinematics gives the joint targets.
-Every quantity comes with its gradient with respect to the timing vector when asked.
+is at that via-point's time (Eqs. 19-20). Inverse kinematics on one branch (kinematics.IKBranch) gives the
+joint targets. Every quantity comes with its gradient with respect to the timing vector when asked.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from drake_cell.cell.kinematics import ScaraKinematics, SerialKinematics
+from drake_cell.cell.kinematics import IKBranch, ScaraKinematics, SerialKinematics, nearest_turn
 from drake_cell.trajectories.double_s import DoubleS
 
 
@@ -23,7 +23,7 @@ class ViaPlan:
     """The task and the geometry that place it: the via-points' world positions p_WV0 (N, 3) with the table
     at its start, which of them ride on the table (the workpiece frame's) and which stay (the robot base
     frame's), the rail's axis in the world, the table's stroke H, how many via-points the paper's via timing
-    reaches with the table at its start, the robot's kinematics, and the via timing.
+    reaches with the table at its start, the robot's kinematics, the IK branch, and the via timing.
 
     The timing vector x holds the segment durations T_1..T_{N-1}, then t_a unless the table stands still.
     """
@@ -37,6 +37,10 @@ class ViaPlan:
     revolute: np.ndarray  # (nj,) bool: the joints whose angles are unwrapped along the via-points
     via_timing: str
     table_moves: bool
+    branch: IKBranch | None = None  # set by CaseModel.build, from reference_positions
+    # The last targets' IK solutions (p_W, q), nearer starts on the branch for the next (a memo: the targets
+    # are the branch's, followed from its reference or from these, the same either way).
+    _warm: dict = dc.field(default_factory=dict, compare=False, repr=False)
 
     @property
     def num_via(self) -> int:
@@ -50,6 +54,12 @@ class ViaPlan:
     def targets_move(self) -> bool:
         """Whether the joint targets depend on the timing (the synchronized redundant cell)."""
         return self.table_moves and self.via_timing == "synchronized"
+
+    def reference_positions(self) -> np.ndarray:
+        """The via-points' world positions (N, 3) the IK branches are found at, whatever the via timing: the
+        paper's (the first ones with the table at its start, the rest at its end), or with the table at rest."""
+        q4 = np.where(np.arange(self.num_via) < self.at_table_start, 0.0, self.stroke_m) if self.table_moves else 0.0
+        return self.p_WV0 + (q4 * self.on_table)[:, None] * self.axis_W
 
     def table_motion(self, x: np.ndarray) -> DoubleS | None:
         """The table's double-S motion over the cycle (None when it stands still)."""
@@ -89,16 +99,30 @@ class ViaPlan:
         Raises DrakeCellError on a via-point out of reach; with ``clamp`` (inside the solver, which
         constrains the reach) the IK is clamped at the edge of the workspace instead."""
         p_W, d_p_W = self.world_positions(x, gradient)
-        q = self.kinematics.inverse(p_W, "via-point", clamp)
-        # Each revolute joint turns the short way from one via-point to the next (an IK's angles are
-        # taken in (-pi, pi]: a task straddling +-pi would otherwise send the arm the long way round).
-        q[:, self.revolute] = np.unwrap(q[:, self.revolute], axis=0)
+        q = self.inverse(p_W, clamp)
         if not gradient:
             return q, None
         if not self.targets_move:
             return q, np.zeros((self.num_vars, *q.shape))
         dq_dp = self.kinematics.inverse_jacobian(q)  # (N, nj, 3)
         return q, np.einsum("nij,vnj->vni", dq_dp, d_p_W)
+
+    def inverse(self, p_W: np.ndarray, clamp: bool = False) -> np.ndarray:
+        """The branch's joint positions (N, nj) with the tool at the via-points' world positions p_W (N, 3):
+        a SCARA's analytic IK on the branch's elbow, each angle the whole turn nearest to the branch's; any
+        other arm's followed from the branch's reference postures (or the last solution, where it is nearer)."""
+        k = self.kinematics
+        assert self.branch is not None  # set by CaseModel.build
+        if isinstance(k, ScaraKinematics):
+            q = k.inverse(p_W, self.branch.elbow_sign, "via-point", clamp)
+            return nearest_turn(q, self.branch.q, self.revolute)
+        p0, q0 = self.branch.p_W, self.branch.q
+        if "p_W" in self._warm:
+            nearer = np.linalg.norm(p_W - self._warm["p_W"], axis=1) < np.linalg.norm(p_W - p0, axis=1)
+            p0, q0 = np.where(nearer[:, None], self._warm["p_W"], p0), np.where(nearer[:, None], self._warm["q"], q0)
+        q = k.inverse(p_W, (p0, q0), "via-point", clamp)
+        self._warm.update(p_W=np.array(p_W), q=q.copy())
+        return q
 
     def reach_excess(self, x: np.ndarray, gradient: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """How far (m) each via-point lies outside the robot's reach when it is due (<= 0: reachable),

@@ -114,6 +114,6 @@ BACKENDS: dict[str, Backend] = {b.name: b for b in (Snopt(), Ipopt())}
 
 def backend(name: str) -> Backend:
     """The backend of the solver ``name`` ("snopt" or "ipopt"); DrakeCellError naming the choices otherwise."""
-    if name not in BACKENDS:
-        raise DrakeCellError(f"solver '{name}': expected one of {', '.join(BACKENDS)}")
+    if not isinstance(name, str) or name not in BACKENDS:
+        raise DrakeCellError(f"solver {name!r}: expected one of {', '.join(BACKENDS)}")
     return BACKENDS[name]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import dataclasses as dc
 import io
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from tqdm import tqdm
@@ -151,9 +151,11 @@ def sweep(
     solver: str = "snopt",
     progress: bool = False,
     trajectory: str = "434",
+    branch: str | None = None,
 ) -> SweepResult:
     """The energy-optimal timing at each cycle time of the range, from long to short (paper Figs. 2 and 7); it
-    stops at the first cycle time without a feasible solution.
+    stops at the first cycle time without a feasible solution. On one IK branch: each optimum starts from the
+    previous one's.
 
     Args:
         cell, case: as for optimize().
@@ -161,6 +163,7 @@ def sweep(
         solver: "snopt" or "ipopt".
         progress: a progress bar on standard error.
         trajectory: "434" or "bspline" (the free form's optima).
+        branch: the IK branch's name (as for optimize()); None: the preset's.
 
     Returns:
         The SweepResult: a Solution per cycle time swept, the shortest feasible one, and why it stopped.
@@ -169,23 +172,53 @@ def sweep(
     expect_type(case, Case, "case")
     expect_type(sweep_range, SweepRange, "sweep_range")
     backend(solver)
-    return sweep_model(
-        CaseModel.build(cell, case, control_points=control_points_for(trajectory)), sweep_range, solver, progress
-    )
+    control_points = control_points_for(trajectory)
+    if branch is None:
+        model = CaseModel.build(cell, case, control_points=control_points)
+    else:
+        expect_type(branch, str, "branch")
+        model = CaseModel.on_every_branch(cell, case, control_points, branch)[0]
+    return sweep_model(model, sweep_range, solver, progress)
 
 
-CSV_FIELDS = (
-    "configuration", "cycle_time_s", "status", "energy_total_J", "energy_robot_J", "energy_table_J",
-    "energy_j1_J", "energy_j2_J", "energy_j3_J", "accel_time_s", "accel_ratio", "segment_times_s",
-    "solver", "start", "max_violation", "binding",
-)  # fmt: skip
+CSV_PARTS = ("configuration", "cycle_time_s", "status", "energy_total_J", "energy_robot_J", "energy_table_J")
+CSV_TIMING = ("accel_time_s", "accel_ratio", "segment_times_s", "solver", "start", "max_violation", "binding")
 
 
-def sweep_csv(results: dict[str, SweepResult]) -> str:
-    """Sweeps as CSV text: one row per configuration and cycle time, energies per part and per motor."""
+def csv_fields(joint_names: Sequence[str]) -> tuple[str, ...]:
+    """The sweep CSV's header: the configuration, the cycle time and the energies of the parts, then an
+    ``energy_<joint>_J`` per robot joint (its motor's energy), then the timing and how the solve ended."""
+    return (*CSV_PARTS, *(f"energy_{name}_J" for name in joint_names), *CSV_TIMING)
+
+
+def _joint_names(solution: Solution) -> tuple[str, ...] | None:
+    """The robot joints of the solution's cell: its evaluation's, else its preset's motors' (None without either)."""
+    if solution.evaluation is not None:
+        return solution.evaluation.joint_names
+    if solution.preset is not None:
+        return tuple(m["joint"] for m in solution.preset["motors"])
+    return None
+
+
+def sweep_joint_names(results: Mapping[str, SweepResult]) -> tuple[str, ...]:
+    """The robot joints of the sweeps' cell, in its motors' order, from their solutions; DrakeCellError unless
+    the solutions name the joints of one cell."""
+    names = {n for result in results.values() for r in result.solutions if (n := _joint_names(r)) is not None}
+    if len(names) > 1:
+        found = "; ".join(", ".join(n) for n in sorted(names))
+        raise DrakeCellError(f"sweep CSV: the sweeps are of cells with different robot joints ({found})")
+    if not names:
+        raise DrakeCellError("sweep CSV: no solution of the sweeps names its cell's robot joints")
+    return names.pop()
+
+
+def sweep_csv(results: Mapping[str, SweepResult]) -> str:
+    """Sweeps of one cell as CSV text (csv_fields of its joints): one row per configuration and cycle time,
+    energies per part and per motor, every row as wide as the header (a failed solve's energies empty)."""
+    joints = sweep_joint_names(results)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_FIELDS)
+    w.writerow(csv_fields(joints))
     for name, result in results.items():
         for T, r in zip(result.cycle_times_s, result.solutions, strict=True):
             e = r.evaluation
@@ -195,7 +228,7 @@ def sweep_csv(results: dict[str, SweepResult]) -> str:
                 energies = (e.energy_total_J, e.energy_robot_J, e.energy_table_J, *e.energy_per_motor_J)
                 row += [f"{v:.9g}" for v in energies]
             else:
-                row += [""] * 6
+                row += [""] * (3 + len(joints))
             row += [
                 "" if ta is None else f"{ta:.6g}",
                 "" if ta is None else f"{ta / T:.6g}",
@@ -206,6 +239,6 @@ def sweep_csv(results: dict[str, SweepResult]) -> str:
     return buf.getvalue()
 
 
-def write_sweep_csv(results: dict[str, SweepResult], path) -> None:
-    """Writes the sweeps' CSV atomically."""
+def write_sweep_csv(results: Mapping[str, SweepResult], path) -> None:
+    """Writes the sweeps' CSV (sweep_csv) atomically."""
     write_atomic(path, sweep_csv(results))

@@ -18,7 +18,7 @@ from drake_cell.pipeline import freeform
 from drake_cell.pipeline.energy import cell_energy
 from drake_cell.pipeline.evaluation import exact_peaks
 from drake_cell.pipeline.motion import fit_motion
-from drake_cell.pipeline.ranges import position_excess
+from drake_cell.pipeline.ranges import position_excess, via_position_excess
 
 LOWERING_STEP_S = 1e-4  # the kink test's step along each timing direction (s)
 LOWERING_GAIN = 1e-8  # a step lowers E if by more than this (relative)
@@ -76,6 +76,9 @@ class ExactCheck:
                 r, _ = model.plan.reach_excess(x[: model.num_vars])
                 k = int(np.argmax(r))
                 viol[f"via-point {k + 1} within reach"] = float(r[k]) / model.plan.kinematics.reach_scale_m
+                v, _ = via_position_excess(model, x[: model.num_vars])
+                _, k, j = np.unravel_index(int(np.argmax(v)), v.shape)
+                viol[f"via-point {k + 1}: {names[j]} within its URDF limits"] = float(v.max())
         if self.free_form:
             miss = freeform.via_point_misses(model, x)
             k = int(np.argmax(miss))

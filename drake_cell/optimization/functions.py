@@ -18,7 +18,7 @@ from drake_cell.pipeline import freeform
 from drake_cell.pipeline.energy import cell_energy
 from drake_cell.pipeline.motion import fit_motion
 from drake_cell.pipeline.peaks import peak_nodes
-from drake_cell.pipeline.ranges import position_excess
+from drake_cell.pipeline.ranges import position_excess, via_position_excess
 
 REFINED_FROM = 0.5  # a peak below this fraction of its bound on the solver's grid is not refined: it does not bind
 
@@ -83,6 +83,8 @@ class ProgramFunctions:
         if model.plan.targets_move:
             r, dr = model.plan.reach_excess(x[:nv], gradient)
             parts.append((r, None if dr is None else np.pad(dr, ((0, len(x) - nv), (0, 0)))))
+            v, dv = via_position_excess(model, x[:nv], gradient)
+            parts.append((v.ravel(), None if dv is None else np.pad(dv.reshape(nv, -1), ((0, len(x) - nv), (0, 0)))))
         if model.case.position_limits:
             p, dp = position_excess(model, motion)
             parts.append((p.ravel(), None if dp is None else dp.reshape(len(x), -1)))

@@ -2,8 +2,9 @@
 
 The rows, in this order: the peak of each bounded quantity (pipeline.peaks.QUANTITIES) of each joint in each
 segment over its bound (<= 1); with the synchronized via timing, each via-point's excess over the robot's
-reach (m, <= 0); with ``Case.position_limits``, each joint's lowest and highest position in each segment past
-the URDF's limits (<= 0). The program holds the rows that matter near its start (screen): peaks above a
+reach (m, <= 0) and each via-point's joint targets past the URDF's limits (relative to the joint's range,
+<= 0); with ``Case.position_limits``, each joint's lowest and highest position in each segment past the
+URDF's limits (<= 0). The program holds the rows that matter near its start (screen): peaks above a
 fraction of their bound, every reach and position row; the rest are re-checked on the answer, and are brought
 in where one comes near. A row's bound in the program can be polished, that much inside, and is restored as a
 solve ends.
@@ -24,8 +25,9 @@ class LimitRows:
         nj, npieces = model.num_joints, model.num_spline_segments
         self.n_peaks = NQ * nj * npieces
         reach = model.num_via if model.plan.targets_move else 0
+        via = 2 * model.num_via * nj if model.plan.targets_move else 0
         position = 2 * nj * npieces if model.case.position_limits else 0
-        self.n_g = self.n_peaks + reach + position
+        self.n_g = self.n_peaks + reach + via + position
         self.upper = np.ones(self.n_g)  # every row's bound: peaks / bound <= 1; reach and position excess <= 0
         self.upper[self.n_peaks :] = 0.0
         # The unit of each row in the relative violations of the exact check (the reach in m, of the arm's length).

@@ -55,6 +55,7 @@ class Solution:
     evaluation: Evaluation | None
     preset: dict | None = None
     trajectory: str = "434"  # the family: the paper's 434 spline, or the free-form "bspline"
+    branch: str = ""  # the IK branch's name (kinematics.IKBranch; its postures are the evaluation's)
 
     @property
     def success(self) -> bool:
@@ -115,6 +116,7 @@ class Solution:
             "evaluation": None if self.evaluation is None else self.evaluation.to_json(),
             "preset": self.preset,
             "trajectory": self.trajectory,
+            "branch": self.branch,
         }
         _check_finite(out, "solution")
         return out
@@ -181,6 +183,7 @@ class Solution:
                 evaluation=evaluation,
                 preset=preset,
                 trajectory=trajectory,
+                branch=_text(data.get("branch", ""), "branch"),
             )
         except (KeyError, TypeError, ValueError, IndexError, OverflowError, RecursionError) as e:
             if isinstance(e, DrakeCellError):
@@ -193,9 +196,10 @@ class Solution:
 
 FIELDS = (
     "status", "detail", "binding", "max_violation", "solver", "evaluations", "solve_time_s", "start", "case",
-    "timing", "evaluation", "preset", "trajectory",
+    "timing", "evaluation", "preset", "trajectory", "branch",
 )  # fmt: skip
-OPTIONAL_FIELDS = ("preset", "trajectory")  # written since 0.1.0; an older file's trajectory is the 434
+# written since 0.1.0 (an older file's trajectory is the 434) and 0.2.0 (an older file's branch is the preset's)
+OPTIONAL_FIELDS = ("preset", "trajectory", "branch")
 
 
 def _text(value, field: str) -> str:

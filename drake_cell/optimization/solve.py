@@ -163,11 +163,14 @@ def optimize(
     solver: str = "snopt",
     starts: Mapping[str, Timing] | None = None,
     trajectory: str = "434",
+    branch: str | None = None,
 ) -> Solution:
     """The energy-optimal timing of Eq. 22 at a cycle time, or with the cycle time free in a range.
 
     The best of several starts (default: the chord-length and centripetal guesses, paper Section 3), each
-    answer re-checked with the exact model. A solve that ends failed or infeasible says so in its status.
+    answer re-checked with the exact model, on every IK branch that keeps the joint limits (a SCARA's two
+    elbows; a 6-axis arm's shoulder, elbow and wrist postures): the least energy of all, naming its branch.
+    A solve that ends failed or infeasible says so in its status.
 
     Args:
         cell: the cell (its URDF, drives, linear unit and task).
@@ -178,6 +181,9 @@ def optimize(
         starts: timings to start from (name -> Timing), instead of the default guesses.
         trajectory: "434" (the paper's spline) or "bspline" (beyond the paper: the free-form B-spline through
             the via-points, its shape, pass times and t_a optimised from the 434's optimum).
+        branch: an IK branch's name (CaseModel.branches: "elbow+" or "elbow-" for a SCARA, "B1", ... for
+            another arm; "B1" and the SCARA's first are the preset's) to solve on that branch alone; None:
+            every branch.
 
     Returns:
         The Solution: its status, the binding limit, the timing and, when optimal, the exact Evaluation
@@ -197,8 +203,12 @@ def optimize(
             raise DrakeCellError("starts: expected at least one start (name -> Timing), got none")
         for name, start in starts.items():
             expect_type(start, Timing, f"starts[{name!r}]")
-    model = CaseModel.build(cell, case, control_points=control_points_for(trajectory))
-    x0 = None if starts is None else {k: model.vector(t) for k, t in starts.items()}
-    if x0 is not None and model.control_points is not None:
-        x0 = free_form_starts(model, cycle_time, cycle_time_range, solver, x0)
-    return optimize_model(model, cycle_time, cycle_time_range, solver, x0)
+    if branch is not None:
+        expect_type(branch, str, "branch")
+    solutions = []
+    for on_branch in CaseModel.on_every_branch(cell, case, control_points_for(trajectory), branch):
+        x0 = None if starts is None else {k: on_branch.vector(t) for k, t in starts.items()}
+        if x0 is not None and on_branch.control_points is not None:
+            x0 = free_form_starts(on_branch, cycle_time, cycle_time_range, solver, x0)
+        solutions.append(optimize_model(on_branch, cycle_time, cycle_time_range, solver, x0))
+    return best_solution(solutions)

@@ -349,4 +349,5 @@ class TimingProblem:
             evaluation=evaluation,
             preset=self._preset,
             trajectory="434" if not self.free_form else "bspline",
+            branch=self.model.branch.name,
         )

@@ -189,7 +189,7 @@ def solve_column(
         try:  # the robot alone's via-points are fixed: out of reach is found by building its model
             alone = CaseModel.build(
                 placed_cell(cell, (x, y), cell.config.linear_unit.stroke_m),
-                Case(robot_only=True, drives=drives),
+                Case(robot_only=True, drives=drives, via_timing="paper"),
             )
         except DrakeCellError:
             robot.append(Optimum(UNREACHABLE))

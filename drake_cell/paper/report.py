@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from drake_cell.cell.config import get_field, load_config
+from drake_cell.cell.plant import Cell
 from drake_cell.optimization.solution import Solution
 from drake_cell.output import write_atomic, write_json
 from drake_cell.paper.calibrate import UNKNOWNS
@@ -20,6 +21,7 @@ from drake_cell.paper.claims import all_claims
 from drake_cell.paper.layout import LayoutResult, Optimum
 from drake_cell.paper.published import PAPER_OPTIMA
 from drake_cell.paper.study import CASES, CONFIGS, CaseResult
+from drake_cell.render.export import joint_units
 
 CONFIG_NAMES = {"robot_only": "robot alone", "redundant": "redundant cell"}
 FIGURES = (
@@ -216,16 +218,34 @@ def layout_summary(layout: LayoutResult) -> dict:
     return out
 
 
-JOINT_UNITS = ("rad", "rad", "m")
-
-
 def _mm(v: float) -> str:
     """A position to 3 decimals (mrad or mm), without a sign on zero."""
     return f"{round(v, 3) + 0.0:.3f}"
 
 
-def joint_range_rows(summary: dict, preset: str) -> list[str]:
-    """Markdown rows of the joint ranges at the optima, each joint's beyond its URDF limits in bold."""
+def joint_ranges_head(cell: Cell) -> list[str]:
+    """The joint ranges' section up to its table's rows: its title, its text with the URDF's limits of the cell's
+    robot joints, and the table's header, a column per joint named by the joint, in its unit (rad or m)."""
+    names, units = cell.joint_names, joint_units(cell.robot_joints)
+    limits = zip(names, *cell.position_limits, units, strict=True)
+    columns = " | ".join(f"{name} [{unit}]" for name, unit in zip(names, units, strict=True))
+    return [
+        "",
+        "## Joint ranges at the optima",
+        "",
+        "Lowest .. highest position of each joint over the cycle (exact: at the segment ends and where its "
+        "velocity changes sign). Eq. 22, like the paper, has no position constraint; the URDF's limits are "
+        + ", ".join(f"{name} {lo:g} .. {hi:g} {unit}" for name, lo, hi, unit in limits)
+        + " (the quill's stroke is assumed, not from the paper). A joint beyond them is in bold.",
+        "",
+        f"| preset | drives | configuration | {columns} |",
+        "| --- " * (3 + len(names)) + "|",
+    ]
+
+
+def joint_range_rows(summary: dict, preset: str, units: Sequence[str]) -> list[str]:
+    """Markdown rows of the joint ranges at the optima, each joint's beyond its URDF limits in bold (in its unit
+    of ``units``, rad or m)."""
     rows = []
     for case in CASES:
         for config in CONFIGS:
@@ -235,7 +255,7 @@ def joint_range_rows(summary: dict, preset: str) -> list[str]:
             lo, hi, beyond = s["joint_range"]["min"], s["joint_range"]["max"], s["beyond_position_limits"]
             cells = [
                 f"**{_mm(a)} .. {_mm(b)} ({d:.3f} {u} beyond)**" if d > 0 else f"{_mm(a)} .. {_mm(b)}"
-                for a, b, d, u in zip(lo, hi, beyond, JOINT_UNITS, strict=True)
+                for a, b, d, u in zip(lo, hi, beyond, units, strict=True)
             ]
             rows.append(f"| {preset} | {CASES[case].words} | {CONFIG_NAMES[config]} | " + " | ".join(cells) + " |")
     return rows
@@ -474,23 +494,10 @@ def report_markdown(
             lines.append(f"- {p}, {CASES[c].words}: t_a / T = {_num(r, 4)}")
     lines += via_miss_section(summary, presets)
     lines += drives_section(summary, presets)
-    limits = next(
-        r.optima[g].evaluation.position_limits for r in results.values() for g in CONFIGS if r.optima[g].success
-    )
-    lines += [
-        "",
-        "## Joint ranges at the optima",
-        "",
-        "Lowest .. highest position of each joint over the cycle (exact: at the segment ends and where its "
-        "velocity changes sign). Eq. 22, like the paper, has no position constraint; the URDF's limits are "
-        + ", ".join(f"j{j + 1} {limits[0, j]:g} .. {limits[1, j]:g} {JOINT_UNITS[j]}" for j in range(3))
-        + " (the quill's stroke is assumed, not from the paper). A joint beyond them is in bold.",
-        "",
-        "| preset | drives | configuration | j1 [rad] | j2 [rad] | j3 [m] |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ]
+    cell = Cell.from_yaml(next(r.preset for r in results.values() if any(r.optima[g].success for g in CONFIGS)))
+    lines += joint_ranges_head(cell)
     for p in presets:
-        lines += joint_range_rows(summary, p)
+        lines += joint_range_rows(summary, p, joint_units(cell.robot_joints))
     lines += [
         "",
         "Beyond the paper: the free-cycle-time optima with every joint kept within those limits "

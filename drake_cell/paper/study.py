@@ -86,16 +86,11 @@ def table_regenerated_J(model: CaseModel, solution: Solution, samples: int = 200
     return float(-np.trapezoid(np.minimum(P, 0.0), t))
 
 
-def via_misses_mm(model: CaseModel, solution: Solution) -> np.ndarray:
-    """How far (mm) the tool frame's origin is from each via-point at that via-point's time, in the frame the
-    via-point is given in (the workpiece frame rides on the table), by the plant's forward kinematics."""
-    e, cell = solution.evaluation, model.cell
-    assert e is not None, solution.detail  # an optimum's
-    t = e.timing.via_times_s
-    q4 = np.zeros(len(t)) if e.table_trajectory is None else e.table_trajectory.motion.evaluate(t)
-    p_W = cell.tool_positions(e.via_q)
-    p = np.where(model.plan.on_table[:, None], cell.in_workpiece_frame(p_W, q4), cell.X_WB.inverse().multiply(p_W.T).T)
-    return 1e3 * np.linalg.norm(p - np.asarray(cell.config.task.via_points_m), axis=1)
+def via_misses_mm(solution: Solution) -> np.ndarray:
+    """How far (mm) the tool frame's origin is from each via-point at its time (Evaluation.via_point_miss_m)."""
+    e = solution.evaluation
+    assert e is not None and e.via_point_miss_m is not None, solution.detail  # an optimum's
+    return 1e3 * e.via_point_miss_m
 
 
 @dc.dataclass(frozen=True)
@@ -120,7 +115,7 @@ def _redundant_numbers(model: CaseModel, solution: Solution) -> tuple[float | No
     """The table's regenerated energy and the via-point misses at the redundant cell's optimum (None if failed)."""
     if not solution.success:
         return None, None
-    return table_regenerated_J(model, solution), via_misses_mm(model, solution)
+    return table_regenerated_J(model, solution), via_misses_mm(solution)
 
 
 def solve_case(
@@ -174,7 +169,7 @@ def run_shared_bus(
     Its starts are ``starts`` (the other kinds of drive's optima: the constraints of Eq. 22 do not involve the
     drives, so their timings are feasible here, the per-drive one with less energy on the bus but for the
     table's braking) and the chord and centripetal guesses over the range."""
-    model = CaseModel.build(Cell.from_yaml(preset), Case(drives=Drives.SHARED_BUS, robot_only=config == "robot_only"))
+    model = CaseModel.build(Cell.from_yaml(preset), case_of(config, Drives.SHARED_BUS))
     T_range = (sweep_range.t_to, sweep_range.t_from)
     x0 = {f"{name} optimum": model.vector(t) for name, t in starts.items()} | default_starts(model, None, T_range)
     solution = optimize_model(model, cycle_time_range=T_range, solver=solver, starts=x0)

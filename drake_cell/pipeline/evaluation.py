@@ -1,5 +1,6 @@
 """Evaluation: what the cell does on one timing, with the exact model: energy per motor and of the table,
-peaks against their limits, each joint's range, and the motion as Drake trajectories."""
+peaks against their limits, each joint's range, how far the tool passes from each via-point, the IK branch,
+and the motion as Drake trajectories."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 from drake_cell.case import Case
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, PEAK_QUANTITIES, CaseModel, Peaks
 from drake_cell.cell.drives import motor_samples
+from drake_cell.cell.kinematics import IKBranch
 from drake_cell.cell.plant import Cell
 from drake_cell.errors import expect_type
 from drake_cell.pipeline import freeform
@@ -20,7 +22,7 @@ from drake_cell.pipeline.peaks import segment_peaks
 from drake_cell.pipeline.ranges import joint_range
 from drake_cell.timing import Timing
 from drake_cell.trajectories.bspline import to_drake
-from drake_cell.trajectories.double_s import DoubleSTrajectory, table_power
+from drake_cell.trajectories.double_s import DoubleS, DoubleSTrajectory, table_power
 from drake_cell.trajectories.serialize import (
     double_s_from_json,
     double_s_to_json,
@@ -37,7 +39,10 @@ class Evaluation:
 
     ``robot_trajectory``: the joint positions q(t) (nj x 1 over [0, T]): the 434's PiecewisePolynomial, or the
     free form's BsplineTrajectory (drake_cell.trajectories.bspline);
-    ``table_trajectory``: q4(t) of the linear unit (a 1 x 1 Trajectory; None for the robot alone).
+    ``table_trajectory``: q4(t) of the linear unit (a 1 x 1 Trajectory; None for the robot alone);
+    ``via_point_miss_m``: how far (m) the tool frame's origin is from each via-point (N,) at its time, in the
+    frame the via-point is given in (via_point_misses); ``branch``: the IK branch, with its postures at the
+    via-points' world positions of this timing. Both are None in a file written before 0.2.0.
     """
 
     case: Case
@@ -51,6 +56,13 @@ class Evaluation:
     position_limits: np.ndarray  # (2, num_joints) the URDF's lower and upper limits (not a constraint of Eq. 22)
     robot_trajectory: PiecewisePolynomial | BsplineTrajectory
     table_trajectory: DoubleSTrajectory | None
+    via_point_miss_m: np.ndarray | None = None
+    branch: IKBranch | None = None
+
+    @property
+    def max_via_point_miss_m(self) -> float | None:
+        """The largest via-point miss (m), None where not known (an older file)."""
+        return None if self.via_point_miss_m is None else float(np.max(self.via_point_miss_m))
 
     @property
     def cycle_time_s(self) -> float:
@@ -126,11 +138,14 @@ class Evaluation:
             },
             "robot_trajectory": robot_trajectory_to_json(self.robot_trajectory),
             "table_trajectory": None if table is None else double_s_to_json(table.motion),
+            "via_point_miss_m": None if self.via_point_miss_m is None else self.via_point_miss_m.tolist(),
+            "branch": None if self.branch is None else self.branch.to_json(),
         }
 
     @classmethod
     def from_json(cls, data: dict) -> Evaluation:
         table = data["table_trajectory"]
+        miss, branch = data.get("via_point_miss_m"), data.get("branch")
         return cls(
             case=Case.from_json(data["case"]),
             timing=Timing.from_json(data),
@@ -145,6 +160,8 @@ class Evaluation:
             ),
             robot_trajectory=robot_trajectory_from_json(data["robot_trajectory"]),
             table_trajectory=None if table is None else DoubleSTrajectory(double_s_from_json(table)),
+            via_point_miss_m=None if miss is None else np.asarray(miss, dtype=float),
+            branch=None if branch is None else IKBranch.from_json(branch),
         )
 
 
@@ -168,6 +185,20 @@ def exact_peaks(model: CaseModel, motion: Motion) -> Peaks:
     return Peaks.of_stacked(top)
 
 
+def via_point_misses(model: CaseModel, timing: Timing, via_q: np.ndarray, table: DoubleS | None) -> np.ndarray:
+    """How far (m) the tool frame's origin is from each via-point (N,) at that via-point's time: the plant's
+    forward kinematics of the robot's positions there (via_q, (N, nj)), with the table where it then is, in
+    the frame the via-point is given in (the workpiece frame rides on the table; the robot base frame stays).
+    Zero to rounding under the synchronized via timing; under the paper's, the table's offset from where
+    the paper puts it."""
+    cell = model.cell
+    t = timing.via_times_s
+    q4 = np.zeros(len(t)) if table is None else table.evaluate(t)
+    p_W = cell.tool_positions(via_q)
+    p = np.where(model.plan.on_table[:, None], cell.in_workpiece_frame(p_W, q4), cell.X_WB.inverse().multiply(p_W.T).T)
+    return np.linalg.norm(p - np.asarray(cell.config.task.via_points_m, dtype=float), axis=1)
+
+
 def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None) -> Evaluation:
     """The Evaluation of a decision vector (exact sign and max; DrakeCellError on an unreachable via-point)."""
     motion = fit_motion(model, x)
@@ -176,9 +207,13 @@ def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None)
         robot = motion.spline.to_piecewise_polynomial()
     else:
         robot = to_drake(freeform.split(model, x)[1], float(np.sum(x[: model.num_segments])))
+    timing = model.timing(x)
+    via_q = robot.vector_values(timing.via_times_s.tolist()).T
+    nv = model.num_vars
+    branch = dc.replace(model.branch, p_W=model.plan.world_positions(x[:nv])[0], q=model.joint_targets(x[:nv])[0])
     return Evaluation(
         case=model.case,
-        timing=model.timing(x),
+        timing=timing,
         joint_names=model.cell.joint_names,
         energy_per_motor_J=energy.per_motor,
         energy_table_J=energy.table,
@@ -188,10 +223,18 @@ def evaluate_vector(model: CaseModel, x: np.ndarray, peaks: Peaks | None = None)
         position_limits=model.position_limits,
         robot_trajectory=robot,
         table_trajectory=None if motion.table is None else DoubleSTrajectory(motion.table),
+        via_point_miss_m=via_point_misses(model, timing, via_q, motion.table),
+        branch=branch,
     )
 
 
-def evaluate(cell: Cell, case: Case, timing: Timing, bspline: BsplineTrajectory | None = None) -> Evaluation:
+def evaluate(
+    cell: Cell,
+    case: Case,
+    timing: Timing,
+    bspline: BsplineTrajectory | None = None,
+    branch: str | IKBranch | None = None,
+) -> Evaluation:
     """Energy per motor and of the table (Eqs. 5, 21), peaks against limits and joint ranges of one timing.
 
     Args:
@@ -200,6 +243,8 @@ def evaluate(cell: Cell, case: Case, timing: Timing, bspline: BsplineTrajectory 
         timing: the segment durations T_1..T_{N-1} (s) and, for the redundant cell, t_a (s; default T/3).
         bspline: a free-form optimum's robot trajectory (Evaluation.bspline), evaluated with the timing's pass
             times and t_a; None for the 434 spline.
+        branch: the IK branch: its name (CaseModel.branches), an Evaluation's own (Evaluation.branch), or None
+            for the preset's.
 
     Returns:
         The Evaluation: energies in J (per motor, (num_joints,), and of the table), the peaks and their limits
@@ -215,7 +260,13 @@ def evaluate(cell: Cell, case: Case, timing: Timing, bspline: BsplineTrajectory 
     expect_type(timing, Timing, "timing")
     if bspline is not None:
         expect_type(bspline, BsplineTrajectory, "bspline")
-    model = CaseModel.build(cell, case, control_points=None if bspline is None else bspline.num_control_points())
+    if branch is not None:
+        expect_type(branch, (str, IKBranch), "branch")
+    control_points = None if bspline is None else bspline.num_control_points()
+    if isinstance(branch, str):
+        model = CaseModel.on_every_branch(cell, case, control_points, branch)[0]
+    else:
+        model = CaseModel.build(cell, case, control_points=control_points, branch=branch)
     return evaluate_vector(model, freeform.decision_vector(model, timing, bspline))
 
 

@@ -59,3 +59,18 @@ def position_excess(model: CaseModel, motion: Motion) -> tuple[np.ndarray, np.nd
     if d_ext is None:
         return excess, None
     return excess, np.stack([-d_ext[:, 0], d_ext[:, 1]], axis=1) / span[None, None]
+
+
+def via_position_excess(
+    model: CaseModel, x: np.ndarray, gradient: bool = False
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """How far each via-point's joint target lies beyond the URDF's limits, relative to the joint's range
+    (2, N, nj: below the lower, above the upper; <= 0 within), and d/dx (nvar, 2, N, nj): the IK's branch
+    within the limits where the via-points move with the timing (the synchronized via timing)."""
+    lower, upper = model.position_limits
+    span = upper - lower
+    q, d_q = model.joint_targets(x, gradient, clamp=True)
+    excess = np.stack([(lower - q) / span, (q - upper) / span])
+    if d_q is None:
+        return excess, None
+    return excess, np.stack([-d_q, d_q], axis=1) / span

@@ -92,7 +92,7 @@ VIEW = View()
 class SampledMotion:
     """One optimum's motion at the animation's frame times, and what is drawn with it.
 
-    ``q`` (K, 3) robot joints and ``q4`` (K,) the table, at the frame times (held at
+    ``q`` (K, nj) robot joints and ``q4`` (K,) the table, at the frame times (held at
     the end of the cycle); ``p_TV`` (N, 3) the via-points and ``p_TE`` (M, 3) the
     end-effector's path over one cycle, both in the table frame T.
     """
@@ -171,7 +171,7 @@ def load_optimum(path: str | Path) -> tuple[Cell, Evaluation]:
         raise DrakeCellError(f"{path}: expected the cell's preset in 'preset', got {solution.preset!r}")
     cell = Cell.from_dict(solution.preset, path.parent)
     stored = solution.evaluation
-    evaluation = evaluate(cell, solution.case, solution.timing, stored.bspline)
+    evaluation = evaluate(cell, solution.case, solution.timing, stored.bspline, stored.branch)
     if stored.timing != evaluation.timing or not math.isclose(
         stored.energy_total_J, evaluation.energy_total_J, rel_tol=1e-9
     ):
@@ -201,7 +201,7 @@ def default_label(evaluation: Evaluation) -> str:
 def sample_motion(cell: Cell, evaluation: Evaluation, frame_times: np.ndarray, label: str) -> SampledMotion:
     """The motion at the frame times (held at the cycle's end), via-points and path in the table frame."""
     T = evaluation.cycle_time_s
-    model = CaseModel.build(cell, evaluation.case)
+    model = CaseModel.build(cell, evaluation.case, branch=evaluation.branch)
     frames = profiles(model, evaluation, np.clip(frame_times, 0.0, T))
     dense = profiles(model, evaluation, np.linspace(0.0, T, max(2, math.ceil(T * PATH_SAMPLES_PER_S) + 1)))
     p_TE = cell.in_workpiece_frame(cell.tool_positions(dense["q"]), dense["q4"])
@@ -375,7 +375,7 @@ def build_scene(motions: Sequence[SampledMotion], meshcat: Meshcat | None) -> Sc
 
 
 def scene_positions(scene: Scene, motions: Sequence[SampledMotion]) -> np.ndarray:
-    """The plant's positions (K, nq) at every frame: each copy's j1..j3 from q, its j4 from q4."""
+    """The plant's positions (K, nq) at every frame: each copy's robot joints from q, its rail from q4."""
     plant = scene.plant
     q = np.zeros((len(motions[0].q4), plant.num_positions()))
     for instance, m in zip(scene.instances, motions, strict=True):

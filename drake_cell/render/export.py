@@ -11,9 +11,10 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 
 import numpy as np
-from pydrake.multibody.tree import RevoluteJoint
+from pydrake.multibody.tree import Joint, RevoluteJoint
 
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE
 from drake_cell.cell.plant import Cell
@@ -41,6 +42,11 @@ def sample_times(cycle_time: float, rate_hz: float) -> np.ndarray:
     return t if math.isclose(t[-1], cycle_time, rel_tol=1e-12) else np.append(t, cycle_time)
 
 
+def joint_units(joints: Sequence[Joint]) -> tuple[str, ...]:
+    """Each joint's unit of position: "rad" for a revolute joint, "m" for a prismatic one."""
+    return tuple("rad" if isinstance(j, RevoluteJoint) else "m" for j in joints)
+
+
 def trajectory_table(cell: Cell, evaluation: Evaluation, rate_hz: float) -> tuple[list[str], np.ndarray]:
     """The header (joint names and units) and the rows (n, 1 + 3 (nj + 1)): time, then position, velocity and
     acceleration of every robot joint, then of the table (at rest at 0 for the robot alone). DrakeCellError
@@ -51,7 +57,7 @@ def trajectory_table(cell: Cell, evaluation: Evaluation, rate_hz: float) -> tupl
     t = sample_times(evaluation.cycle_time_s, check_rate(rate_hz))
     prof = joint_profiles(evaluation, t)
     joints = [*cell.robot_joints, cell.table_joint]
-    units = ["rad" if isinstance(j, RevoluteJoint) else "m" for j in joints]
+    units = joint_units(joints)
     header = ["t [s]"]
     columns = [t]
     for order, (name, suffix) in enumerate((("q", ""), ("qd", "/s"), ("qdd", "/s^2"))):

@@ -12,7 +12,7 @@ open, for a caller (or a test) that wants to inspect or restyle it, and must clo
 from __future__ import annotations
 
 import io
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,7 @@ from drake_cell.optimization.cycle_time_sweep import SweepResult  # noqa: E402
 from drake_cell.optimization.solution import Solution  # noqa: E402
 from drake_cell.output import write_atomic  # noqa: E402
 from drake_cell.pipeline.evaluation import profiles  # noqa: E402
+from drake_cell.render.export import joint_units  # noqa: E402
 
 DPI = 110
 SAMPLES = 600
@@ -43,10 +44,10 @@ STYLE: dict[str, dict[str, Any]] = {  # Line2D's keyword arguments
 }
 SHADE = {"color": "0.55", "alpha": 0.45, "linewidth": 0, "zorder": 1}
 SHADE_LABEL = "dissipated (not regenerated)"
-JOINT_NAMES = ("joint 1", "joint 2", "joint 3")
-UNITS = {  # joint 1, joint 2, joint 3, linear unit
-    "speed": ("rad/s", "rad/s", "m/s", "m/s"),
-    "acceleration": ("rad/s$^2$", "rad/s$^2$", "m/s$^2$", "m/s$^2$"),
+TABLE_NAME = "linear unit"  # the table's panel (the robot's are named by their joints)
+QUANTITIES = {  # a joint profile: its keys in profiles() (robot, table), its symbol, its unit after the position's
+    "speed": ("qd", "q4d", r"\dot{q}", "/s"),
+    "acceleration": ("qdd", "q4dd", r"\ddot{q}", "/s$^2$"),
 }
 Optima = Mapping[str, tuple[CaseModel, Solution]]
 
@@ -104,6 +105,17 @@ def _present(optima: Mapping[str, object]) -> list[str]:
     return keys
 
 
+def _joints(optima: Optima, keys: Sequence[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The robot joints' names of the optima's cell, and the units of position (rad or m) of those joints and
+    of the linear unit; ValueError unless every optimum is of the same robot joints."""
+    cells = [optima[k][0].cell for k in keys]
+    names = sorted({c.joint_names for c in cells})
+    if len(names) > 1:
+        raise ValueError(f"optima: of cells with different robot joints ({'; '.join(', '.join(n) for n in names)})")
+    cell = cells[0]
+    return cell.joint_names, joint_units([*cell.robot_joints, cell.table_joint])
+
+
 def _cycle(rec: Solution) -> float:
     if rec.evaluation is None:
         raise ValueError(f"solve record '{rec.status}' has no evaluation to plot")
@@ -135,7 +147,8 @@ def via_points_in_table_frame(model: CaseModel) -> np.ndarray:
 
 
 def power_profiles(model: CaseModel, rec: Solution, t: np.ndarray) -> np.ndarray:
-    """Electric power (n, 4) of motors 1-3 (Eq. 4) and of the linear unit (Eq. 7; zero for the robot alone)."""
+    """Electric power (n, nj + 1) of the robot's motors (Eq. 4) and of the linear unit (Eq. 7; zero for the robot
+    alone)."""
     assert rec.evaluation is not None  # a successful record
     prof = profiles(model, rec.evaluation, t)
     return np.column_stack([prof["motor_power"], prof["table_power"]])
@@ -205,37 +218,40 @@ def plot_energy_vs_cycle_time(
 
 # ---- Figs. 3-4 / 8-9 --------------------------------------------------------------
 def joint_profiles_figure(optima: Optima, quantity: str, title: str) -> Figure:
-    """Joint speed or acceleration of joints 1-3 (and of the linear unit, for the redundant cell)."""
-    if quantity not in UNITS:
-        raise ValueError(f"quantity '{quantity}': expected one of {', '.join(UNITS)}")
+    """Joint speed or acceleration of every robot joint, a panel each named by its joint, in its units (rad or m
+    per s, per s^2); and of the linear unit, for the redundant cell."""
+    if quantity not in QUANTITIES:
+        raise ValueError(f"quantity '{quantity}': expected one of {', '.join(QUANTITIES)}")
     keys = _present(optima)
-    robot_key, table_key = ("qd", "q4d") if quantity == "speed" else ("qdd", "q4dd")
-    symbol = r"\dot{q}" if quantity == "speed" else r"\ddot{q}"
-    with_table = "redundant" in optima
-    n = 4 if with_table else 3
-    fig, axes = _new_figure(7.0, 1.85 * n + 1.0, n, 1, top=0.75, sharex=True)
+    robot_key, table_key, symbol, per = QUANTITIES[quantity]
+    names, units = _joints(optima, keys)
+    nj = len(names)
+    n = nj + 1 if "redundant" in optima else nj
+    fig, grid = _new_figure(7.0, 1.85 * n + 1.0, n, 1, top=0.75, sharex=True, squeeze=False)
+    axes = grid[:, 0]
     for k in keys:
         model, rec = optima[k]
         t = plot_times(rec)
         assert rec.evaluation is not None  # sample_times checked it
         prof = profiles(model, rec.evaluation, t)
-        for j in range(3):
+        for j in range(nj):
             axes[j].plot(t, prof[robot_key][:, j], lw=1.6, gid=f"{quantity}:{k}:{j + 1}", **STYLE[k])
-        if with_table and k == "redundant":
-            axes[3].plot(t, prof[table_key], lw=1.6, gid=f"{quantity}:{k}:4", **STYLE[k])
+        if n > nj and k == "redundant":
+            table = axes[nj]
+            table.plot(t, prof[table_key], lw=1.6, gid=f"{quantity}:{k}:{nj + 1}", **STYLE[k])
             T, ta = _cycle(rec), rec.evaluation.accel_time_s
             assert ta is not None  # the redundant cell's table moves
             for tv, name in ((ta, "$t_a$"), (T - ta, "$T - t_a$")):
-                axes[3].axvline(tv, color="0.3", ls=":", lw=1.1)
-                axes[3].annotate(
+                table.axvline(tv, color="0.3", ls=":", lw=1.1)
+                table.annotate(
                     name, (tv, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12), textcoords="offset points"
                 )
-    for j in range(n):
-        name = JOINT_NAMES[j] if j < 3 else "linear unit"
-        axes[j].set_ylabel(f"${symbol}_{j + 1}$ [{UNITS[quantity][j]}]")
-        _panel_title(axes[j], name)
-        axes[j].axhline(0.0, color="0.6", lw=0.6, zorder=0)
-        axes[j].grid(True, alpha=0.35)
+    panels = zip(axes, (*names, TABLE_NAME)[:n], units[:n], strict=True)
+    for j, (ax, name, unit) in enumerate(panels):
+        ax.set_ylabel(f"${symbol}_{{{j + 1}}}$ [{unit}{per}]")
+        _panel_title(ax, name)
+        ax.axhline(0.0, color="0.6", lw=0.6, zorder=0)
+        ax.grid(True, alpha=0.35)
     axes[-1].set_xlabel("time t [s]")
     axes[-1].set_xlim(0.0, max(_cycle(optima[k][1]) for k in keys))
     _top_legend(fig, _legend_handles(keys))
@@ -307,36 +323,38 @@ def plot_path(optima, path, title: str) -> Path:
 
 # ---- Fig. 6 / 10 ------------------------------------------------------------------
 def motor_power_figure(optima: Optima, title: str, regenerative: bool) -> Figure:
-    """Electric power of motors 1-3 and of the linear unit; without regeneration, the braking energy shaded.
+    """Electric power of every robot joint's motor, a panel each, and of the linear unit; without regeneration,
+    the braking energy shaded.
 
     The shading (gid "dissipated:<config>:<motor>") covers the robot's motors, whose energy
     (Eq. 5) counts only max(P, 0) without regeneration; the linear unit's energy is Eq. 21's
     closed-form integral of P in both cases, so its panel is not shaded.
     """
     keys = _present(optima)
-    fig, axes = _new_figure(7.0, 8.5, 4, 1, top=0.88, sharex=True)
+    names, _ = _joints(optima, keys)
+    nj = len(names)
+    fig, axes = _new_figure(7.0, 2.0 * (nj + 1) + 0.5, nj + 1, 1, top=0.88, sharex=True)
     burnt: dict[str, np.ndarray] = {}
     for k in keys:
         model, rec = optima[k]
         t = plot_times(rec)
         P = power_profiles(model, rec, t)
-        for j in range(4):
+        for j in range(nj + 1):
             axes[j].plot(t, P[:, j], lw=1.5, zorder=3, gid=f"power:{k}:{j + 1}", **STYLE[k])
         if not regenerative:
-            burnt[k] = dissipated_energy_J(t, P[:, :3])
-            for j in range(3):
+            burnt[k] = dissipated_energy_J(t, P[:, :nj])
+            for j in range(nj):
                 axes[j].fill_between(
                     t, P[:, j], 0.0, where=P[:, j] < 0, interpolate=True, gid=f"dissipated:{k}:{j + 1}", **SHADE
                 )
-    for j in range(4):
-        name = f"motor {j + 1}" if j < 3 else "linear unit"
-        axes[j].set_ylabel(f"$P_{j + 1}$ [W]")
-        _panel_title(axes[j], name)
-        axes[j].axhline(0.0, color="0.4", lw=0.7, zorder=2)
-        axes[j].grid(True, alpha=0.35)
-        if j < 3 and burnt:  # in the panel's title line, above the data
+    for j, (ax, name) in enumerate(zip(axes, (*(f"motor of {joint}" for joint in names), TABLE_NAME), strict=True)):
+        ax.set_ylabel(f"$P_{{{j + 1}}}$ [W]")
+        _panel_title(ax, name)
+        ax.axhline(0.0, color="0.4", lw=0.7, zorder=2)
+        ax.grid(True, alpha=0.35)
+        if j < nj and burnt:  # in the panel's title line, above the data
             text = "dissipated: " + ", ".join(f"{burnt[k][j]:.2f} J ({STYLE[k]['label']})" for k in burnt)
-            _panel_title(axes[j], text, "left", 8)
+            _panel_title(ax, text, "left", 8)
     axes[-1].set_xlabel("time t [s]")
     axes[-1].set_xlim(0.0, max(_cycle(optima[k][1]) for k in keys))
     extra = [] if regenerative else [Patch(facecolor=SHADE["color"], alpha=SHADE["alpha"])]
