@@ -202,6 +202,12 @@ def format_solution(s: Solution) -> str:
         f"{s.status.value} ({s.solver}, {s.evaluations} gradient evaluations, {s.solve_time_s:.3f} s, start "
         f"'{s.start}'{', IK branch ' + s.branch if s.branch else ''}; {s.limits_text})"
     )
+    if s.cycle_time_range_s is not None:
+        lo, hi = s.cycle_time_range_s
+        head += f"\ncycle time free in [{lo:g}, {hi:g}] s"
+        if s.at_bound is not None:
+            option = "--t-min" if s.at_bound == "lower" else "--t-max"
+            head += f"; at its {s.at_bound} bound: the least energy may lie beyond it (widen {option})"
     return head + ("\n" + format_evaluation(s.evaluation) if s.evaluation is not None else "")
 
 
@@ -387,7 +393,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_branch_argument(p, "default: every branch within the joint limits, the least energy")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--cycle-time", type=number, help="T in s")
-    g.add_argument("--free-cycle-time", action="store_true", help="T is a decision variable too")
+    g.add_argument(
+        "--free-cycle-time", action="store_true",
+        help="T is a decision variable too, in [--t-min, --t-max]; an optimum at either end says so",
+    )  # fmt: skip
     t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
     p.add_argument(
         "--t-min", type=number, default=None, help=f"lower bound of T with --free-cycle-time (s; default {t_min:g})"

@@ -10,7 +10,7 @@ import pytest
 import yaml
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_cell import Case, Cell, DrakeCellError, Timing, evaluate, optimize
+from drake_cell import Case, Cell, DrakeCellError, Solution, Timing, evaluate, optimize
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.presets import MODELS_DIR
 from drake_cell.cli import build_parser, format_solution
@@ -135,3 +135,22 @@ def test_a_tilted_tool_turns_with_the_whole_cell(tmp_path):
     R_WTool = CaseModel.build(turned, Case()).plan.kinematics.R_WTool
     expected = RotationMatrix.MakeZRotation(0.7) @ RotationMatrix(RollPitchYaw(tilted))
     np.testing.assert_allclose(R_WTool.matrix(), expected.matrix(), atol=1e-12)
+
+
+def test_a_free_cycle_time_at_the_end_of_its_range_is_flagged():
+    """paper_literal's synchronized optimum lies below 3.5 s: searched in [3.5, 7] s it ends at 3.5 s, flagged
+    at the lower bound in the solution, its JSON and its text; a forged flag is refused."""
+    cell = Cell.from_yaml("paper_literal")
+    low = optimize(cell, Case(), cycle_time_range=(3.5, 7.0))
+    free = optimize(cell, Case(), cycle_time_range=(2.0, 7.0))
+    assert low.success and free.success
+    print(f"T* in [2, 7] s: {free.timing.cycle_time_s:.4f} s; in [3.5, 7] s: {low.timing.cycle_time_s:.6f} s")
+    assert free.timing.cycle_time_s < 3.5 and free.at_bound is None
+    assert low.at_bound == "lower" and low.cycle_time_range_s == (3.5, 7.0)
+    assert "at its lower bound" in format_solution(low) and "(widen --t-min)" in format_solution(low)
+    data = low.to_json()
+    assert data["at_bound"] == "lower" and data["cycle_time_range_s"] == [3.5, 7.0]
+    assert Solution.from_json(data).to_json() == data
+    with pytest.raises(DrakeCellError, match=r"solution.at_bound: None is not where its cycle time lies"):
+        Solution.from_json({**data, "at_bound": None})
+    assert optimize(cell, Case(), cycle_time=3.0).at_bound is None

@@ -172,7 +172,7 @@ class CaseModel:
             drive=drive,
             linear_unit=LinearUnitModel(
                 mass=cell.table_mass_kg,
-                viscous=lu.viscous_friction_Ns_per_m,
+                viscous=lu.viscous_friction_Ns_per_m + cell.rail_damping_Ns_per_m,
                 coulomb=lu.coulomb_friction_N,
                 resistance=lu.resistance_ohm,
                 force_constant=lu.force_constant_N_per_A,

@@ -36,6 +36,9 @@ def _within(lower: float, upper: float, default: float = math.nan) -> typing.Any
     return dc.field(default=default, metadata={"range": (lower, upper)})
 
 
+URDF_JOINT_DAMPING = ("ignore", "include")  # robot.urdf_joint_damping's choices
+
+
 @dc.dataclass
 class RobotParams:
     """Which frame of the URDF is the end-effector: ``tool_frame``, a link or frame of the robot's last
@@ -45,6 +48,10 @@ class RobotParams:
 
     tool_frame: str = ""
     ik_seed: list[float] = dc.field(default_factory=list)
+    # What to do with the URDF's <dynamics damping friction> of the driven joints: "ignore" them (the preset's
+    # friction alone), or "include" the damping in the inverse dynamics. Needed only where the URDF has any: a
+    # simulation's damping would otherwise be added to the preset's friction unseen.
+    urdf_joint_damping: str = dc.field(default="", metadata={"optional": True})
 
 
 @dc.dataclass
@@ -169,6 +176,8 @@ def _check_raw(raw: typing.Any, schema: typing.Any, where: str) -> None:
         for f in fields:
             path = f"{where}.{f.name}" if where else f.name
             if f.name not in raw:
+                if f.metadata.get("optional"):
+                    continue
                 raise PresetError(f"{path}: missing field")
             _check_raw(raw[f.name], hints[f.name], path)
     elif origin is list:
@@ -239,6 +248,11 @@ def _check_cell(cfg: CellConfig) -> None:
         raise PresetError(f"task.elbow_sign: expected +1 or -1 (the elbow's branch), got {task.elbow_sign}")
     if task.tool_rpy and len(task.tool_rpy) != 3:
         raise PresetError(f"task.tool_rpy: expected [] or [roll, pitch, yaw] in rad, got {task.tool_rpy}")
+    if cfg.robot.urdf_joint_damping not in ("", *URDF_JOINT_DAMPING):
+        raise PresetError(
+            f"robot.urdf_joint_damping: expected one of {', '.join(URDF_JOINT_DAMPING)}, got "
+            f"{cfg.robot.urdf_joint_damping!r}"
+        )
     if cfg.robot.ik_seed and len(cfg.robot.ik_seed) != len(cfg.motors):
         raise PresetError(
             f"robot.ik_seed: expected [] or one position per drive ({len(cfg.motors)}), got {len(cfg.robot.ik_seed)}"

@@ -325,6 +325,55 @@ def apply_preset_parameters(plant: MultibodyPlant, context: Context, roles: Role
         link.SetSpatialInertiaInBodyFrame(context, M_new)
 
 
+def urdf_joint_dynamics(cfg: CellConfig, roles: Roles) -> dict[str, tuple[float, float]]:
+    """The non-zero ``<dynamics damping friction>`` the URDF gives the cell's driven joints (the robot's and the
+    rail): joint name -> (damping in N m s/rad or N s/m, friction in N m or N)."""
+    driven = {j.name() for j in roles.robot_joints} | {roles.table_joint.name()}
+    out = {}
+    for joint in ET.parse(cfg.urdf_path).getroot().iter("joint"):
+        dynamics = joint.find("dynamics")
+        if joint.get("name") not in driven or dynamics is None:
+            continue
+        try:
+            values = (float(dynamics.get("damping", 0.0)), float(dynamics.get("friction", 0.0)))
+        except ValueError:
+            raise PresetError(f"joint {joint.get('name')!r}: <dynamics> expected numbers") from None
+        if any(values):
+            out[str(joint.get("name"))] = values
+    return out
+
+
+def apply_urdf_joint_dynamics(plant: MultibodyPlant, context: Context, roles: Roles, cfg: CellConfig) -> float:
+    """Applies ``robot.urdf_joint_damping`` to the URDF's joint damping and friction: "ignore" sets every driven
+    joint's damping to 0 in the context; "include" keeps the robot joints' in the plant's inverse dynamics and
+    returns the rail's (N s/m), which the linear unit's viscous friction takes (the table's energy has its own
+    model, Eq. 7). Drake's plant has no model of a URDF's Coulomb ``friction``, so "include" refuses one.
+
+    Raises:
+        PresetError: the URDF has damping or friction and the preset does not say what to do with it; or
+            "include" with friction.
+    """
+    given = urdf_joint_dynamics(cfg, roles)
+    choice = cfg.robot.urdf_joint_damping
+    if given and not choice:
+        listed = ", ".join(f"{name} (damping {d:g}, friction {f:g})" for name, (d, f) in given.items())
+        raise PresetError(
+            f"robot.urdf_joint_damping: the URDF's <dynamics> give {listed}; expected 'ignore' (the preset's "
+            "friction alone) or 'include' (the URDF's damping added to the dynamics)"
+        )
+    if choice == "include":
+        rubbing = [name for name, (_, f) in given.items() if f]
+        if rubbing:
+            raise PresetError(
+                f"robot.urdf_joint_damping: 'include' takes the URDF's damping, but {rubbing[0]}'s <dynamics "
+                "friction> has no model in the plant: give it as the preset's Coulomb friction and choose 'ignore'"
+            )
+        return float(roles.table_joint.GetDampingVector(context)[0])
+    for joint in (*roles.robot_joints, roles.table_joint):
+        joint.SetDampingVector(context, np.zeros(1))  # pyright: ignore[reportArgumentType]  # pydrake stub
+    return 0.0
+
+
 class Cell:
     """A robotic cell: its URDF in a MultibodyPlant, the preset's drives, limits and task, and the plant's
     inverse dynamics compiled once for all samples.
@@ -358,6 +407,8 @@ class Cell:
         self.roles = roles = resolve_roles(plant, cfg)
         check_mechanics(plant, roles, cfg)
         apply_preset_parameters(plant, self.context, roles, cfg)
+        # The rail's URDF damping (N s/m) the linear unit's viscous friction takes: robot.urdf_joint_damping.
+        self.rail_damping_Ns_per_m = apply_urdf_joint_dynamics(plant, self.context, roles, cfg)
         self.robot_joints = list(roles.robot_joints)
         self.table_joint = roles.table_joint
         self.robot_q_index = np.array([j.position_start() for j in self.robot_joints])

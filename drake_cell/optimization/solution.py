@@ -56,6 +56,18 @@ class Solution:
     preset: dict | None = None
     trajectory: str = "434"  # the family: the paper's 434 spline, or the free-form "bspline"
     branch: str = ""  # the IK branch's name (kinematics.IKBranch; its postures are the evaluation's)
+    cycle_time_range_s: tuple[float, float] | None = None  # the range searched with the cycle time free
+
+    @property
+    def at_bound(self) -> str | None:
+        """ "lower" or "upper" where a free cycle time ends at that end of its range (within AT_BOUND_REL of
+        it: the least energy may lie beyond the range), else None (also for a fixed cycle time)."""
+        if self.cycle_time_range_s is None:
+            return None
+        T, (lo, hi) = self.timing.cycle_time_s, self.cycle_time_range_s
+        if T <= lo * (1 + AT_BOUND_REL):
+            return "lower"
+        return "upper" if T >= hi * (1 - AT_BOUND_REL) else None
 
     @property
     def success(self) -> bool:
@@ -117,6 +129,8 @@ class Solution:
             "preset": self.preset,
             "trajectory": self.trajectory,
             "branch": self.branch,
+            "cycle_time_range_s": None if self.cycle_time_range_s is None else list(self.cycle_time_range_s),
+            "at_bound": self.at_bound,
         }
         _check_finite(out, "solution")
         return out
@@ -169,7 +183,7 @@ class Solution:
             )
         try:
             evaluation = None if data["evaluation"] is None else Evaluation.from_json(data["evaluation"])
-            return cls(
+            solution = cls(
                 status=status,
                 detail=_text(data["detail"], "detail"),
                 binding=_text(data["binding"], "binding"),
@@ -184,7 +198,14 @@ class Solution:
                 preset=preset,
                 trajectory=trajectory,
                 branch=_text(data.get("branch", ""), "branch"),
+                cycle_time_range_s=_range(data.get("cycle_time_range_s")),
             )
+            if data.get("at_bound", solution.at_bound) != solution.at_bound:
+                raise DrakeCellError(
+                    f"solution.at_bound: {data['at_bound']!r} is not where its cycle time lies in its range "
+                    f"({solution.at_bound!r})"
+                )
+            return solution
         except (KeyError, TypeError, ValueError, IndexError, OverflowError, RecursionError) as e:
             if isinstance(e, DrakeCellError):
                 raise
@@ -196,16 +217,30 @@ class Solution:
 
 FIELDS = (
     "status", "detail", "binding", "max_violation", "solver", "evaluations", "solve_time_s", "start", "case",
-    "timing", "evaluation", "preset", "trajectory", "branch",
+    "timing", "evaluation", "preset", "trajectory", "branch", "cycle_time_range_s", "at_bound",
 )  # fmt: skip
 # written since 0.1.0 (an older file's trajectory is the 434) and 0.2.0 (an older file's branch is the preset's)
-OPTIONAL_FIELDS = ("preset", "trajectory", "branch")
+OPTIONAL_FIELDS = ("preset", "trajectory", "branch", "cycle_time_range_s", "at_bound")
+# A free cycle time this close to an end of its range (relative), where SNOPT leaves an active bound, is at it.
+AT_BOUND_REL = 1e-6
 
 
 def _text(value, field: str) -> str:
     if not isinstance(value, str):
         raise DrakeCellError(f"solution.{field}: expected text, got {type(value).__name__}")
     return value
+
+
+def _range(value) -> tuple[float, float] | None:
+    """A searched cycle-time range [lower, upper] (s), or None."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) != 2:
+        raise DrakeCellError(f"solution.cycle_time_range_s: expected [lower, upper] in s or null, got {value!r}")
+    lo, hi = (_number(v, "cycle_time_range_s") for v in value)
+    if not 0 < lo < hi:
+        raise DrakeCellError(f"solution.cycle_time_range_s: expected 0 < lower < upper, got {value!r}")
+    return lo, hi
 
 
 def _number(value, field: str) -> float:

@@ -350,4 +350,5 @@ class TimingProblem:
             preset=self._preset,
             trajectory="434" if not self.free_form else "bspline",
             branch=self.model.branch.name,
+            cycle_time_range_s=self.cycle_time_range,
         )
