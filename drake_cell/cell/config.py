@@ -276,8 +276,12 @@ def config_to_dict(cfg: CellConfig) -> dict:
 
 
 def _plain(value: typing.Any) -> typing.Any:
-    if dc.is_dataclass(value):
-        return {f.name: _plain(getattr(value, f.name)) for f in dc.fields(value)}
+    if dc.is_dataclass(value):  # an optional field left unset stays out, as it is in the file
+        return {
+            f.name: _plain(getattr(value, f.name))
+            for f in dc.fields(value)
+            if not (f.metadata.get("optional") and getattr(value, f.name) == f.default)
+        }
     if isinstance(value, list):
         return [_plain(v) for v in value]
     return value
