@@ -51,7 +51,6 @@ task:
     - [-0.1, 0.0, 0.0]
   via_point_frames: [workpiece, workpiece, workpiece, workpiece, workpiece, workpiece]
   via_points_at_table_start: 3            # the pick half with the table at its start (as the paper)
-  elbow_sign: 1.0                         # unused: the arm's branch comes from robot.ik_seed
   tool_rpy: [3.141592653589793, 0.0, 0.0] # the tool pointing down, its x along world +x, at every via-point
 
 numerics:                                 # as paper_literal

@@ -154,3 +154,30 @@ def test_a_free_cycle_time_at_the_end_of_its_range_is_flagged():
     with pytest.raises(DrakeCellError, match=r"solution.at_bound: None is not where its cycle time lies"):
         Solution.from_json({**data, "at_bound": None})
     assert optimize(cell, Case(), cycle_time=3.0).at_bound is None
+
+
+@pytest.mark.parametrize(
+    "preset, changes, message",
+    [
+        ("paper_literal", {"task.tool_rpy": [1.0, 2.0, 3.0]}, "task.tool_rpy: a SCARA-type chain's tool keeps its"),
+        ("paper_literal", {"robot.ik_seed": [0.1, 0.2, 0.0]}, "robot.ik_seed: a SCARA-type chain's IK is analytic"),
+        ("irb120_rail", {"task.elbow_sign": -1.0}, "task.elbow_sign: the elbow of a SCARA-type chain's analytic IK"),
+        ("irb120_rail", {"task.tool_rpy": []}, "task.tool_rpy: a 6-joint arm's IK needs the tool's orientation"),
+        ("paper_literal", {"motors[0].joint": "j1x"}, "motors[0].joint: no joint named 'j1x' in the URDF"),
+    ],
+)
+def test_a_field_that_does_not_apply_is_an_error_naming_it(preset, changes, message):
+    with pytest.raises(PresetError) as info:
+        Cell.from_yaml(preset).with_changes(changes)
+    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+
+
+def test_the_fields_of_one_kind_of_arm_may_be_left_out(tmp_path):
+    """A SCARA's preset without robot.ik_seed and task.tool_rpy, a 6-axis arm's without task.elbow_sign: the
+    same cells (the shipped irb120_rail.yaml has no elbow_sign)."""
+    data = yaml.safe_load((MODELS_DIR / "paper_literal.yaml").read_text())
+    del data["robot"]["ik_seed"], data["task"]["tool_rpy"]
+    data["urdf"] = str(MODELS_DIR / data["urdf"])
+    assert Cell.from_dict(data).to_dict() == Cell.from_yaml("paper_literal").to_dict()
+    assert "elbow_sign" not in yaml.safe_load((MODELS_DIR / "irb120_rail.yaml").read_text())["task"]
+    assert Cell.from_yaml("irb120_rail").config.task.elbow_sign == 1.0

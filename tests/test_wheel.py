@@ -24,6 +24,8 @@ import pytest
 from conftest import HANG_S
 from pydrake.common.yaml import yaml_load
 
+from drake_cell.cell.config import config_from_dict, config_to_dict
+
 pytestmark = [pytest.mark.packaging, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[1]
@@ -204,7 +206,9 @@ def test_wheel_installed_in_a_fresh_venv_runs_from_any_directory(work: Path, sou
     urdf = Path(written["preset"]["urdf"])  # the preset's data, its URDF the installed package's, by absolute path
     assert urdf.is_absolute() and urdf == site / "drake_cell" / "models" / "scara_cell.urdf"
     packaged = yaml_load(filename=str(site / "drake_cell" / "models" / "paper_literal.yaml"))
-    assert {**written["preset"], "urdf": None} == {**packaged, "urdf": None}  # the packaged paper preset
+    # the packaged paper preset, field by field (the written one leaves out the optional fields at their defaults)
+    read = [config_to_dict(config_from_dict({**d, "urdf": str(urdf)})) for d in (written["preset"], packaged)]
+    assert read[0] == read[1]
 
     other = work / "other"  # animate from another directory than the one the optimum was written in
     other.mkdir()

@@ -47,7 +47,7 @@ class RobotParams:
     (``ik_seed``, one per drive; [] for a SCARA-type chain, whose IK is analytic)."""
 
     tool_frame: str = ""
-    ik_seed: list[float] = dc.field(default_factory=list)
+    ik_seed: list[float] = dc.field(default_factory=list, metadata={"optional": True})
     # What to do with the URDF's <dynamics damping friction> of the driven joints: "ignore" them (the preset's
     # friction alone), or "include" the damping in the inverse dynamics. Needed only where the URDF has any: a
     # simulation's damping would otherwise be added to the preset's friction unseen.
@@ -103,15 +103,15 @@ class TaskParams:
     """The via-points (paper Table 3), each in the workpiece frame (it travels with the table) or in the
     robot's base frame (a home pose that does not); how many of the first ones the robot reaches with the
     table at its start under the paper's via timing (the rest with the table at its end); the IK branch
-    of a SCARA-type chain (the elbow's sign); and the tool frame's orientation in the world at every
-    via-point, roll-pitch-yaw in rad ([] for none: a SCARA's tool keeps its orientation anyway; e.g.
-    [3.14159, 0, 0] for a tool pointing down)."""
+    of a SCARA-type chain (the elbow's sign: optional, +1 left out); and, for an arm with a numerical IK,
+    the tool frame's orientation in the workpiece frame at every via-point, roll-pitch-yaw in rad (e.g.
+    [3.14159, 0, 0] for a tool pointing down; [] or left out for a SCARA, whose tool keeps its orientation)."""
 
     via_points_m: list[list[float]] = dc.field(default_factory=list)
     via_point_frames: list[str] = dc.field(default_factory=list)
     via_points_at_table_start: int = 0
-    elbow_sign: float = _num()
-    tool_rpy: list[float] = dc.field(default_factory=list)
+    elbow_sign: float = dc.field(default=1.0, metadata={"optional": True})
+    tool_rpy: list[float] = dc.field(default_factory=list, metadata={"optional": True})
 
 
 @dc.dataclass
@@ -265,25 +265,29 @@ def _check_cell(cfg: CellConfig) -> None:
     limits = [j.joint for j in cfg.joint_limits]
     if len(limits) != len(names):
         raise PresetError(f"joint_limits: expected one entry per entry of motors ({len(names)}), got {len(limits)}")
-    for i, (a, b) in enumerate(zip(names, limits, strict=True)):
-        if a != b:
-            raise PresetError(f"joint_limits[{i}].joint: {b!r} is not motors[{i}].joint {a!r} (the same order)")
+    # each joint_limits[i].joint is motors[i].joint: checked where the URDF's joints are known (plant.resolve_roles),
+    # so that a misspelt motor joint is named as such
 
 
-def config_to_dict(cfg: CellConfig) -> dict:
-    """The preset as plain data (dicts, lists, numbers, strings), as it would stand in its YAML file."""
-    return {f.name: _plain(getattr(cfg, f.name)) for f in dc.fields(cfg) if not f.metadata.get("internal")}
+def config_to_dict(cfg: CellConfig, every: bool = False) -> dict:
+    """The preset as plain data (dicts, lists, numbers, strings), as it would stand in its YAML file: an optional
+    field left at its default out of it, unless ``every`` (the data a dotted path may change)."""
+    return {f.name: _plain(getattr(cfg, f.name), every) for f in dc.fields(cfg) if not f.metadata.get("internal")}
 
 
-def _plain(value: typing.Any) -> typing.Any:
+def _default(f: dc.Field) -> typing.Any:
+    return f.default_factory() if f.default_factory is not dc.MISSING else f.default
+
+
+def _plain(value: typing.Any, every: bool) -> typing.Any:
     if dc.is_dataclass(value):  # an optional field left unset stays out, as it is in the file
         return {
-            f.name: _plain(getattr(value, f.name))
+            f.name: _plain(getattr(value, f.name), every)
             for f in dc.fields(value)
-            if not (f.metadata.get("optional") and getattr(value, f.name) == f.default)
+            if every or not (f.metadata.get("optional") and getattr(value, f.name) == _default(f))
         }
     if isinstance(value, list):
-        return [_plain(v) for v in value]
+        return [_plain(v, every) for v in value]
     return value
 
 
@@ -370,7 +374,7 @@ def validated(cfg: CellConfig) -> CellConfig:
 def with_changes(cfg: CellConfig, changes: typing.Mapping[str, typing.Any]) -> CellConfig:
     """A validated copy with the values at dotted paths replaced, e.g. {"payload_kg": 1.0,
     "linear_unit.resistance_ohm": 0.78, "motors[2].peak_torque_Nm": 2.0}."""
-    data = config_to_dict(cfg)
+    data = config_to_dict(cfg, every=True)
     for path, value in changes.items():
         *parents, last = _steps(path)
         node = data
@@ -383,7 +387,7 @@ def with_changes(cfg: CellConfig, changes: typing.Mapping[str, typing.Any]) -> C
 
 def get_field(cfg: CellConfig, path: str) -> typing.Any:
     """The preset's value at a dotted path such as "linear_unit.workpiece_offset_m[0]"."""
-    node = config_to_dict(cfg)
+    node = config_to_dict(cfg, every=True)
     for step in _steps(path):
         node = _child(node, step, path)
     return node

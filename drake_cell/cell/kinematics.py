@@ -291,8 +291,13 @@ class SerialKinematics:
 
     def __init__(self, plant: MultibodyPlant, joints: list[Joint], tool: Frame, R_WTool, limits: np.ndarray):
         nj = len(joints)
+        if nj == 6 and R_WTool is None:
+            raise PresetError(
+                "task.tool_rpy: a 6-joint arm's IK needs the tool's orientation (roll, pitch, yaw in rad, in the "
+                "workpiece frame)"
+            )
         if nj != (3 if R_WTool is None else 6):
-            need = "a tool orientation (task.tool_rpy) and 6 joints" if nj == 6 else "3 joints, or 6 with task.tool_rpy"
+            need = "3 joints, or 6 with task.tool_rpy"
             raise PresetError(f"motors: a {nj}-joint chain's IK is not square here (expected {need})")
         self.plant, self.joints, self.tool, self.R_WTool = plant, joints, tool, R_WTool
         self.limits = limits

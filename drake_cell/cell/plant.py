@@ -207,6 +207,12 @@ def resolve_roles(plant: MultibodyPlant, cfg: CellConfig) -> Roles:
     fixed in the world, the tool frame on its last link, a prismatic rail on the world carrying the workpiece
     frame. PresetError naming the joint, link or frame and what was expected otherwise."""
     joints = tuple(_joint(plant, m.joint, f"motors[{i}].joint") for i, m in enumerate(cfg.motors))
+    for i, (motor, limit) in enumerate(zip(cfg.motors, cfg.joint_limits, strict=True)):
+        if limit.joint != motor.joint:
+            _joint(plant, limit.joint, f"joint_limits[{i}].joint")  # a name the URDF lacks, named as such
+            raise PresetError(
+                f"joint_limits[{i}].joint: {limit.joint!r} is not motors[{i}].joint {motor.joint!r} (the same order)"
+            )
     lu = cfg.linear_unit
     table = _joint(plant, lu.joint, "linear_unit.joint")
     if not isinstance(table, PrismaticJoint):
@@ -434,7 +440,7 @@ class Cell:
         self.X_WT0 = plant.CalcRelativeTransform(home, world, roles.workpiece_frame) @ X_offset
         self.X_WB = plant.CalcRelativeTransform(home, world, roles.base_body.body_frame())  # the robot's base
         self.rail_axis_W = joint_axis_W(plant, home, self.table_joint)
-        self.check_ik_seed()
+        self.check_robot_fields()
         self.check_task_heights()
 
     @classmethod
@@ -550,14 +556,26 @@ class Cell:
         except TaskError:  # the seed's nearest posture is not a branch within the limits: the search's first is
             return k.branches(p_W, seed)[:1]
 
-    def check_ik_seed(self) -> None:
-        """robot.ik_seed within the URDF's position limits (it is finite: the preset has no NaN); PresetError
-        naming the first position that is not."""
-        seed = self._config.robot.ik_seed
-        if not seed:
-            return
+    def check_robot_fields(self) -> None:
+        """The robot's preset fields that depend on its kind: a SCARA-type chain takes no robot.ik_seed and no
+        task.tool_rpy (its IK is analytic, its tool keeps its orientation), another arm no task.elbow_sign
+        other than the default; robot.ik_seed within the URDF's position limits (it is finite: the preset has
+        no NaN). PresetError naming the first field that is not."""
+        cfg, scara = self._config, is_scara(self.plant, self.robot_joints)
+        if scara and cfg.robot.ik_seed:
+            raise PresetError(
+                "robot.ik_seed: a SCARA-type chain's IK is analytic and takes no seed (its branch is "
+                "task.elbow_sign): expected [] or no field"
+            )
+        if scara and cfg.task.tool_rpy:
+            raise PresetError("task.tool_rpy: a SCARA-type chain's tool keeps its orientation: expected [] or no field")
+        if not scara and cfg.task.elbow_sign != 1.0:
+            raise PresetError(
+                "task.elbow_sign: the elbow of a SCARA-type chain's analytic IK; this arm's branch comes from "
+                "robot.ik_seed: expected no field"
+            )
         lo, hi = self.position_limits
-        for j, (value, joint) in enumerate(zip(seed, self.joint_names, strict=True)):
+        for j, (value, joint) in enumerate(zip(cfg.robot.ik_seed, self.joint_names, strict=False)):
             if not lo[j] <= value <= hi[j]:
                 raise PresetError(
                     f"robot.ik_seed[{j}]: {value:g} is beyond {joint}'s URDF limits {lo[j]:g} .. {hi[j]:g}"
