@@ -27,12 +27,12 @@ from drake_cell.errors import DrakeCellError
 from drake_cell.optimization.backends import BACKENDS
 from drake_cell.optimization.cycle_time_sweep import SweepRange, sweep, write_sweep_csv
 from drake_cell.optimization.solution import Solution
-from drake_cell.optimization.solve import optimize
+from drake_cell.optimization.solve import TASK_RANGE_ABOVE, TASK_RANGE_BELOW, optimize, task_cycle_time_range
 from drake_cell.output import check_distinct, check_writable
 from drake_cell.paper import DEFAULT_WORKERS
 from drake_cell.paper.layout import DEFAULT_GRID, LayoutGrid
 from drake_cell.pipeline.evaluation import Evaluation, evaluate
-from drake_cell.timing import PAPER_CYCLE_TIME_RANGE_S, Timing
+from drake_cell.timing import Timing
 from drake_cell.trajectories.bspline import TRAJECTORIES
 
 
@@ -217,8 +217,10 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         raise DrakeCellError(f"{option}: a bound of --free-cycle-time, not of --cycle-time {args.cycle_time:g}")
     cell, case = Cell.from_yaml(args.config), case_from_args(args)
     if args.free_cycle_time:
-        t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
-        t_min, t_max = t_min if args.t_min is None else args.t_min, t_max if args.t_max is None else args.t_max
+        t_min, t_max = args.t_min, args.t_max
+        if t_min is None or t_max is None:  # the task's own range where not given
+            task_min, task_max = task_cycle_time_range(cell, case)
+            t_min, t_max = task_min if t_min is None else t_min, task_max if t_max is None else t_max
         rec = optimize(
             cell,
             case,
@@ -397,13 +399,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--free-cycle-time", action="store_true",
         help="T is a decision variable too, in [--t-min, --t-max]; an optimum at either end says so",
     )  # fmt: skip
-    t_min, t_max = PAPER_CYCLE_TIME_RANGE_S
+    task_words = "the shortest cycle time at which the chord-length timing keeps every limit"
     p.add_argument(
-        "--t-min", type=number, default=None, help=f"lower bound of T with --free-cycle-time (s; default {t_min:g})"
-    )
+        "--t-min", type=number, default=None,
+        help=f"lower bound of T with --free-cycle-time (s; default {task_words}, divided by {TASK_RANGE_BELOW:g})",
+    )  # fmt: skip
     p.add_argument(
-        "--t-max", type=number, default=None, help=f"upper bound of T with --free-cycle-time (s; default {t_max:g})"
-    )
+        "--t-max", type=number, default=None,
+        help=f"upper bound of T with --free-cycle-time (s; default {TASK_RANGE_ABOVE:g} times {task_words})",
+    )  # fmt: skip
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="the optimum at each T from long to short (Figs. 2, 7)")

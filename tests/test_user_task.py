@@ -3,6 +3,7 @@ tool's orientation in the workpiece frame, and the IK within the joint limits on
 
 from __future__ import annotations
 
+import json
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -10,11 +11,13 @@ import pytest
 import yaml
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_cell import Case, Cell, DrakeCellError, Solution, Timing, evaluate, optimize
+from drake_cell import Case, Cell, DrakeCellError, Solution, Timing, cli, evaluate, optimize
 from drake_cell.cell.case_model import CaseModel
 from drake_cell.cell.presets import MODELS_DIR
 from drake_cell.cli import build_parser, format_solution
 from drake_cell.errors import PresetError, TaskError
+from drake_cell.optimization.solve import initial_guesses, task_cycle_time_range
+from drake_cell.optimization.timing_program import TimingProblem
 
 SIX_AXIS_TIMING = Timing((0.7, 0.5, 2.0, 0.6, 0.7), 1.5)  # s: irb120_rail's task within every limit
 
@@ -181,3 +184,20 @@ def test_the_fields_of_one_kind_of_arm_may_be_left_out(tmp_path):
     assert Cell.from_dict(data).to_dict() == Cell.from_yaml("paper_literal").to_dict()
     assert "elbow_sign" not in yaml.safe_load((MODELS_DIR / "irb120_rail.yaml").read_text())["task"]
     assert Cell.from_yaml("irb120_rail").config.task.elbow_sign == 1.0
+
+
+def test_the_free_cycle_times_default_range_is_the_tasks_own(capsys):
+    """The chord-length timing scaled to T_f keeps every limit, and 1/1.05 of T_f (the scan's step) does not;
+    the range is (T_f / 2, 8 T_f), and `optimize --free-cycle-time` without bounds searches it."""
+    cell, case = Cell.from_yaml("paper_literal"), Case()
+    lo, hi = task_cycle_time_range(cell, case)
+    T_f = 2 * lo
+    assert hi == pytest.approx(8 * T_f)
+    model = CaseModel.build(cell, case)
+    feasible = [
+        TimingProblem(model, cycle_time=T).check.violation(initial_guesses(model, T)["chord"])[0] <= 1e-6
+        for T in (T_f, T_f / 1.05)
+    ]
+    assert feasible == [True, False]
+    assert cli.main(["optimize", "paper_literal", "--free-cycle-time", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["cycle_time_range_s"] == [lo, hi]

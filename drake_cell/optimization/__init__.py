@@ -9,7 +9,7 @@ from drake_cell.lazy import lazy_exports
 if TYPE_CHECKING:  # what a type checker sees of the lazy names below
     from drake_cell.optimization.cycle_time_sweep import SweepRange, SweepResult, sweep, write_sweep_csv
     from drake_cell.optimization.solution import Solution, Status
-    from drake_cell.optimization.solve import initial_guesses, optimize
+    from drake_cell.optimization.solve import initial_guesses, optimize, task_cycle_time_range
     from drake_cell.optimization.timing_program import TimingProblem
 
 _EXPORTS = {
@@ -20,6 +20,7 @@ _EXPORTS = {
     "TimingProblem": "drake_cell.optimization.timing_program",
     "initial_guesses": "drake_cell.optimization.solve",
     "optimize": "drake_cell.optimization.solve",
+    "task_cycle_time_range": "drake_cell.optimization.solve",
     "sweep": "drake_cell.optimization.cycle_time_sweep",
     "write_sweep_csv": "drake_cell.optimization.cycle_time_sweep",
 }
@@ -32,6 +33,7 @@ __all__ = [
     "initial_guesses",
     "optimize",
     "sweep",
+    "task_cycle_time_range",
     "write_sweep_csv",
 ]
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

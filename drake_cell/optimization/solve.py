@@ -10,16 +10,24 @@ import numpy as np
 from drake_cell.case import Case, Drives
 from drake_cell.cell.case_model import FEASIBILITY_TOLERANCE, CaseModel
 from drake_cell.cell.plant import Cell
-from drake_cell.errors import DrakeCellError, expect_type
+from drake_cell.errors import DrakeCellError, InfeasibleError, expect_type
 from drake_cell.optimization.backends import backend
 from drake_cell.optimization.solution import Solution
 from drake_cell.optimization.timing_program import TimingProblem
 from drake_cell.pipeline import freeform
 from drake_cell.pipeline.motion import fit_motion
-from drake_cell.timing import Timing, check_cycle_times, default_accel_time
+from drake_cell.timing import MAX_DURATION_S, MIN_DURATION_S, Timing, check_cycle_times, default_accel_time
 from drake_cell.trajectories.bspline import control_points_for
 
 FREE_CYCLE_STARTS = 3  # cycle times inside the range at which a free-cycle-time solve starts
+# The task's own cycle-time range (task_cycle_time_range): from T_f / TASK_RANGE_BELOW to TASK_RANGE_ABOVE x T_f,
+# T_f the shortest cycle time at which the chord-length timing, scaled, keeps every limit. Over the shipped
+# presets' cases (both via timings, the robot alone, both kinds of drive) the free optima lie at 1.18 to 5.62
+# times T_f (the most: irb120_rail, the paper's via timing, per-drive: T* = 4.528 s, T_f = 0.806 s); below T_f
+# the range leaves room for an optimised timing faster than the guess.
+TASK_RANGE_BELOW = 2.0
+TASK_RANGE_ABOVE = 8.0
+TASK_RANGE_SCAN = 1.05  # the ratio of consecutive cycle times scanned for T_f
 
 
 def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray]:
@@ -43,6 +51,30 @@ def initial_guesses(model: CaseModel, cycle_time: float) -> dict[str, np.ndarray
         T *= cycle_time / T.sum()
         out[name] = T if model.case.robot_only else np.append(T, default_accel_time(cycle_time))
     return out
+
+
+def task_cycle_time_range(cell: Cell, case: Case = Case()) -> tuple[float, float]:
+    """The free cycle time's default range for the cell's own task: (T_f / TASK_RANGE_BELOW, TASK_RANGE_ABOVE T_f),
+    T_f the shortest cycle time at which the chord-length guess (paper Section 3), scaled, meets every
+    constraint of Eq. 22 with the exact model: scanned from the segments' minimum by factors of
+    TASK_RANGE_SCAN, on the preset's IK branch.
+
+    Raises:
+        InfeasibleError: no scanned cycle time up to MAX_DURATION_S / TASK_RANGE_ABOVE makes the guess feasible.
+    """
+    expect_type(cell, Cell, "cell")
+    expect_type(case, Case, "case")
+    model = CaseModel.build(cell, case)
+    T = max(model.num_segments * model.min_segment_time_s, MIN_DURATION_S)
+    while T <= MAX_DURATION_S / TASK_RANGE_ABOVE:
+        x = initial_guesses(model, T)["chord"]
+        if TimingProblem(model, cycle_time=T).check.violation(x)[0] <= FEASIBILITY_TOLERANCE:
+            return T / TASK_RANGE_BELOW, TASK_RANGE_ABOVE * T
+        T *= TASK_RANGE_SCAN
+    raise InfeasibleError(
+        f"cycle time range: no cycle time up to {MAX_DURATION_S / TASK_RANGE_ABOVE:g} s lets the chord-length "
+        "timing keep every limit; give the range (--t-min, --t-max)"
+    )
 
 
 def scale_to(model: CaseModel, x: np.ndarray, cycle_time: float) -> np.ndarray:

@@ -52,12 +52,19 @@ def _entry(rec) -> dict:
         "status": rec.status.value,
         "energy_J": e.energy_total_J,
         "cycle_time_s": e.cycle_time_s,
+        "at_bound": rec.at_bound,
         "energy_robot_J": e.energy_robot_J,
         "energy_table_J": e.energy_table_J,
         "accel_ratio": None if e.accel_time_s is None else e.accel_time_s / e.cycle_time_s,
         "joint_range": {"min": e.joint_range[0].tolist(), "max": e.joint_range[1].tolist()},
         "beyond_position_limits": e.outside_position_limits.tolist(),
     }
+
+
+def _cycle_time(entry: dict) -> str:
+    """An optimum's cycle time (s, 3 decimals) in a table, and where it ends at its range's bound, which."""
+    at = entry.get("at_bound")
+    return _num(entry["cycle_time_s"], 3) + (f" (at the range's {at} bound)" if at else "")
 
 
 def _identified(relative_error: float) -> str:
@@ -100,7 +107,7 @@ def headline_rows(summary: dict, preset: str, variant: str | None = None) -> lis
         label = f"{preset}{VARIANTS.get(variant, '')}"
         rows.append(
             f"| {label} | {CASES[case].words} | {CONFIG_NAMES[config]} | {E:g} | {_num(s['energy_J'], 2)} | "
-            f"{_pct(s['energy_J'], E)} | {T:g} | {_num(s['cycle_time_s'], 3)} | {_pct(s['cycle_time_s'], T)} |"
+            f"{_pct(s['energy_J'], E)} | {T:g} | {_cycle_time(s)} | {_pct(s['cycle_time_s'], T)} |"
         )
     return rows
 
@@ -270,7 +277,7 @@ def within_limits_rows(summary: dict, preset: str) -> list[str]:
             w = s["within_position_limits"]
             rows.append(
                 f"| {preset} | {CASES[case].words} | {CONFIG_NAMES[config]} | {_num(s['energy_J'], 2)} | "
-                f"{_num(s['cycle_time_s'], 3)} | {_num(w['energy_J'], 2)} | {_num(w['cycle_time_s'], 3)} | "
+                f"{_cycle_time(s)} | {_num(w['energy_J'], 2)} | {_cycle_time(w)} | "
                 f"{_pct(w['energy_J'], s['energy_J']) if s['energy_J'] else 'n/a'} |"
             )
     return rows
@@ -377,7 +384,7 @@ def drives_section(summary: dict, presets: list[str]) -> list[str]:
         for g in CONFIGS:
             e = {k: summary[p][k][g] for k in kinds}
             E = {k: e[k]["energy_J"] for k in kinds}
-            cells = " | ".join(f"{_num(E[k], 2)} | {_num(e[k]['cycle_time_s'], 3)}" for k in kinds)
+            cells = " | ".join(f"{_num(E[k], 2)} | {_cycle_time(e[k])}" for k in kinds)
             lines.append(
                 f"| {p} | {CONFIG_NAMES[g]} | {cells} | {_pct(E['shared_bus'], E['non_regen'])} | "
                 f"{_pct(E['shared_bus'], E['regen'])} |"
