@@ -90,3 +90,21 @@ def test_include_refuses_a_friction_the_plant_does_not_model(tmp_path):
     with pytest.raises(PresetError, match=r"'include' takes the URDF's damping, but j1's <dynamics friction>"):
         damped_cell(tmp_path, "include", friction=0.1)
     assert damped_cell(tmp_path, "ignore", friction=0.1).config.robot.urdf_joint_damping == "ignore"
+
+
+@pytest.mark.parametrize(
+    "edit, missing",
+    [
+        (lambda u: u.replace('<drake:rotor_inertia value="', '<rotor_inertia value="', 1), "rotor_inertia"),
+        (lambda u: re.sub(r"drake:gear_ratio", "ns0:gear_ratio", u).replace("<robot ", '<robot xmlns:ns0="x" ', 1),
+         "gear_ratio"),  # a namespace lost by an XML rewrite: Drake would drop the gear ratios without a word
+    ],
+)  # fmt: skip
+def test_a_transmission_without_drakes_values_is_one_line_naming_the_joint(tmp_path, edit, missing):
+    path = tmp_path / "cell.urdf"
+    path.write_text(edit((MODELS_DIR / "scara_cell.urdf").read_text()))
+    data = yaml.safe_load((MODELS_DIR / "paper_literal.yaml").read_text())
+    data["urdf"] = str(path)
+    expected = rf"^motors\[0\]\.joint: the URDF's transmission of 'j1' has no drake:{missing}"
+    with pytest.raises(PresetError, match=expected):
+        Cell.from_dict(data)

@@ -289,6 +289,14 @@ def check_mechanics(plant: MultibodyPlant, roles: Roles, cfg: CellConfig) -> Non
             raise PresetError(
                 f"joint {joint.name()!r}: expected a drake:rotor_inertia >= 0, got {act.default_rotor_inertia():g}"
             )
+    given = transmission_tags(cfg.urdf_path)
+    for i, joint in enumerate(roles.robot_joints):
+        for tag, taken in (("gear_ratio", "1"), ("rotor_inertia", "0")):
+            if tag not in given.get(joint.name(), set()):
+                raise PresetError(
+                    f"motors[{i}].joint: the URDF's transmission of {joint.name()!r} has no drake:{tag} on its "
+                    f"<actuator> (Drake would take {taken}, and the drive's model would not be the URDF's)"
+                )
     for joint in (*roles.robot_joints, roles.table_joint):
         lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
         if not lo <= hi:
@@ -329,6 +337,20 @@ def apply_preset_parameters(plant: MultibodyPlant, context: Context, roles: Role
         I_new = RotationalInertia(*(k * moments), *(k * products))  # pyright: ignore[reportOperatorIssue]
         M_new = SpatialInertia.MakeFromCentralInertia(M.get_mass(), p_com + dist.com_shift_fraction * p_LJ, I_new)  # pyright: ignore[reportOperatorIssue]
         link.SetSpatialInertiaInBodyFrame(context, M_new)
+
+
+DRAKE_XMLNS = "{http://drake.mit.edu}"
+
+
+def transmission_tags(urdf_path: Path) -> dict[str, set[str]]:
+    """joint name -> the drake: elements (without the prefix) its transmission's <actuator> gives."""
+    out: dict[str, set[str]] = {}
+    for transmission in ET.parse(urdf_path).getroot().iter("transmission"):
+        joint, actuator = transmission.find("joint"), transmission.find("actuator")
+        if joint is not None and actuator is not None:
+            tags = {child.tag.removeprefix(DRAKE_XMLNS) for child in actuator if child.tag.startswith(DRAKE_XMLNS)}
+            out.setdefault(str(joint.get("name")), set()).update(tags)
+    return out
 
 
 def urdf_joint_dynamics(cfg: CellConfig, roles: Roles) -> dict[str, tuple[float, float]]:
