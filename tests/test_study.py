@@ -127,11 +127,11 @@ def test_report_numbers_are_the_summary_numbers(reproduced):
     pct = r"([+-][\d.]+) %"
     rows = report_rows(
         out,
-        rf"([\d.]+) \| ([\d.]+) \| {pct} \| ([\d.]+) \| ([\d.]+) \| {pct}",
+        rf"([\d.]+) \| ([\d.]+) \| {pct} \| ([\d.]+) \| ([\d.]+)(?: \(at the range's (\w+) bound\))? \| {pct}",
         r"paper_\w+(?: \(printed Eq. 21\)| \(synchronized\))?",
     )
     assert len(rows) == 2 * 4 + 2 + 2 * 2  # both presets, the printed Eq. 21, the synchronized via timing
-    for label, case, config, E_paper, E, dE, T_paper, T, dT in rows:
+    for label, case, config, E_paper, E, dE, T_paper, T, at_bound, dT in rows:
         preset = label.split(" ")[0]
         if "printed" in label:
             s = summary["printed_eq21"][preset][CASE_OF[case]][CONFIG_OF[config]]
@@ -143,6 +143,7 @@ def test_report_numbers_are_the_summary_numbers(reproduced):
         assert float(T) == pytest.approx(round(s["cycle_time_s"], 3), abs=1e-9)
         assert float(dE) == pytest.approx(round(100 * (s["energy_J"] / float(E_paper) - 1), 1), abs=1e-9)
         assert float(dT) == pytest.approx(round(100 * (s["cycle_time_s"] / float(T_paper) - 1), 1), abs=1e-9)
+        assert (at_bound or None) == s["at_bound"]  # an optimum at its range's end says so
 
 
 def test_report_joint_ranges_are_the_summary_numbers(reproduced):
