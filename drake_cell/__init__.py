@@ -6,7 +6,7 @@ The nouns::
     case = Case(robot_only=False, drives="regenerative")       # configuration, drives, via timing
     solution = optimize(cell, case, cycle_time=3.0)        # or cycle_time_range=(2.0, 7.0)
     solution.status, solution.energy_total_J, solution.robot_trajectory   # a frozen, queryable result
-    evaluation = evaluate(cell, case, Timing((0.6,) * 5))  # one timing, with the exact model
+    evaluation = evaluate(cell, case, Timing((0.4, 0.2, 1.8, 0.2, 0.4), 1.2))  # one timing, the exact model
     result = sweep(cell, case, SweepRange(7.0, 2.0, 0.1))  # the optimum at each cycle time
 
 Every error caused by the input is a :class:`DrakeCellError` (a ValueError) with a one-line message.
