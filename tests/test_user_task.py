@@ -4,6 +4,7 @@ tool's orientation in the workpiece frame, and the IK within the joint limits on
 from __future__ import annotations
 
 import json
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -201,3 +202,16 @@ def test_the_free_cycle_times_default_range_is_the_tasks_own(capsys):
     assert feasible == [True, False]
     assert cli.main(["optimize", "paper_literal", "--free-cycle-time", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["cycle_time_range_s"] == [lo, hi]
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"name": ""}, "name: expected a cell name of 1 to 200 printable characters, got ''"),
+        ({"name": "cell\nsecond line"}, "name: expected a cell name of 1 to 200 printable characters"),
+        ({"link_mass_distribution.com_shift_fraction": 100.0}, "com_shift_fraction: expected a value from -1 to 1"),
+    ],
+)
+def test_a_name_or_a_mass_distribution_out_of_its_bounds_is_one_line(changes, message):
+    with pytest.raises(PresetError, match=re.escape(message)):
+        Cell.from_yaml("paper_literal").with_changes(changes)

@@ -135,7 +135,8 @@ class LinkMassDistribution:
     (0: as in the URDF). ``inertia_scale``: factor on each link's moment of inertia about its COM.
     """
 
-    com_shift_fraction: float = _num()
+    # At +-1 the centre of mass has moved a whole link length: beyond, it is off the link (a typo).
+    com_shift_fraction: float = _within(-1.0, 1.0)
     inertia_scale: float = _num(POSITIVE)
 
 
@@ -222,7 +223,14 @@ def _check_values(obj: typing.Any, where: str) -> None:
                 raise PresetError(f"{path}: expected a value from {lower:g} to {upper:g}, got {value:g}")
 
 
+MAX_NAME_CHARS = 200  # the cell's name stands in one-line outputs and the report's tables
+
+
 def _check_cell(cfg: CellConfig) -> None:
+    if not cfg.name.strip() or len(cfg.name) > MAX_NAME_CHARS or not cfg.name.isprintable():
+        raise PresetError(
+            f"name: expected a cell name of 1 to {MAX_NAME_CHARS} printable characters, got {cfg.name[:40]!r}"
+        )
     vias = cfg.task.via_points_m
     if len(vias) < 2:
         raise PresetError(f"task.via_points_m: expected at least 2 via-points, got {len(vias)}")
