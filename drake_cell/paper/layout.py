@@ -132,11 +132,13 @@ def reachable_box(cell: Cell, strokes: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 @dc.dataclass(frozen=True)
 class Optimum:
-    """A placement's free-cycle-time optimum: its status, energy (J) and cycle time (s) (nan unless optimal)."""
+    """A placement's free-cycle-time optimum: its status, energy (J) and cycle time (s) (nan unless optimal), and
+    which end of the cycle-time range it lies at (Solution.at_bound; None inside it)."""
 
     status: str
     energy_J: float = np.nan
     cycle_time_s: float = np.nan
+    at_bound: str | None = None
 
 
 def least_energy(
@@ -160,7 +162,8 @@ def least_energy(
     if not s.success:
         return Optimum(s.status.value), None
     assert s.evaluation is not None  # a successful solve
-    return Optimum(s.status.value, s.evaluation.energy_total_J, s.evaluation.cycle_time_s), model.vector(s.timing)
+    e = s.evaluation
+    return Optimum(s.status.value, e.energy_total_J, e.cycle_time_s, s.at_bound), model.vector(s.timing)
 
 
 def solve_column(
@@ -283,6 +286,10 @@ class LayoutResult:
         """The grid indices (i, j) of the robot alone's least energy (None if no optimum)."""
         return cast("tuple[int, int] | None", _argmin(self.robot_only_energy_J()))  # (nx, ny)
 
+    def at_bound_count(self) -> int:
+        """How many of the redundant cell's optima lie at an end of the cycle-time range."""
+        return sum(o.at_bound is not None for col in self.redundant for row in col for o in row)
+
     def status_counts(self) -> dict[str, int]:
         """How many of the redundant cell's grid points ended in each status."""
         statuses = [o.status for col in self.redundant for row in col for o in row]
@@ -296,10 +303,11 @@ def _argmin(E: np.ndarray) -> tuple[int, ...] | None:
 
 
 def layout_csv(result: LayoutResult) -> str:
-    """Every grid point as CSV: configuration, x and y offsets, stroke, status, energy, cycle time."""
+    """Every grid point as CSV: configuration, x and y offsets, stroke, status, energy, cycle time, and the end of
+    the cycle-time range an optimum lies at (empty inside it)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("configuration", "x_m", "y_m", "stroke_m", "status", "energy_J", "cycle_time_s"))
+    w.writerow(("configuration", "x_m", "y_m", "stroke_m", "status", "energy_J", "cycle_time_s", "at_bound"))
     plan = result.plan
     for i, x in enumerate(plan.x_m):
         for j, y in enumerate(plan.y_m):
@@ -314,11 +322,21 @@ def layout_csv(result: LayoutResult) -> str:
                         o.status,
                         f"{o.energy_J:.9g}",
                         f"{o.cycle_time_s:.6g}",
+                        o.at_bound or "",
                     )
                 )
             o = result.robot_only[i][j]
             w.writerow(
-                ("robot_only", f"{x:.6g}", f"{y:.6g}", "", o.status, f"{o.energy_J:.9g}", f"{o.cycle_time_s:.6g}")
+                (
+                    "robot_only",
+                    f"{x:.6g}",
+                    f"{y:.6g}",
+                    "",
+                    o.status,
+                    f"{o.energy_J:.9g}",
+                    f"{o.cycle_time_s:.6g}",
+                    o.at_bound or "",
+                )  # fmt: skip
             )
     return buf.getvalue()
 

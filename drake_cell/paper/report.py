@@ -172,7 +172,12 @@ def write_outputs(
 
 
 def _optimum_json(o: Optimum) -> dict:
-    return {"status": o.status, "energy_J": _finite(o.energy_J), "cycle_time_s": _finite(o.cycle_time_s)}
+    return {
+        "status": o.status,
+        "energy_J": _finite(o.energy_J),
+        "cycle_time_s": _finite(o.cycle_time_s),
+        "at_bound": o.at_bound,
+    }
 
 
 def _finite(v: float) -> float | None:
@@ -192,6 +197,7 @@ def layout_summary(layout: LayoutResult) -> dict:
         "redundant": [[[_optimum_json(o) for o in row] for row in col] for col in layout.redundant],
         "robot_only": [[_optimum_json(o) for o in col] for col in layout.robot_only],
         "status_counts": layout.status_counts(),
+        "at_bound_count": layout.at_bound_count(),
         "preset_layout": {
             "x_m": float(plan.preset_offset_m[0]),
             "y_m": float(plan.preset_offset_m[1]),
@@ -424,7 +430,8 @@ def layout_section(layout: dict) -> list[str]:
         f"alone at each placement. Each point is one free-cycle-time solve (the chord and centripetal starts at "
         f"one cycle time; where one of them fails, from its neighbours' optima in the grid too) after a reach "
         f"check; of the redundant cell's {sum(layout['status_counts'].values())} "
-        f"points: {counts}. Every point is in [layout/layout.csv](layout/layout.csv); `drake-cell reproduce "
+        f"points: {counts}; of its optima {layout['at_bound_count']} at an end of the cycle-time range "
+        f"(layout.csv's at_bound). Every point is in [layout/layout.csv](layout/layout.csv); `drake-cell reproduce "
         "--layout-grid NXxNYxNH` runs a denser grid.",
         "",
     ]
